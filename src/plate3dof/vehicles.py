@@ -5,7 +5,7 @@ UIC kind with its load off-centre; each number says where it comes from, and whe
 published value applies it is marked an engineering estimate. Supports 1..4 are the four
 axle-box springs (1 front left, 2 rear left, 3 rear right, 4 front right, as in docs/model.md);
 h_j is the rail height under wheel j. The plate is the sprung mass (car body + load): the
-wheelsets sit on the rail and are not part of the model, so the static support loads Q0_j sum
+wheelsets sit on the rail and are not part of this model (plate3dof.vehicle_system adds them), so the static support loads Q0_j sum
 to the sprung weight m g, and the unloading ratio dQ_j/Q0_j is that of the spring force (the
 wheelsets' own weight would only add to Q0_j, so this ratio is the conservative one).
 """
@@ -18,6 +18,7 @@ import numpy as np
 
 from .model import PlateModel
 from .params import G_STANDARD, Body, PlateParams
+from .wheelset import WheelsetParams
 
 # --- limits -----------------------------------------------------------------------------------
 TWIST_UNLOADING_LIMIT = 0.6
@@ -43,7 +44,8 @@ AXLE_LOAD = 20.0e3
 give the 40 t loaded wagon the issue asks for."""
 
 WHEELSET_MASS = 1.4e3
-"""kg, one wheelset with its two axle boxes (unsprung, not in the model). Engineering estimate:
+"""kg, one wheelset with its two axle boxes (unsprung: not in the plate, but in
+plate3dof.vehicle_system's 7-DOF wagon). Engineering estimate:
 a freight wheelset with 920 mm wheels weighs about 1.1-1.3 t, axle boxes add about 0.1-0.2 t."""
 
 BODY_MASS = 11.0e3
@@ -67,6 +69,30 @@ SPRING_STIFFNESS = 2.0e6
 gear, loaded range). Engineering estimate inside the 1.5-3 MN/m the issue names; gives a
 static deflection of about 45 mm and a bounce frequency of about 2.3 Hz, both usual for a
 loaded two-axle wagon."""
+
+WHEELSET_ROLL_INERTIA = 800.0
+"""kg m^2, roll inertia of one wheelset with its axle boxes about its centre. Engineering
+estimate from the mass breakdown of WHEELSET_MASS: two 920 mm wheels of about 350 kg at the
+contact points +-0.75 m (2 * 350 * 0.75^2 = 394, plus their own diametral inertia
+m r^2 / 4 = 19 each), the axle of about 500 kg over 2.2 m (a slender rod, m L^2 / 12 = 200) and
+two axle boxes of about 100 kg at the journal centres +-1.0 m (200): about 830, taken as 800
+(radius of gyration 0.76 m, just beyond the contact points, as the heavy wheels dominate; the
+Manchester benchmark wheelset, about 1120 kg m^2 for 1813 kg, has 0.79 m). The issue's own
+Python wheelsets had a roll mode at about 270 Hz, i.e. about 390 kg m^2: lighter than this."""
+
+CONTACT_HALF_DISTANCE = 0.75
+"""m, e0: half the lateral distance of the two wheel-rail contact points of a standard-gauge
+wheelset (1500 mm, the nominal contact-point distance used for 1435 mm gauge)."""
+
+WHEEL_RAIL_STIFFNESS = 1.0e9
+"""N/m, k_c per wheel: the linearised Hertz contact (about 1.4e9 N/m at a 100 kN wheel load)
+in series with an equivalent track stiffness. Engineering estimate, the value of the issue's
+closed-loop measurement (issue 18); with WHEELSET_MASS and WHEELSET_ROLL_INERTIA it puts the
+wheelset-on-rail bounce and roll modes at about 190 and 189 Hz."""
+
+WHEEL_RAIL_DAMPING = 5.0e4
+"""N s/m, b_c per wheel: the track's damping (rail pads, ballast). Engineering estimate, the
+value of the issue's closed-loop measurement (issue 18)."""
 
 DAMPING_RATIO = 0.15
 """Equivalent viscous damping ratio in bounce. Leaf springs damp by friction, not viscously;
@@ -100,6 +126,24 @@ def wagon(damped: bool = True, g: float = G_STANDARD) -> PlateParams:
     b = equivalent_damping(m, 4 * SPRING_STIFFNESS, DAMPING_RATIO) if damped else 0.0
     return PlateParams.from_bodies(bodies[0], bodies[1:], lx=WHEELBASE / 2,
                                    ly=SPRING_SPACING / 2, k=SPRING_STIFFNESS, b=b, g=g)
+
+
+def wagon_wheelsets(p: PlateParams | None = None, k_c: float = WHEEL_RAIL_STIFFNESS,
+                    b_c: float = WHEEL_RAIL_DAMPING, m_ws: float = WHEELSET_MASS,
+                    J_ws: float = WHEELSET_ROLL_INERTIA) -> tuple[WheelsetParams, WheelsetParams]:
+    """The wagon's front (supports 1 left, 4 right) and rear (2 left, 3 right) wheelsets, the
+    axle-box springs at the plate's ly, their static loads the plate's Q0_j (the wheelset
+    alone; the 7-DOF model of plate3dof.vehicle_system computes its own, see there)."""
+    p = wagon() if p is None else p
+    q0 = static_wheel_loads(p)
+    ly = p.ly
+
+    def one(left: int, right: int) -> WheelsetParams:
+        return WheelsetParams(m_ws=m_ws, J_ws=J_ws, e0=CONTACT_HALF_DISTANCE, y_L=float(ly[left]),
+                              y_R=float(ly[right]), k_c=k_c, b_c=b_c, Q0_L=float(q0[left]),
+                              Q0_R=float(q0[right]), g=p.g)
+
+    return one(0, 3), one(1, 2)
 
 
 def static_wheel_loads(p: PlateParams) -> np.ndarray:
