@@ -10,6 +10,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .linear_system import LinearSystem
 from .params import PlateParams
 
 
@@ -32,7 +33,7 @@ class PlateModel:
 
     @cached_property
     def Minv(self) -> np.ndarray:
-        return np.linalg.inv(self.M)
+        return self.system.Minv
 
     def _support_sum(self, c: np.ndarray) -> np.ndarray:
         """sum_j c_j g_j g_j^T, summed support by support (not by BLAS): exactly symmetric, and
@@ -50,21 +51,23 @@ class PlateModel:
 
     # --- state space: sd = A s + Bh h + Br dh ---------------------------------------------------
     @cached_property
+    def system(self) -> LinearSystem:
+        """The plate as one linear mechanical system, inputs u = h: Fu = G diag(k),
+        Fdu = G diag(b). Its exact stepper is plate3dof.stepper.ExactStepper."""
+        return LinearSystem(self.M, self.B, self.K, self.G * self.p.k, self.G * self.p.b)
+
+    @cached_property
     def A(self) -> np.ndarray:
-        A = np.zeros((6, 6))
-        A[:3, 3:] = np.eye(3)
-        A[3:, :3] = -self.Minv @ self.K
-        A[3:, 3:] = -self.Minv @ self.B
-        return A
+        return self.system.A
 
     @cached_property
     def Bh(self) -> np.ndarray:
-        return np.vstack([np.zeros((3, 4)), self.Minv @ (self.G * self.p.k)])
+        return self.system.Bu
 
     @cached_property
     def Br(self) -> np.ndarray:
         """Also the velocity jump per unit jump of h (Heaviside through the dampers)."""
-        return np.vstack([np.zeros((3, 4)), self.Minv @ (self.G * self.p.b)])
+        return self.system.Bdu
 
     def force(self, h: np.ndarray, dh: np.ndarray) -> np.ndarray:
         """Generalised excitation F = G Phi, Phi_j = k_j h_j + b_j dh_j (paper eq. 8)."""
@@ -97,8 +100,7 @@ class PlateModel:
 
     def equilibrium(self, h: np.ndarray) -> np.ndarray:
         """State at rest in equilibrium on constant support heights h: K q = G diag(k) h."""
-        q = np.linalg.solve(self.K, (self.G * self.p.k) @ np.asarray(h, float))
-        return np.concatenate([q, np.zeros(3)])
+        return self.system.equilibrium(h)
 
     def energy(self, s: np.ndarray, h: np.ndarray) -> np.ndarray:
         """E_k + E_p (docs/model.md) for states s (..., 6) and support heights h (..., 4)."""
