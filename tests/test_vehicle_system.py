@@ -307,3 +307,20 @@ def test_wheelsets_must_sit_under_the_supports():
     with pytest.raises(ParameterError) as e:
         road_vehicle(p, m_u=-1.0, k_t=1e6, b_t=0.0)
     assert e.value.parameter == "m_u"
+
+
+def test_a_start_on_a_ramp_has_no_transient():
+    """on_inputs starts riding the ramp r0 + dr0 t: on rails that are exactly such ramps (each
+    wheel its own slope) the velocities stay constant and the positions grow linearly, with no
+    wheelset ringing (at rest on moving rails the contacts would hit with k_c = 1e9)."""
+    vs = wagon_system()
+    dt = 1e-3
+    t = dt * np.arange(501)
+    r0, dr0 = np.array([1e-3, -2e-3, 0.5e-3, 3e-3]), np.array([0.05, -0.02, 0.03, 0.01])
+    r = r0 + t[:, None] * dr0
+    res = simulate_vehicle(vs, r, np.broadcast_to(dr0, r.shape), dt, on_inputs=True)
+    qd = res.s[:, 7:]
+    assert np.max(np.abs(qd - qd[0])) < 1e-9 * np.max(np.abs(qd[0]))
+    q_lin = res.s[0, :7] + t[:, None] * qd[0]
+    assert np.max(np.abs(res.s[:, :7] - q_lin)) < 1e-9 * np.max(np.abs(res.s[:, :7]))
+    assert np.max(np.abs(res["ddz_ws1"])) < 1e-6          # m/s2: nothing accelerates

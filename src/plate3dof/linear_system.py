@@ -80,6 +80,14 @@ class LinearSystem:
         q = np.linalg.solve(self.K, self.Fu @ np.asarray(u, float))
         return np.concatenate([q, np.zeros(self.n)])
 
+    def on_ramp(self, u: np.ndarray, du: np.ndarray) -> np.ndarray:
+        """The state of the steady response to the ramp u + du t at t = 0 (no transient):
+        q = q0 + qd t with K qd = Fu du and K q0 + B qd = Fu u + Fdu du."""
+        du = np.asarray(du, float)
+        qd = np.linalg.solve(self.K, self.Fu @ du)
+        q = np.linalg.solve(self.K, self.Fu @ np.asarray(u, float) + self.Fdu @ du - self.B @ qd)
+        return np.concatenate([q, qd])
+
     @cached_property
     def cache(self) -> "DiscretisationCache":
         return DiscretisationCache(self)
@@ -161,10 +169,13 @@ class FOHStepper:
         """At rest in the u = 0 equilibrium: a step of u at t0 acts as a Heaviside."""
         return self.state_type(np.zeros(2 * self.system.n), np.zeros(self.system.n_inputs))
 
-    def on_inputs(self, h0: np.ndarray) -> SystemState:
-        """At rest in equilibrium on the initial inputs: a profile starts without a jump."""
+    def on_inputs(self, h0: np.ndarray, dh0: np.ndarray | None = None) -> SystemState:
+        """At rest in equilibrium on the initial inputs: a profile starts without a jump.
+        With dh0: riding the ramp h0 + dh0 t instead (`LinearSystem.on_ramp`), which a stiff
+        contact needs (at rest on moving rails a wheelset starts with a velocity step)."""
         h0 = np.asarray(h0, dtype=float)
-        return self.state_type(self.system.equilibrium(h0), h0.copy())
+        s = self.system.equilibrium(h0) if dh0 is None else self.system.on_ramp(h0, dh0)
+        return self.state_type(s, h0.copy())
 
     @property
     def state(self) -> SystemState:

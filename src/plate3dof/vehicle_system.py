@@ -467,12 +467,14 @@ def simulate_vehicle(vs: VehicleSystem, r: np.ndarray, dr: np.ndarray, dt: float
                      state: SystemState | None = None, on_inputs: bool = False) -> VehicleResult:
     """The exact first-order-hold stepper over ground inputs sampled at t0 + k dt (rows of r,
     dr). Starts at rest in the r = 0 equilibrium (a first r(t0) != 0 acts as a step), or with
-    on_inputs in equilibrium on r(t0), or in `state`."""
+    on_inputs riding the ramp r(t0) + dr(t0) t (LinearSystem.on_ramp: the steady state of a
+    vehicle on rails that rise at dr(t0); at rest on moving rails the stiff contacts would
+    start the wheelsets with a velocity step), or in `state`."""
     r = np.asarray(r, dtype=float)
     dr = np.asarray(dr, dtype=float)
     st = vs.stepper(state)
     if on_inputs and state is None:
-        st.set_state(st.on_inputs(r[0]))
+        st.set_state(st.on_inputs(r[0], dr[0]))
     s = march(st, r, dr, dt)
     t = t0 + dt * np.arange(len(r))
     return VehicleResult(t, s, r, dr, vs.output(s, r, dr), vs.output_names)
