@@ -59,3 +59,27 @@ def test_wagon_table_rows():
     # the spring unloading by about 1e-3 only
     ratio = rows[0]["rms_dQ_Q0"] / rows[0]["rms_dQ_Q0_plate_alone"]
     assert 1.0 < ratio < 4 / 3
+
+
+def test_time_run_rates_are_named():
+    from plate3dof.params import ParameterError
+    from plate3dof.vehicle_ride import vehicle_time_run
+    with pytest.raises(ParameterError) as e:
+        vehicle_time_run(wagon_system(), "FRA4", 20.0, 1, 1.0, rates="linear")
+    assert e.value.parameter == "rates"
+
+
+def test_time_run_slope_rates_against_the_spectrum():
+    """The time-domain twin (the rail source with its default harmonics, rails interpolated
+    linearly, 1 ms) over one full period 1/(v dn) of the source after settling, against the
+    spectral path on the source's own band centres: RMS within 1 %."""
+    from plate3dof.vehicle_ride import vehicle_time_run
+    vs = wagon_system()
+    v = 120 / 3.6
+    names = ("unload2", "unloadN2")
+    track = track_spectrum("rail", source_values("rail", vs.plate, v, {"spectrum": "GERMAN_LOW"}))
+    n, dn = track.grid()
+    spec = vehicle_response_spectrum(vs, track, v, names, n_points=len(n))
+    o = vehicle_time_run(vs, "GERMAN_LOW", v, 5, 1 / (v * dn), dt=1e-3, outputs=names)
+    for i, nm in enumerate(names):
+        assert o[nm]["rms"] == pytest.approx(spec.rms[0, 0, i], rel=1e-2), nm

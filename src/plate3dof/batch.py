@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
 
 import numpy as np
-from scipy.linalg import expm
 
 from .excitation import Excitation
+from .linear_system import augmented_exponential
 from .model import PlateModel
 from .outputs import OUTPUT_INDEX, OUTPUT_NAMES, OutputMap
 from .params import PlateParams
@@ -86,12 +86,8 @@ class BatchModel:
             rows = list(first.values())
             slot = {r: k for k, r in enumerate(rows)}
             which = [slot[first[m.p]] for m in self.models]
-            Z = np.zeros((len(rows), 12, 12))
-            Z[:, :6, :6] = self.A[rows]
-            Z[:, 3:6, 6:9] = self.Minv[rows]
-            Z[:, 6:9, 9:12] = np.eye(3)
-            E = expm(Z * dt)[which]
-            d = self._disc[dt] = (E[:, :6, :6], E[:, :6, 6:9], E[:, :6, 9:12])
+            Phi, G0, G1 = augmented_exponential(self.A[rows], self.Minv[rows], dt)
+            d = self._disc[dt] = (Phi[which], G0[which], G1[which])
         return d
 
     def outputs(self, s: np.ndarray, h: np.ndarray, dh: np.ndarray,

@@ -103,6 +103,22 @@ def _system(model) -> LinearSystem:
     return model if isinstance(model, LinearSystem) else model.system
 
 
+def augmented_exponential(A: np.ndarray, Minv: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Phi, Gamma0, Gamma1) of the step dt from A (..., 2n, 2n) and M^-1 (..., n, n), leading
+    axes stacked (plate3dof.batch passes R systems at once, one expm call):
+
+        exp(Z dt),  Z = [[A, [0; M^-1], 0], [0, 0, I], [0, 0, 0]]   over (s, F0, F1)."""
+    from scipy.linalg import expm   # on first use: plate3dof.model imports this module
+
+    n = np.shape(Minv)[-1]
+    Z = np.zeros(np.shape(A)[:-2] + (4 * n, 4 * n))
+    Z[..., :2 * n, :2 * n] = A
+    Z[..., n:2 * n, 2 * n:3 * n] = Minv     # sd = A s + [0; M^-1] F
+    Z[..., 2 * n:3 * n, 3 * n:] = np.eye(n)  # dF/dt = F1, dF1/dt = 0 within the step
+    E = expm(Z * dt)
+    return E[..., :2 * n, :2 * n], E[..., :2 * n, 2 * n:3 * n], E[..., :2 * n, 3 * n:]
+
+
 class Discretisation:
     """One step size dt: s(dt) = Phi s + Gamma0 F0 + Gamma1 F1 for the generalised force
     F(t_k + tau) = F0 + F1 tau, F0 = Fu u_k + Fdu du_k, F1 = Fu du_k.
@@ -111,18 +127,8 @@ class Discretisation:
     symmetric excitation the roll and pitch forces are exactly 0, and so stay roll and pitch."""
 
     def __init__(self, model, dt: float):
-        from scipy.linalg import expm   # on first use: plate3dof.model imports this module
-
         sysm = _system(model)
-        n = sysm.n
-        Z = np.zeros((4 * n, 4 * n))
-        Z[:2 * n, :2 * n] = sysm.A
-        Z[n:2 * n, 2 * n:3 * n] = sysm.Minv     # sd = A s + [0; M^-1] F
-        Z[2 * n:3 * n, 3 * n:] = np.eye(n)      # dF/dt = F1, dF1/dt = 0 within the step
-        E = expm(Z * dt)
-        self.Phi = E[:2 * n, :2 * n]
-        self.Gamma0 = E[:2 * n, 2 * n:3 * n]
-        self.Gamma1 = E[:2 * n, 3 * n:]
+        self.Phi, self.Gamma0, self.Gamma1 = augmented_exponential(sysm.A, sysm.Minv, dt)
 
 
 class DiscretisationCache:

@@ -81,3 +81,36 @@ def wagon_unloading_table(speeds_kmh: Sequence[float] = (40, 80, 120, 160),
                          "rms_dQ_Q0_plate_alone": float(ra[i].max()),
                          "worst_wheel_N": int(np.argmax(rn[i])) + 1})
     return rows
+
+
+def vehicle_time_run(vs: VehicleSystem, spectrum: str, v: float, seed: int, duration: float,
+                     dt: float = 5e-4, settle: float = 5.0,
+                     outputs: Sequence[str] = ("unload1", "unloadN1"),
+                     rates: str = "slope") -> dict[str, dict[str, float]]:
+    """The time-domain twin: one random rail source (profiles.SOURCES['rail'], the plate's
+    geometry, speed v [m/s]) through the exact stepper, starting riding the ramp of r(0);
+    per output the RMS about 0 and the peak over `duration` after `settle` seconds.
+
+    rates "slope": dr_k = (r_{k+1} - r_k) / dt, the rails interpolated linearly (no jumps);
+    "exact": the source's own rates, the rails extrapolated over each step, and the O(dt^2)
+    mismatch at every point goes through the damper-jump rule into the track damping b_c onto
+    the wheelsets. Both converge as dt^2, the slope with the smaller constant: the wagon's
+    RMS dN/N0 on FRA 4 at 160 km/h is 0.2867 / 0.2894 (slope, 1 / 0.5 ms) and 0.3017 / 0.2925
+    (exact) against 0.2892 of the spectral path."""
+    if rates not in ("slope", "exact"):
+        raise ParameterError("rates", rates, 'rates is "slope" or "exact"')
+    from .profiles import SOURCES
+    from .ride import sample_track, source_values
+    from .vehicle_system import simulate_vehicle
+
+    vals = source_values("rail", vs.plate, v, {"spectrum": spectrum, "seed": int(seed)})
+    n = int(round((settle + duration) / dt))
+    r, dr = sample_track(SOURCES["rail"].build(vals), 0.0, dt, n + 2)
+    r, dr = r[:-1], (np.diff(r, axis=0) / dt if rates == "slope" else dr[:-1])
+    res = simulate_vehicle(vs, r, dr, dt, on_inputs=True)
+    sel = res.t >= settle
+    out = {}
+    for name in outputs:
+        y = res[name][sel]
+        out[name] = {"rms": float(np.sqrt(np.mean(y ** 2))), "max": float(y.max())}
+    return out

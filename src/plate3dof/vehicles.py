@@ -5,9 +5,13 @@ UIC kind with its load off-centre; each number says where it comes from, and whe
 published value applies it is marked an engineering estimate. Supports 1..4 are the four
 axle-box springs (1 front left, 2 rear left, 3 rear right, 4 front right, as in docs/model.md);
 h_j is the rail height under wheel j. The plate is the sprung mass (car body + load): the
-wheelsets sit on the rail and are not part of this model (plate3dof.vehicle_system adds them), so the static support loads Q0_j sum
-to the sprung weight m g, and the unloading ratio dQ_j/Q0_j is that of the spring force (the
-wheelsets' own weight would only add to Q0_j, so this ratio is the conservative one).
+wheelsets sit on the rail and are not part of this model, so the static support loads Q0_j sum
+to the sprung weight m g, and the unloading ratio dQ_j/Q0_j is that of the spring force.
+plate3dof.vehicle_system adds the wheelsets (the constants below the body's): there the
+springs' dQ/Q0 is 8-27 % larger than the plate alone's on h = r (the axle boxes at +-1 m move
+4/3 of the rails' cross level at the contacts, +-0.75 m) and the wheels' dN/N0 larger still
+(the wheelsets' inertia), so the plate alone's dQ/Q0 is not the conservative one for the wheel
+(docs/vehicle_system.md).
 """
 from __future__ import annotations
 
