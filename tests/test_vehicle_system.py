@@ -324,3 +324,26 @@ def test_a_start_on_a_ramp_has_no_transient():
     q_lin = res.s[0, :7] + t[:, None] * qd[0]
     assert np.max(np.abs(res.s[:, :7] - q_lin)) < 1e-9 * np.max(np.abs(res.s[:, :7]))
     assert np.max(np.abs(res["ddz_ws1"])) < 1e-6          # m/s2: nothing accelerates
+
+
+def test_direct_feedthrough():
+    """The plate's motion and the axle-box heights depend on the rails only through the states.
+    The wheel-rail force N_j and its unloading depend directly on dr_j of wheel j alone and on
+    r of both wheels of its wheelset (a jump of the other rail moves the wheelset at once, and
+    N_j's damper sees that). The rates of the wheelset under wheel j (dz, dtheta, the axle-box rates dh) and the
+    spring forces of that wheelset's supports (their dampers see dh) depend directly on r of
+    that wheelset's two wheels, not on dr: a jump of r acts through the track damping at once
+    (the damper-jump rule), as a Heaviside through a damper does."""
+    deps = wagon_system().dependencies()
+    none = ["w", "phi_x", "phi_y", "dw", "dphi_x", "dphi_y", "z_ws1", "theta_ws2"] + \
+        [f"h{j}" for j in range(1, 5)] + [f"w{j}" for j in range(1, 5)] + [f"delta{j}" for j in range(1, 5)]
+    for n in none:
+        assert not deps[n][0].any() and not deps[n][1].any(), n
+    front, rear = [True, False, False, True], [False, True, True, False]
+    for j in range(4):
+        for n in (f"N{j + 1}", f"unloadN{j + 1}"):
+            assert deps[n][0].tolist() == (front if j in (0, 3) else rear), n
+            assert deps[n][1].tolist() == [i == j for i in range(4)], n
+    for n, wheels in [("dz_ws1", front), ("dtheta_ws2", rear), ("dh1", front), ("dh4", front),
+                      ("dh2", rear), ("S1", front), ("Q3", rear), ("unload4", front)]:
+        assert deps[n][0].tolist() == wheels and not deps[n][1].any(), n

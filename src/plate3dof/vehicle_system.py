@@ -351,6 +351,13 @@ class VehicleSystem:
         C, Du, Ddu, y0 = self.output_matrices
         return np.asarray(s) @ C.T + np.asarray(r) @ Du.T + np.asarray(dr) @ Ddu.T + y0
 
+    def dependencies(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Which r_i and dr_i each output depends on directly (the damper-jump rule included:
+        a jump of r moves the state by Bdu J at once), as plate3dof.outputs.OutputMap's."""
+        C, Du, Ddu, _ = self.output_matrices
+        r_total = C @ self.system.Bdu + Du
+        return {nm: (r_total[i] != 0, Ddu[i] != 0) for i, nm in enumerate(self.output_names)}
+
     # --- analysis -------------------------------------------------------------------------------
     def frequency_response(self, f_hz, outputs: Sequence[str]) -> np.ndarray:
         """Complex gains (n_f, n_outputs, n_contacts) from r_i (with dr_i = i omega r_i)."""
