@@ -60,3 +60,22 @@ def test_wagon_wheelsets_sit_under_the_plate_supports():
     assert (front.y_L, front.y_R, rear.y_L, rear.y_R) == (p.ly1, p.ly4, p.ly2, p.ly3)
     Q0 = WheelsetModel(front).static_wheel_loads.sum() + WheelsetModel(rear).static_wheel_loads.sum()
     assert Q0 == pytest.approx((p.m + 2 * front.m_ws) * p.g, rel=1e-14)
+
+
+def test_output_matrices_match_the_formulas():
+    """The affine output map (what a wheelset FMU computes) against the spec's formulas."""
+    p = WheelsetParams(**BASE)
+    m = WheelsetModel(p)
+    rng = np.random.default_rng(7)
+    s, r, dr = rng.normal(size=4) * 1e-3, rng.normal(size=2) * 1e-3, rng.normal(size=2) * 1e-2
+    Q = np.array([p.Q0_L, p.Q0_R]) + rng.normal(size=2) * 1e4
+    C, Du, Ddu, y0 = m.output_matrices
+    y = C @ s + Du @ m.inputs(Q, r) + Ddu @ m.input_rates(np.zeros(2), dr) + y0
+    z, th, dz, dth = s
+    N0 = m.static_wheel_loads
+    NL = N0[0] + p.k_c * (r[0] - (z - p.e0 * th)) + p.b_c * (dr[0] - (dz - p.e0 * dth))
+    NR = N0[1] + p.k_c * (r[1] - (z + p.e0 * th)) + p.b_c * (dr[1] - (dz + p.e0 * dth))
+    ref = [z - p.y_L * th, z + p.y_R * th, dz - p.y_L * dth, dz + p.y_R * dth, NL, NR,
+           (N0[0] - NL) / N0[0], (N0[1] - NR) / N0[1]]
+    assert y == pytest.approx(ref, rel=1e-12, abs=1e-12)
+    assert dict(zip(WheelsetModel.OUTPUT_NAMES, y))["N_R"] == pytest.approx(m.outputs(s, r, dr)["N"][1], rel=1e-14)

@@ -146,6 +146,25 @@ class WheelsetModel:
     def input_rates(self, dQ: np.ndarray, dr: np.ndarray) -> np.ndarray:
         return np.concatenate([np.asarray(dQ, float), np.asarray(dr, float)], axis=-1)
 
+    OUTPUT_NAMES = ("h_L", "h_R", "dh_L", "dh_R", "N_L", "N_R", "unload_L", "unload_R")
+
+    @cached_property
+    def output_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """y = C s + Du u + Ddu du + y0 in OUTPUT_NAMES order, u the system's inputs
+        (Q_L - Q0_L, Q_R - Q0_R, r_L, r_R): what a wheelset FMU's outputs are."""
+        p, U, H = self.p, self.U, self.H
+        Z2, Z24 = np.zeros((2, 2)), np.zeros((2, 4))
+        N0 = self.static_wheel_loads
+        inv = np.divide(1.0, N0, out=np.zeros(2), where=N0 != 0)
+        NC = np.hstack([-p.k_c * U, -p.b_c * U])
+        ND = np.hstack([Z2, p.k_c * np.eye(2)])
+        NDd = np.hstack([Z2, p.b_c * np.eye(2)])
+        C = np.vstack([np.hstack([H, Z2]), np.hstack([Z2, H]), NC, -inv[:, None] * NC])
+        Du = np.vstack([Z24, Z24, ND, -inv[:, None] * ND])
+        Ddu = np.vstack([Z24, Z24, NDd, -inv[:, None] * NDd])
+        y0 = np.concatenate([np.zeros(4), N0, np.zeros(2)])
+        return C, Du, Ddu, y0
+
     def outputs(self, s: np.ndarray, r: np.ndarray, dr: np.ndarray) -> dict[str, np.ndarray]:
         """h (..., 2), dh (states only), N (..., 2) (feedthrough from r, dr only), the
         unloading (N0 - N)/N0 and the lift-off flag N < 0 per wheel."""
