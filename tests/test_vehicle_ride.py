@@ -83,3 +83,15 @@ def test_time_run_slope_rates_against_the_spectrum():
     o = vehicle_time_run(vs, "GERMAN_LOW", v, 5, 1 / (v * dn), dt=1e-3, outputs=names)
     for i, nm in enumerate(names):
         assert o[nm]["rms"] == pytest.approx(spec.rms[0, 0, i], rel=1e-2), nm
+
+
+def test_monte_carlo_is_the_time_run_per_seed():
+    from plate3dof.vehicle_ride import vehicle_monte_carlo, vehicle_time_run
+    vs = wagon_system()
+    names = ("unload3", "unloadN2")
+    mc = vehicle_monte_carlo(vs, "FRA4", 80 / 3.6, [1, 2], 5.0, dt=1e-3, settle=2.0, outputs=names)
+    for i, seed in enumerate((1, 2)):
+        one = vehicle_time_run(vs, "FRA4", 80 / 3.6, seed, 5.0, dt=1e-3, settle=2.0, outputs=names)
+        for n in names:
+            assert mc[n]["rms"][i] == pytest.approx(one[n]["rms"], rel=1e-10)
+            assert mc[n]["max"][i] == pytest.approx(one[n]["max"], rel=1e-10)

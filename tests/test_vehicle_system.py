@@ -347,3 +347,22 @@ def test_direct_feedthrough():
     for n, wheels in [("dz_ws1", front), ("dtheta_ws2", rear), ("dh1", front), ("dh4", front),
                       ("dh2", rear), ("S1", front), ("Q3", rear), ("unload4", front)]:
         assert deps[n][0].tolist() == wheels and not deps[n][1].any(), n
+
+
+def test_march_many_is_the_stepper_for_many_runs():
+    """R runs at once (the jumps precomputed, one product a step) against R stepper loops,
+    from start states riding a ramp and at rest, with jumps in the inputs."""
+    from plate3dof.linear_system import march_many
+    sy = wagon_system().system
+    rng = np.random.default_rng(4)
+    R, N, dt = 3, 300, 1e-3
+    h = np.cumsum(rng.normal(size=(R, N, 4)), axis=1) * 1e-4
+    dh = rng.normal(size=(R, N, 4)) * 1e-2
+    s0 = np.stack([sy.on_ramp(h[i, 0], dh[i, 0]) for i in range(R)])
+    h_end0 = h[:, 0] + rng.normal(size=(R, 4)) * 1e-4           # a jump at t0 too
+    S = march_many(sy, h, dh, dt, s0, h_end0)
+    for i in range(R):
+        st = FOHStepper(sy)
+        st.set_state(type(st.state)(s0[i], h_end0[i]))
+        ref = march(st, h[i], dh[i], dt)
+        assert np.max(np.abs(S[i] - ref)) <= 1e-13 * np.max(np.abs(ref))

@@ -223,3 +223,31 @@ def march(stepper: FOHStepper, h: np.ndarray, dh: np.ndarray, dt: float,
         if k < n - 1:
             stepper.step(h[k], dh[k], dt, jump_rule=jump_rule)
     return s
+
+
+def march_many(system: LinearSystem, h: np.ndarray, dh: np.ndarray, dt: float,
+               s0: np.ndarray | None = None, h_end0: np.ndarray | None = None) -> np.ndarray:
+    """`march` for R runs of one system at once: inputs h, dh (R, N, n_u), start states s0
+    (R, 2n) with the inputs' previous end values h_end0 (R, n_u) (default: at rest, 0).
+    Returns the right-continuous states (R, N, 2n). The same step as FOHStepper: the state
+    just after the jump at t_k is s_k + Bdu J_k, J_k = h_k - (h_{k-1} + dh_{k-1} dt), known
+    in advance; so s^+_{k+1} = Phi s^+_k + c_k with all c_k precomputed, one product a step."""
+    sy = _system(system)
+    h = np.asarray(h, dtype=float)
+    dh = np.asarray(dh, dtype=float)
+    R, N, _ = h.shape
+    n2 = 2 * sy.n
+    s0 = np.zeros((R, n2)) if s0 is None else np.asarray(s0, dtype=float)
+    h_end0 = np.zeros((R, sy.n_inputs)) if h_end0 is None else np.asarray(h_end0, dtype=float)
+    d = sy.cache(dt)
+    h_end = np.concatenate([h_end0[:, None], h[:, :-1] + dh[:, :-1] * dt], axis=1)
+    jump = (h - h_end) @ sy.Bdu.T                                   # (R, N, 2n)
+    F0 = h @ sy.Fu.T + dh @ sy.Fdu.T
+    F1 = dh @ sy.Fu.T
+    c = F0[:, :-1] @ d.Gamma0.T + F1[:, :-1] @ d.Gamma1.T + jump[:, 1:]
+    out = np.empty((R, N, n2))
+    out[:, 0] = s0 + jump[:, 0]
+    PhiT = d.Phi.T
+    for k in range(N - 1):
+        out[:, k + 1] = out[:, k] @ PhiT + c[:, k]
+    return out

@@ -114,3 +114,33 @@ def vehicle_time_run(vs: VehicleSystem, spectrum: str, v: float, seed: int, dura
         y = res[name][sel]
         out[name] = {"rms": float(np.sqrt(np.mean(y ** 2))), "max": float(y.max())}
     return out
+
+
+def vehicle_monte_carlo(vs: VehicleSystem, spectrum: str, v: float, seeds: Sequence[int],
+                        duration: float, dt: float = 5e-4, settle: float = 5.0,
+                        outputs: Sequence[str] = ("unload1", "unloadN1")) -> dict[str, dict[str, np.ndarray]]:
+    """`vehicle_time_run` for many seeds at once (linear_system.march_many, rails interpolated
+    linearly, each run starting on the ramp of its r(0)): per output the per-seed RMS and peak
+    over `duration` after `settle` seconds, arrays (len(seeds),)."""
+    from .linear_system import march_many
+    from .profiles import SOURCES
+    from .ride import source_values, track_blocks
+
+    for o in outputs:
+        if o not in vs.output_index:
+            raise ParameterError("output", o, f"output is one of {', '.join(vs.output_names)}")
+    base = source_values("rail", vs.plate, v, {"spectrum": spectrum})
+    tracks = [SOURCES["rail"].build({**base, "seed": int(s)}) for s in seeds]
+    n = int(round((settle + duration) / dt))
+    r, _ = track_blocks(tracks, dt)(0, n + 2)                       # (R, n + 2, 4)
+    dr = np.diff(r, axis=1) / dt
+    r = r[:, :-1]
+    sy = vs.system
+    s0 = np.stack([sy.on_ramp(r[i, 0], dr[i, 0]) for i in range(len(tracks))])
+    s = march_many(sy, r, dr, dt, s0, r[:, 0])
+    C, Du, Ddu, y0 = vs.output_matrices
+    rows = [vs.output_index[o] for o in outputs]
+    k0 = int(round(settle / dt))
+    y = s[:, k0:] @ C[rows].T + r[:, k0:] @ Du[rows].T + dr[:, k0:] @ Ddu[rows].T + y0[rows]
+    return {o: {"rms": np.sqrt(np.mean(y[..., i] ** 2, axis=1)), "max": y[..., i].max(axis=1)}
+            for i, o in enumerate(outputs)}
