@@ -6,6 +6,7 @@
  * keeps roll and pitch exactly 0, as in Python. C11, no globals, no heap, libm only.
  */
 #include "plate_model.h"
+#include "linalg.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -104,74 +105,17 @@ static int fail_x(char *msg, size_t len, const char *name, double x, const char 
     return fail(msg, len, name, v, rule);
 }
 
-/* ---------------------------------------------------------------------------------------
- * Small dense linear algebra (n <= 12), row-major fixed-size arrays.
- * --------------------------------------------------------------------------------------- */
-#define NMAX 12
-typedef double Mat[NMAX][NMAX];
-
-/* Solve A X = B in place (B holds X; n, nrhs <= NMAX) by LU with partial pivoting of A^T
- * (LAPACK's getrs 'T' on the factors of A^T, which is what scipy.linalg.expm does with its
- * row-major arrays): the Pade denominator V - U of the plate is badly row-scaled (the
- * acceleration rows carry k/m), and pivoting among its columns keeps e^A componentwise
- * accurate where row pivoting lost a factor 6 (measured against a long-double reference).
- * A is destroyed. A zero pivot gives inf/nan, which the callers' finiteness checks catch. */
-static void lu_solve(int n, Mat A, int nrhs, Mat B)
-{
-    int piv[NMAX];
-    for (int i = 0; i < n; i++)          /* F = A^T in place */
-        for (int j = i + 1; j < n; j++) { double t = A[i][j]; A[i][j] = A[j][i]; A[j][i] = t; }
-    for (int k = 0; k < n; k++) {        /* P F = L U */
-        int p = k;
-        double big = fabs(A[k][k]);
-        for (int i = k + 1; i < n; i++)
-            if (fabs(A[i][k]) > big) { big = fabs(A[i][k]); p = i; }
-        piv[k] = p;
-        if (p != k)
-            for (int c = 0; c < n; c++) { double t = A[k][c]; A[k][c] = A[p][c]; A[p][c] = t; }
-        for (int i = k + 1; i < n; i++) {
-            double l = A[i][k] / A[k][k];
-            A[i][k] = l;
-            if (l == 0.0) continue;
-            for (int c = k + 1; c < n; c++) A[i][c] -= l * A[k][c];
-        }
-    }
-    /* A X = B with A = U^T L^T P: U^T Y = B, L^T W = Y, X = P^T W */
-    for (int c = 0; c < nrhs; c++) {
-        for (int i = 0; i < n; i++) {
-            double s = B[i][c];
-            for (int j = 0; j < i; j++) s -= A[j][i] * B[j][c];
-            B[i][c] = s / A[i][i];
-        }
-        for (int i = n - 1; i >= 0; i--) {
-            double s = B[i][c];
-            for (int j = i + 1; j < n; j++) s -= A[j][i] * B[j][c];
-            B[i][c] = s;
-        }
-        for (int k = n - 1; k >= 0; k--)
-            if (piv[k] != k) { double t = B[k][c]; B[k][c] = B[piv[k]][c]; B[piv[k]][c] = t; }
-    }
-}
-
-static void matmul(int n, Mat X, Mat Y, Mat R)   /* no const: C11 cannot pass T[][] as const T[][] */
-{
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < n; j++) {
-            double s = 0.0;
-            for (int k = 0; k < n; k++) s += X[i][k] * Y[k][j];
-            R[i][j] = s;
-        }
-}
+/* Small dense linear algebra and the matrix exponential: linalg.c (shared with the wheelset). */
 
 /* 3x3 solve K x = b (LU with partial pivoting) */
 static void solve3(const double K[3][3], const double b[3], double x[3])
 {
-    Mat A, B;
+    LaMat A, B;
     for (int i = 0; i < 3; i++) {
         for (int j = 0; j < 3; j++) A[i][j] = K[i][j];
         B[i][0] = b[i];
     }
-    lu_solve(3, A, 1, B);
+    la_lu_solve(3, A, 1, B);
     for (int i = 0; i < 3; i++) x[i] = B[i][0];
 }
 
@@ -505,13 +449,13 @@ int plate_model_build(PlateModel *m, const double p[N_PAR], double xA, double yA
     m->M[1][2] = m->M[2][1] = -p[PAR_Dxy];
     m->M[2][2] = p[PAR_Jy];
     {
-        Mat A, B;
+        LaMat A, B;
         memset(B, 0, sizeof B);
         for (int i = 0; i < 3; i++) {
             for (int j = 0; j < 3; j++) A[i][j] = m->M[i][j];
             B[i][i] = 1.0;
         }
-        lu_solve(3, A, 3, B);
+        la_lu_solve(3, A, 3, B);
         for (int i = 0; i < 3; i++) for (int j = 0; j < 3; j++) m->Minv[i][j] = B[i][j];
     }
     support_sum(m->G, k, m->K);
@@ -571,203 +515,11 @@ int plate_model_build(PlateModel *m, const double p[N_PAR], double xA, double yA
     return 0;
 }
 
-/* ---------------------------------------------------------------------------------------
- * The matrix exponential: scaling and squaring with Pade approximants, the algorithm of
- * scipy.linalg.expm (Al-Mohy and Higham 2009, SIAM J. Matrix Anal. Appl. 31(3), Algorithm 3.1,
- * built on Higham 2005): degree m in {3, 5, 7, 9, 13} and the scaling 2^-s chosen from
- * d_k = ||A^k||_1^(1/k) rather than ||A||_1, with the correction ell that keeps the Pade
- * backward error below the unit roundoff; r_m = I + 2 (V - U)^-1 U. The plate's A is far from
- * normal (||A||_1 ~ k/m, its powers shrink like sqrt(k/m)): Higham 2005's norm-based choice
- * over-scaled by up to 2^6 and lost two digits in the squarings; the degree 13 where 5..9
- * suffice cost another factor 3. Norm powers are compared as n_k <= t^k (no pow/log2), so the
- * choice is the same on every platform.
- * --------------------------------------------------------------------------------------- */
-static double norm1(int n, Mat A)
-{
-    double norm = 0.0;
-    for (int j = 0; j < n; j++) {
-        double s = 0.0;
-        for (int i = 0; i < n; i++) s += fabs(A[i][j]);
-        if (s > norm) norm = s;
-    }
-    return norm;
-}
-
-/* x <= t^k and x < t^k, t^k by repeated multiplication (deterministic IEEE rounding) */
-static double power(double t, int k)
-{
-    double p = 1.0;
-    for (int i = 0; i < k; i++) p *= t;
-    return p;
-}
-
-static int le_power(double x, double t, int k) { return x <= power(t, k); }
-static int lt_power(double x, double t, int k) { return x < power(t, k); }
-
-/* v = v |A| applied `times` times (v a row vector: max(v) ends as || |A|^p 1-norm || of 1^T) */
-static void spin(int n, Mat absA, double v[NMAX], int times)
-{
-    double w[NMAX];
-    for (int t = 0; t < times; t++) {
-        for (int j = 0; j < n; j++) {
-            double s = 0.0;
-            for (int i = 0; i < n; i++) s += v[i] * absA[i][j];
-            w[j] = s;
-        }
-        memcpy(v, w, sizeof w);
-    }
-}
-
-static double vmax(int n, const double v[NMAX])
-{
-    double m = 0.0;
-    for (int j = 0; j < n; j++) if (v[j] > m) m = v[j];
-    return m;
-}
-
-/* ell(A, m) == 0 <=> || |A|^(2m+1) ||_1 / ||A||_1 <= u / |c_(2m+1)| (= coeff) */
-static int ell_zero(double absnorm, double normA, double coeff)
-{
-    return absnorm / normA / coeff <= 1.0;
-}
-
-static void expm(int n, Mat A, Mat E)
-{
-    /* theta_m of Higham 2005 (theta_13 replaced by 4.25 as in scipy for the s choice) and
-     * u / |c_(2m+1)| of the Pade truncation error's leading term */
-    static const double theta[5] = {1.495585217958292e-2, 2.539398330063230e-1,
-                                    9.504178996162932e-1, 2.097847961257068e0, 4.25};
-    static const double coeff[5] = {1.1191048088221578e-11, 1.1167770708198077e-06,
-                                    4.9826124310493469e-01, 6.5662862500000000e+05,
-                                    1.2573361865339437e+19};
-    static const double b3[4] = {120., 60., 12., 1.};
-    static const double b5[6] = {30240., 15120., 3360., 420., 30., 1.};
-    static const double b7[8] = {17297280., 8648640., 1995840., 277200., 25200., 1512., 56., 1.};
-    static const double b9[10] = {17643225600., 8821612800., 2075673600., 302702400., 30270240.,
-                                  2162160., 110880., 3960., 90., 1.};
-    static const double c[14] = {64764752532480000., 32382376266240000., 7771770303897600.,
-                                 1187353796428800., 129060195264000., 10559470521600.,
-                                 670442572800., 33522128640., 1323241920., 40840800., 960960.,
-                                 16380., 182., 1.};
-    Mat absA, A2, A4, A6, A8, A10, U, V, T, P, W;
-    double v[NMAX];
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < n; j++) absA[i][j] = fabs(A[i][j]);
-    for (int j = 0; j < n; j++) v[j] = 1.0;
-    spin(n, absA, v, 1);
-    const double normA = vmax(n, v);
-    matmul(n, A, A, A2);
-    matmul(n, A2, A2, A4);
-    matmul(n, A4, A2, A6);
-    const double n4 = norm1(n, A4), n6 = norm1(n, A6);
-    int m = 13, s = 0;
-    if (!(normA > 0.0)) {   /* A = 0: e^A = I */
-        for (int i = 0; i < n; i++) for (int j = 0; j < n; j++) E[i][j] = i == j;
-        return;
-    }
-    /* degree m < 13 where eta < theta_m (eta_1 = max(d4, d6) for 3 and 5, eta_2 = max(d6, d8)
-     * for 7 and 9; d_k < t <=> n_k < t^k) and ell(A, m) = 0 */
-    static const int spins[4] = {6, 4, 4, 4};   /* the vector reaches |A|^7, ^11, ^15, ^19 */
-    double n8 = 0.0, n10 = 0.0;
-    for (int d = 0; d < 4 && m == 13; d++) {
-        if (d == 2) {
-            matmul(n, A4, A4, A8);
-            n8 = norm1(n, A8);
-        }
-        spin(n, absA, v, spins[d]);
-        const double na = d < 2 ? n4 : n6, nb = d < 2 ? n6 : n8;
-        const int ka = d < 2 ? 4 : 6;
-        if (lt_power(na, theta[d], ka) && lt_power(nb, theta[d], ka + 2) &&
-            ell_zero(vmax(n, v), normA, coeff[d]))
-            m = 2 * d + 3;
-    }
-    if (m == 13) {
-        matmul(n, A8, A2, A10);
-        n10 = norm1(n, A10);
-        /* smallest s with eta_4 = min(max(d6, d8), max(d8, d10)) <= 4.25 2^s; Higham 2005's s
-         * from ||A||_1 bounds the search (and serves when the powers overflowed) */
-        int s05 = 0;
-        if (!isfinite(normA)) s05 = 1100;
-        else if (normA > theta[4]) {
-            int e;
-            double f = frexp(normA / theta[4], &e);
-            s05 = f == 0.5 ? e - 1 : e;
-        }
-        if (!(isfinite(n6) && isfinite(n8) && isfinite(n10))) s = s05;
-        for (; s < s05; s++) {
-            double t = ldexp(theta[4], s);
-            if (le_power(n8, t, 8) && (le_power(n6, t, 6) || le_power(n10, t, 10))) break;
-        }
-        /* ell(2^-s A, 13): |2^-s A|^27 = 2^-27s |A|^27, continuing the spun vector */
-        for (int j = 0; j < n; j++) v[j] = ldexp(v[j], -19 * s);
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) absA[i][j] = ldexp(absA[i][j], -s);
-        spin(n, absA, v, 8);
-        double r = vmax(n, v) / ldexp(normA, -s) / coeff[4];
-        int ell = 0;
-        while (ell < 64 && !(r <= ldexp(1.0, 26 * ell))) ell++;   /* ceil(log2(r) / 26), >= 0 */
-        s += ell;
-        /* powers of 2^-s A: exact rescalings of the powers already formed */
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) {
-                A[i][j] = ldexp(A[i][j], -s);
-                A2[i][j] = ldexp(A2[i][j], -2 * s);
-                A4[i][j] = ldexp(A4[i][j], -4 * s);
-                A6[i][j] = ldexp(A6[i][j], -6 * s);
-            }
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) {
-                double id = i == j ? 1.0 : 0.0;
-                T[i][j] = A6[i][j] + c[11] * A4[i][j] + c[9] * A2[i][j];
-                P[i][j] = c[7] * A6[i][j] + c[5] * A4[i][j] + c[3] * A2[i][j] + c[1] * id;
-                W[i][j] = c[12] * A6[i][j] + c[10] * A4[i][j] + c[8] * A2[i][j];
-                V[i][j] = c[6] * A6[i][j] + c[4] * A4[i][j] + c[2] * A2[i][j] + c[0] * id;
-            }
-        Mat X;
-        matmul(n, A6, W, X);   /* V = A6 (c12 A6 + c10 A4 + c8 A2) + ... */
-        for (int i = 0; i < n; i++) for (int j = 0; j < n; j++) V[i][j] += X[i][j];
-        matmul(n, A6, T, X);   /* U = A (A6 (A6 + c11 A4 + c9 A2) + ...) */
-        for (int i = 0; i < n; i++) for (int j = 0; j < n; j++) X[i][j] += P[i][j];
-        matmul(n, A, X, U);
-    } else {
-        /* U = A sum_i b_(2i+1) A^(2i), V = sum_i b_(2i) A^(2i), i = 0..(m-1)/2 */
-        const double *b = m == 3 ? b3 : m == 5 ? b5 : m == 7 ? b7 : b9;
-        if (m == 9) matmul(n, A4, A4, A8);
-        Mat *pw[5] = {NULL, &A2, &A4, &A6, &A8};
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) {
-                double id = i == j ? 1.0 : 0.0, u = b[1] * id, w = b[0] * id;
-                for (int k = 1; 2 * k <= m - 1; k++) {
-                    u += b[2 * k + 1] * (*pw[k])[i][j];
-                    w += b[2 * k] * (*pw[k])[i][j];
-                }
-                T[i][j] = u;
-                V[i][j] = w;
-            }
-        matmul(n, A, T, U);
-    }
-    /* r_m = (V - U)^-1 (V + U) = I + 2 (V - U)^-1 U: the second form keeps the small entries
-     * of e^A (e.g. Phi_q,qd ~ dt) free of the cancellation of V's identity part; then square
-     * s times */
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < n; j++) {
-            P[i][j] = V[i][j] - U[i][j];
-            E[i][j] = U[i][j];
-        }
-    lu_solve(n, P, n, E);
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < n; j++) E[i][j] = 2.0 * E[i][j] + (i == j ? 1.0 : 0.0);
-    for (int k = 0; k < s; k++) {
-        matmul(n, E, E, T);
-        memcpy(E, T, sizeof T);
-    }
-}
-
 int plate_discretise(const PlateModel *m, double dt, PlateDiscretisation *d)
 {
     if (!(dt > 0 && isfinite(dt))) return 1;
     /* augmented system (s, F, F1): sd = A s + [0; M^-1] F, dF/dt = F1, dF1/dt = 0 */
-    Mat Z, E;
+    LaMat Z, E;
     memset(Z, 0, sizeof Z);
     for (int i = 0; i < 6; i++)
         for (int j = 0; j < 6; j++) Z[i][j] = m->A[i][j] * dt;
@@ -775,7 +527,7 @@ int plate_discretise(const PlateModel *m, double dt, PlateDiscretisation *d)
         for (int j = 0; j < 3; j++) Z[3 + i][6 + j] = m->Minv[i][j] * dt;
         Z[6 + i][9 + i] = dt;
     }
-    expm(12, Z, E);
+    la_expm(12, Z, E);
     d->dt = dt;
     for (int i = 0; i < 6; i++) {
         for (int j = 0; j < 6; j++) d->Phi[i][j] = E[i][j];

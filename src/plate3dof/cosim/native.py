@@ -94,7 +94,7 @@ MODELS: dict[str, NativeModel] = {
         "Rigid plate on four spring-damper supports, 3 DOF (bounce w, roll phi_x, pitch phi_y), "
         "with mass, support and excitation asymmetry; co-simulation: exact first-order-hold "
         "step with the damper-jump rule; model exchange: the continuous model (plate3dof, "
-        "native C)", ("plate_model.c",), ("plate_model.h",), PLATE_STATES),
+        "native C)", ("plate_model.c", "linalg.c"), ("plate_model.h", "linalg.h"), PLATE_STATES),
     "copy": NativeModel(
         "copy", {2: "Plate3dofCopy2", 3: "Plate3dofCopy3"},
         "The plate's variables with no physics: output i is a copy of input i mod 8 (the floor "
