@@ -86,6 +86,9 @@ class NativeModel:
     generated: tuple[tuple[str, Callable[[], str]], ...] = ()   # further generated sources
     default_experiment: tuple[float, float, float] = DEFAULT_EXPERIMENT
     resources: tuple[tuple[str, Path], ...] = ()   # files shipped in the FMU's resources/
+    # model exchange: each output's direct dependencies on the states and inputs (None: the
+    # plate's, read off its generic output map)
+    me_dependencies: Callable[[], dict[str, tuple[str, ...]]] | None = None
 
 
 MODELS: dict[str, NativeModel] = {
@@ -122,8 +125,33 @@ def _source_models() -> dict[str, NativeModel]:
 
 
 MODELS.update(_source_models())
-# what build_all builds: the plate and every source (the copy FMU only for the benchmarks)
-DEFAULT_MODELS: tuple[str, ...] = ("plate", *(m for m in MODELS if m.startswith("source_")))
+
+
+def _wheelset_model() -> NativeModel:
+    """The wheelset of the vehicle system (issue 18): every field named, none the plate's."""
+    from ..wheelset_variables import (WHEELSET_INPUTS, WHEELSET_OUTPUTS, WHEELSET_PARAMETERS,
+                                      WHEELSET_STATES, WHEELSET_VARIABLES,
+                                      wheelset_me_dependencies)
+
+    return NativeModel(
+        name="wheelset", identifiers={2: "Plate3dofWheelset2", 3: "Plate3dofWheelset3"},
+        description="One rigid wheelset with its two axle boxes on the rail (bounce z, roll "
+        "theta), a Kelvin wheel-rail element per wheel; inputs the axle-box spring forces and "
+        "the rail heights and rates, outputs the axle-box heights and rates (no direct "
+        "feedthrough from the forces) and the wheel-rail forces; co-simulation: exact "
+        "first-order-hold step with the damper-jump rule; model exchange: the continuous "
+        "model (plate3dof, native C)",
+        sources=("linalg.c",), headers=("linalg.h",), states=WHEELSET_STATES,
+        table=WHEELSET_VARIABLES, parameters=WHEELSET_PARAMETERS, outputs=WHEELSET_OUTPUTS,
+        inputs=WHEELSET_INPUTS, defines=(), generated=(), default_experiment=(0.0, 1.0, 1e-4),
+        resources=(), me_dependencies=wheelset_me_dependencies)
+
+
+MODELS["wheelset"] = _wheelset_model()
+# what build_all builds: the plate, every source and the wheelset (the copy FMU only for the
+# benchmarks)
+DEFAULT_MODELS: tuple[str, ...] = ("plate", *(m for m in MODELS if m.startswith("source_")),
+                                   "wheelset")
 
 
 def fmu_file(model: str, fmi_version: int = 2) -> str:
@@ -236,11 +264,15 @@ def universal_macho(slices: dict[str, bytes]) -> bytes:
 
 # ---- the modelDescriptions -------------------------------------------------------------------
 
-def _me_dependencies(table: Sequence[Variable], states: Sequence[tuple[str, str]]
+def _me_dependencies(table: Sequence[Variable], states: Sequence[tuple[str, str]],
+                     given: Callable[[], dict[str, tuple[str, ...]]] | None = None
                      ) -> dict[str, tuple[str, ...]]:
-    """Model exchange: each output's direct dependencies on the states and inputs (no jump)."""
+    """Model exchange: each output's direct dependencies on the states and inputs (no jump):
+    the model's own (given), else the plate's from its generic output map."""
     if not states:
         return {}
+    if given is not None:
+        return given()
     C, Dh, Dr, _ = generic_output_map().matrices
     state_names = [s for s, _ in states]
     out = {}
@@ -251,10 +283,10 @@ def _me_dependencies(table: Sequence[Variable], states: Sequence[tuple[str, str]
     return out
 
 
-def _dependencies(table: Sequence[Variable], states) -> dict[str, list[str]]:
+def _dependencies(table: Sequence[Variable], states, given=None) -> dict[str, list[str]]:
     """Union of the co-simulation and the model-exchange dependencies of every output, in
     table order (for a Boolean output such as liftoff: every input, and every state)."""
-    me = _me_dependencies(table, states)
+    me = _me_dependencies(table, states, given)
     order = {v.name: i for i, v in enumerate(table)}
     out = {}
     for v in table:
@@ -274,8 +306,8 @@ def model_description(model: NativeModel, fmi_version: int, guid: str,
     ident = model.identifiers[fmi_version]
     vr = {v.name: i for i, v in enumerate(table)}
     derivative_of = {d: s for s, d in model.states}
-    deps = _dependencies(table, model.states)
-    me_deps = _me_dependencies(table, model.states)
+    deps = _dependencies(table, model.states, model.me_dependencies)
+    me_deps = _me_dependencies(table, model.states, model.me_dependencies)
     caps = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
             "providesDirectionalDerivative": "true", "canNotUseMemoryManagementFunctions": "true",
             "canBeInstantiatedOnlyOncePerProcess": "false", "needsExecutionTool": "false"}

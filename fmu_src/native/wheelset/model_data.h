@@ -1,0 +1,41 @@
+/* model_data.h of the wheelset FMU: all per-instance data, plain old data (the FMU state copies
+ * it). */
+#ifndef PLATE3DOF_MODEL_DATA_H
+#define PLATE3DOF_MODEL_DATA_H
+
+/* discretisations kept per instance, keyed by the step size (as the plate's) */
+#define N_DISCRETISATIONS 8
+
+/* The wheelset built from its parameters: q = (z, theta), s = (q, qd),
+ * M qdd + B qd + K q = F, F = Wc (k_c r + b_c dr) - Hq (Q - Q0) (deviations from statics). */
+typedef struct {
+    double p[N_PAR];          /* parameters, PAR_* order */
+    double Wc[2][2];          /* column w = (1, -y_w) of wheel w at y = +e0 (L), -e0 (R) */
+    double Hq[2][2];          /* column of axle box w at y = +y_L (L), -y_R (R) */
+    double Minv[2];           /* 1/m_ws, 1/J_ws (M is diagonal: q at the wheelset's centre) */
+    double K[2][2], B[2][2];  /* k_c Wc Wc^T, b_c Wc Wc^T, summed wheel by wheel */
+    double A[4][4];           /* sd = A s + [0; M^-1] F */
+    double Bj[4][2];          /* state jump per unit rail jump: [0; M^-1 Wc b_c] */
+    double N0[2];             /* static wheel loads */
+    /* the output map y = C s + Dr r + Ddr dr + DQ Q + y0 (directional derivatives) */
+    double C[N_OUT][4], Dr[N_OUT][2], Ddr[N_OUT][2], DQ[N_OUT][2];
+    double Jr[N_OUT][2];      /* co-simulation d y / d r through the jump rule: C Bj + Dr */
+} WheelsetModel;
+
+/* The exact step for one step size: s(dt) = Phi s + Gamma0 F0 + Gamma1 F1 with the generalised
+ * force F(t_k + tau) = F0 + F1 tau held as first-order hold over the step. */
+typedef struct {
+    double dt;
+    double Phi[4][4], Gamma0[4][2], Gamma1[4][2];
+} WheelsetDiscretisation;
+
+typedef struct {
+    WheelsetModel m;
+    double s[4];              /* state (z, theta, dz, dtheta) at the current time, before any
+                                 jump of the rail heights */
+    double r_end[2];          /* what r held at the end of the last step (the jump rule) */
+    WheelsetDiscretisation disc[N_DISCRETISATIONS];
+    int nDisc, nextDisc;      /* valid entries; the slot the next new step size takes */
+} ModelData;
+
+#endif
