@@ -94,7 +94,9 @@ _POS, _VEL = ("z", "theta"), ("dz", "dtheta")
 # Model exchange: no jump; the outputs as functions of the continuous states and the inputs.
 WHEELSET_ME_DEPENDS: dict[str, tuple[str, ...]] = {
     "z": ("z",), "theta": ("theta",), "dz": ("dz",), "dtheta": ("dtheta",),
-    "ddz": (*_POS, *_VEL, *WHEELSET_INPUTS), "ddtheta": (*_POS, *_VEL, *WHEELSET_INPUTS),
+    # with the contact points at +-e0 the wheel-rail element does not couple bounce and roll
+    # (its stiffness 1 * (-e0) + 1 * e0 = 0), the springs enter as inputs
+    "ddz": ("z", "dz", *WHEELSET_INPUTS), "ddtheta": ("theta", "dtheta", *WHEELSET_INPUTS),
     "h_L": _POS, "h_R": _POS, "dh_L": _VEL, "dh_R": _VEL,
     "N_L": (*_POS, *_VEL, "r_L", "dr_L"), "N_R": (*_POS, *_VEL, "r_R", "dr_R"),
     "unload_L": (*_POS, *_VEL, "r_L", "dr_L"), "unload_R": (*_POS, *_VEL, "r_R", "dr_R"),
