@@ -101,7 +101,7 @@ def build_library(out: Path) -> Path:
     lib = out / "libplate_core.so"
     cmd = [*compiler(), "-std=c11", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
            f"-I{out}", f"-I{NATIVE_DIR}", str(NATIVE_DIR / "plate_model.c"),
-           str(NATIVE_DIR / "linalg.c"), str(out / "shim.c"),
+           str(NATIVE_DIR / "linalg.c"), str(NATIVE_DIR / "pyrepr.c"), str(out / "shim.c"),
            "-o", str(lib), "-lm"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode:

@@ -24,6 +24,9 @@ from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
 from native_support import FMULogs
+from plate3dof.linear_system import FOHStepper, march
+from plate3dof.params import ParameterError
+from plate3dof.wheelset import WheelsetModel, WheelsetParams
 from plate3dof.wheelset_variables import (WHEELSET_INPUTS, WHEELSET_ME_DEPENDS, WHEELSET_OUTPUTS,
                                           WHEELSET_VARIABLES, wagon_front_wheelset)
 
@@ -323,6 +326,65 @@ def test_start_on_inputs_starts_at_rest_on_the_initial_inputs(fmus):
             assert np.isclose(y[0, i["theta"]], -3e-3 / (2 * p["e0"]), rtol=1e-13)
 
 
+def test_start_on_inputs_rides_the_initial_ramp(fmus):
+    """With rail rates at t0 the FMU starts riding the ramp r + dr t: no transient, so the
+    wheelset moves exactly linearly (h = h0 + dh0 t, dh constant, no acceleration) and the
+    wheel loads stay what the ramp needs."""
+    p = P1
+    t = np.arange(60) * 1e-3
+    rL, rR, drL, drR = 1e-3, -2e-3, 0.02, 0.05
+    u = np.column_stack([np.full_like(t, p["Q0_L"] + 1e4), np.full_like(t, p["Q0_R"]),
+                         rL + drL * t, rR + drR * t, np.full_like(t, drL), np.full_like(t, drR)])
+    ws = Wheelset(fmus[2], 2)
+    y, _ = ws.run(u, 1e-3, params=p, start_on_inputs=True)
+    i = {n: c for c, n in enumerate(WHEELSET_OUTPUTS)}
+    for pos, vel in (("z", "dz"), ("theta", "dtheta"), ("h_L", "dh_L"), ("h_R", "dh_R")):
+        assert np.allclose(y[:, i[pos]], y[0, i[pos]] + y[0, i[vel]] * t, rtol=0, atol=1e-14)
+        assert np.allclose(y[:, i[vel]], y[0, i[vel]], rtol=1e-12, atol=0)
+    # the wheels follow the rails' rates: du_L = dr_L, du_R = dr_R
+    assert np.isclose(y[0, i["dz"]] - p["e0"] * y[0, i["dtheta"]], drL, rtol=1e-12)
+    assert np.isclose(y[0, i["dz"]] + p["e0"] * y[0, i["dtheta"]], drR, rtol=1e-12)
+    assert np.max(np.abs(y[:, [i["ddz"], i["ddtheta"]]])) <= 1e-9
+    for n in ("N_L", "N_R"):
+        assert np.allclose(y[:, i[n]], y[0, i[n]], rtol=1e-12, atol=0)
+
+
+# ---- the library's wheelset (plate3dof.wheelset, plate3dof.linear_system) --------------------
+
+def library_run(p: dict, u: np.ndarray, dt: float, start_on_inputs: bool = False) -> np.ndarray:
+    """The library's exact FOH stepper on plate3dof.wheelset.WheelsetModel: outputs in the
+    FMU's order, with the forces held (dQ = 0) as the FMU holds them."""
+    model = WheelsetModel(WheelsetParams(**p))
+    Q, r, dr = u[:, 0:2], u[:, 2:4], u[:, 4:6]
+    uu = model.inputs(Q, r)
+    du = model.input_rates(np.zeros_like(Q), dr)
+    stepper = FOHStepper(model.system)
+    if start_on_inputs:
+        stepper.set_state(stepper.on_inputs(uu[0], du[0]))
+    s = march(stepper, uu, du, dt)
+    sd = np.array([model.system.derivative(s[k], uu[k], du[k]) for k in range(len(s))])
+    o = model.outputs(s, r, dr)
+    cols = dict(z=s[:, 0], theta=s[:, 1], dz=s[:, 2], dtheta=s[:, 3], ddz=sd[:, 2],
+                ddtheta=sd[:, 3], h_L=o["h"][:, 0], h_R=o["h"][:, 1], dh_L=o["dh"][:, 0],
+                dh_R=o["dh"][:, 1], N_L=o["N"][:, 0], N_R=o["N"][:, 1],
+                unload_L=o["unload"][:, 0], unload_R=o["unload"][:, 1])
+    return np.column_stack([cols[n] for n in WHEELSET_OUTPUTS]), o["lift_off"].any(axis=1)
+
+
+@pytest.mark.parametrize("p", [P0, P1])
+@pytest.mark.parametrize("start_on_inputs", [False, True])
+def test_cs_equals_the_library_wheelset(fmus, p, start_on_inputs):
+    """The FMU and the library's WheelsetModel under its exact stepper (the same method,
+    another implementation: numpy and scipy's expm) on the reference scenario, from both
+    initial states: every output within 1e-13 of its peak, the flag the library's lift_off."""
+    u = input_rows(REF.scenario(p, dt=1e-3, steps=200))
+    y_lib, lost_lib = library_run(p, u, 1e-3, start_on_inputs)
+    y, lost = Wheelset(fmus[3], 3).run(u, 1e-3, params=p, start_on_inputs=start_on_inputs)
+    errs = peak_errors(y, {n: y_lib[:, c] for c, n in enumerate(WHEELSET_OUTPUTS)})
+    assert max(errs.values()) <= 1e-13, errs
+    assert np.array_equal(lost, lost_lib)
+
+
 # ---- model exchange --------------------------------------------------------------------------
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -458,33 +520,41 @@ def test_fmu_state_get_set_serialize_repeat_the_same_bits(fmus, version):
 
 # ---- bad parameters ------------------------------------------------------------------------
 
-BAD = [("m_ws", -1.0, "parameter m_ws = -1 breaks the rule: m_ws > 0"),
-       ("J_ws", 0.0, "parameter J_ws = 0 breaks the rule: J_ws > 0"),
-       ("e0", math.inf, "parameter e0 = inf breaks the rule: must be finite"),
-       ("y_R", -0.5, "parameter y_R = -0.5 breaks the rule: y_R > 0"),
-       ("k_c", 0.0, "parameter k_c = 0 breaks the rule: k_c > 0"),
-       ("b_c", -1.0, "parameter b_c = -1 breaks the rule: b_c >= 0"),
-       ("g", -9.81, "parameter g = -9.8100000000000005 breaks the rule: g >= 0"),
-       ("Q0_L", -5e5, "N0_L = -"),
-       ]
+BAD = [("m_ws", -1.0), ("J_ws", 0.0), ("e0", math.inf), ("y_L", 0.0), ("y_R", -0.5),
+       ("k_c", 0.0), ("b_c", -1.0), ("g", -9.81), ("Q0_R", math.nan)]
 
 
 @pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("name,value,text", BAD)
-def test_bad_parameters_give_fmi_error_with_the_reason(fmus, version, name, value, text):
-    """exitInitializationMode refuses with fmiError and logs the parameter, its value and the
-    rule; the instance stays usable: with the parameter fixed it starts."""
+@pytest.mark.parametrize("name,value", BAD)
+def test_bad_parameters_give_fmi_error_with_the_libraries_reason(fmus, version, name, value):
+    """exitInitializationMode refuses with fmiError and logs the library's own message
+    (plate3dof.wheelset.WheelsetParams raises the same ParameterError text: parameter, value,
+    rule); the instance stays usable: with the parameter fixed it starts."""
+    with pytest.raises(ParameterError) as lib:
+        WheelsetParams(**{**P0, name: value})
     ws = Wheelset(fmus[version], version)
     ws.enter_init({name: value})
     with pytest.raises(FMICallException) as e:
         ws.fmu.exitInitializationMode()
     assert e.value.status == ERROR
-    assert any(text in m for m in ws.logs.errors()), ws.logs.errors()
-    if name == "Q0_L":
-        assert any("N0_L > 0 and N0_R > 0" in m for m in ws.logs.errors())
+    assert any(str(lib.value) in m for m in ws.logs.errors()), (str(lib.value), ws.logs.errors())
+    assert np.isnan(ws.get(["N0_L", "N0_R"])).all()
     ws.set([name], [P0[name]])
     ws.fmu.exitInitializationMode()
     assert np.allclose(ws.get(["N0_L", "N0_R"]), REF.static_wheel_loads(P0), rtol=1e-15)
+
+
+def test_a_wheel_in_tension_at_rest_is_accepted_and_flagged(fmus):
+    """As in the library, Q0 may have any sign: a spring load that leaves N0_R < 0 is no error;
+    the right wheel then pulls on the rail from the start (contact_lost)."""
+    p = {**P0, "Q0_R": -3e5}
+    WheelsetParams(**p)   # the library accepts it
+    ws = Wheelset(fmus[2], 2)
+    u = np.tile([p["Q0_L"], p["Q0_R"], 0, 0, 0, 0], (3, 1))
+    y, lost = ws.run(u, 1e-3, params=p)
+    N0_R = ws.get(["N0_R"])[0]
+    assert N0_R < 0 and N0_R == pytest.approx(REF.static_wheel_loads(p)[1], rel=1e-15)
+    assert lost.all()
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -8,67 +8,33 @@ axle-box springs push the wheelset down with Q_L at +y_L and Q_R at -y_R, the ra
 with N_L at +e0 and N_R at -e0 through a Kelvin element per wheel (k_c, b_c), gravity -m_ws g;
 a point at lateral y (left positive) rises z - y theta (the plate's sign convention).
 
-The defaults are the front wheelset of the wagon of plate3dof.vehicles (supports 1 = left and
-4 = right): its mass, the plate's ly1, ly4 and static support loads Q0_1, Q0_4.
+The parameters are plate3dof.wheelset.WheelsetParams' (names, order, units, descriptions,
+rules); the defaults are the front wheelset of the wagon of plate3dof.vehicles
+(`wagon_wheelsets()[0]`: supports 1 = left and 4 = right, the plate's ly1, ly4 and static
+support loads Q0_1, Q0_4), every number sourced or marked an estimate there.
 """
 from __future__ import annotations
 
 from .variables import Variable
+from .wheelset import WHEELSET_PARAMETER_NAMES, WheelsetParams
 
 SIDES = ("L", "R")
 WHEELSET_INPUTS: tuple[str, ...] = ("Q_L", "Q_R", "r_L", "r_R", "dr_L", "dr_R")
-
-WHEEL_RAIL_STIFFNESS = 1.0e9
-"""N/m per wheel, k_c: linearised Hertz contact in series with the track's equivalent vertical
-stiffness. The value of the issue's measurement (issue 18); an engineering estimate, not a
-measured track."""
-
-WHEEL_RAIL_DAMPING = 5.0e4
-"""N s/m per wheel, b_c: the track's equivalent damping. The value of the issue's measurement
-(issue 18); an engineering estimate."""
-
-WHEELSET_ROLL_INERTIA = 730.0
-"""kg m^2, J_ws: roll inertia of wheelset and axle boxes about the wheelset's centre.
-Engineering estimate by point masses: two wheels of 330 kg at the contact points +-0.75 m
-(371), the axle as a 400 kg rod of 2.2 m (161), two axle boxes of 100 kg at +-1.0 m (200)."""
-
-CONTACT_HALF_SPACING = 0.75
-"""m, e0: half the lateral distance of the two wheel-rail contact points; 1500 mm, the usual
-contact-point distance of standard-gauge (1435 mm) track (the spec's value)."""
+WHEELSET_PARAMETERS: tuple[str, ...] = WHEELSET_PARAMETER_NAMES
 
 
 def wagon_front_wheelset() -> dict[str, float]:
-    """The wheelset parameters of the wagon's front axle (plate3dof.vehicles): supports 1
-    (left) and 4 (right) of the plate."""
-    from .model import PlateModel
-    from .params import G_STANDARD
-    from .vehicles import WHEELSET_MASS, wagon
+    """The wheelset parameters of the wagon's front axle (plate3dof.vehicles.wagon_wheelsets):
+    supports 1 (left) and 4 (right) of the plate."""
+    from .vehicles import wagon_wheelsets
 
-    p = wagon()
-    Q0 = PlateModel(p).static_loads
-    return dict(m_ws=WHEELSET_MASS, J_ws=WHEELSET_ROLL_INERTIA, e0=CONTACT_HALF_SPACING,
-                y_L=float(p.ly1), y_R=float(p.ly4), k_c=WHEEL_RAIL_STIFFNESS,
-                b_c=WHEEL_RAIL_DAMPING, g=G_STANDARD, Q0_L=float(Q0[0]), Q0_R=float(Q0[3]))
+    return wagon_wheelsets()[0].as_dict()
 
 
-WHEELSET_PARAMETERS: tuple[str, ...] = ("m_ws", "J_ws", "e0", "y_L", "y_R", "k_c", "b_c", "g",
-                                        "Q0_L", "Q0_R")
+def _parameter_meta(name: str) -> tuple[str, str]:
+    meta = WheelsetParams.__dataclass_fields__[name].metadata
+    return meta["unit"], meta["description"]
 
-_PARAMETER_META = {   # name: (unit, description)
-    "m_ws": ("kg", "mass of the wheelset with its two axle boxes (vehicles.WHEELSET_MASS)"),
-    "J_ws": ("kg.m2", "roll inertia of wheelset and axle boxes about the wheelset's centre "
-             "(engineering estimate)"),
-    "e0": ("m", "half the lateral distance of the two wheel-rail contact points"),
-    "y_L": ("m", "lateral distance of the left axle-box spring from the plate's geometric "
-            "centre C (the plate's ly of that support; the spring sits at +y_L)"),
-    "y_R": ("m", "lateral distance of the right axle-box spring from C (the plate's ly of that "
-            "support; the spring sits at -y_R)"),
-    "k_c": ("N/m", "wheel-rail stiffness per wheel (Hertz contact in series with the track)"),
-    "b_c": ("N.s/m", "wheel-rail damping per wheel (the track's)"),
-    "g": ("m/s2", "gravitational acceleration"),
-    "Q0_L": ("N", "static load of the left axle-box spring (the plate's Q0_j of that support)"),
-    "Q0_R": ("N", "static load of the right axle-box spring (the plate's Q0_j of that support)"),
-}
 
 # Direct dependencies of the outputs on the inputs in co-simulation. The outputs are
 # right-continuous, as the plate's: the state just after the inputs of the communication point
@@ -117,21 +83,22 @@ _OUTPUT_META = {   # name: (unit, description)
             "u_L = z - e0 theta (compression positive)"),
     "N_R": ("N", "right wheel-rail force N0_R + k_c (r_R - u_R) + b_c (dr_R - du_R), "
             "u_R = z + e0 theta (compression positive)"),
-    "unload_L": ("1", "unloading of the left wheel (N0_L - N_L) / N0_L"),
-    "unload_R": ("1", "unloading of the right wheel (N0_R - N_R) / N0_R"),
+    "unload_L": ("1", "unloading of the left wheel (N0_L - N_L) / N0_L (0 where N0_L = 0)"),
+    "unload_R": ("1", "unloading of the right wheel (N0_R - N_R) / N0_R (0 where N0_R = 0)"),
 }
 WHEELSET_OUTPUTS: tuple[str, ...] = tuple(_OUTPUT_META)
 
 
 def _wheelset_table() -> tuple[Variable, ...]:
     start = wagon_front_wheelset()
-    table = [Variable(n, "parameter", *_PARAMETER_META[n], start=start[n])
+    table = [Variable(n, "parameter", *_parameter_meta(n), start=start[n])
              for n in WHEELSET_PARAMETERS]
     table.append(Variable(
         "start_on_inputs", "parameter", "1",
         "initial state: false = at rest in the static equilibrium on r = 0, Q = Q0 (initial "
         "inputs that differ act as steps at t0, a rail height with its damper impulse); true = "
-        "at rest in equilibrium on the initial inputs (no jump at t0)", type="Boolean",
+        "riding the initial inputs' ramp r + dr (t - t0) under Q (no jump, no transient; at "
+        "rest in equilibrium when dr = 0)", type="Boolean",
         start=False, variability="fixed"))
     table += [Variable(f"N0_{s}", "calculatedParameter", "N",
                        f"static {'left' if s == 'L' else 'right'} wheel load: N0_L + N0_R = Q0_L + "

@@ -21,6 +21,7 @@
 
 #include "linalg.h"
 #include "model.h"
+#include "pyrepr.h"
 
 #ifdef __clang__
 #pragma STDC FP_CONTRACT OFF   /* no fused multiply-add: the same bits on every target */
@@ -31,8 +32,6 @@
 static const unsigned PAR_VR[N_PAR] = PAR_VRS;
 static const unsigned OUT_VR[N_OUT] = OUT_VRS;
 static const unsigned IN_VR[N_IN] = IN_VRS;
-static const char *const PAR_NAME[N_PAR] = {"m_ws", "J_ws", "e0", "y_L", "y_R", "k_c", "b_c",
-                                             "g", "Q0_L", "Q0_R"};
 
 #define D (&comp->st.data)
 #define V (comp->st.values)
@@ -51,42 +50,41 @@ static Inputs inputs(const ModelInstance *comp) {
 
 /* ---- the model from its parameters ------------------------------------------------------- */
 
-static bool fail_rule(char *msg, size_t len, const char *name, double value, const char *rule) {
-    snprintf(msg, len, "parameter %s = %.17g breaks the rule: %s", name, value, rule);
+/* "parameter NAME = VALUE breaks the rule: RULE", the text of the library's ParameterError */
+static bool fail_rule(char *msg, size_t len, int i, double value, const char *rule) {
+    char v[32];
+    py_repr(value, v, sizeof v);
+    snprintf(msg, len, "parameter %s = %s breaks the rule: %s", VARIABLES[PAR_VR[i]].name, v, rule);
     return false;
 }
 
+/* The rules of plate3dof.wheelset.validate_wheelset, in its order and words. */
 static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len) {
     memcpy(m->p, p, sizeof m->p);
     for (int i = 0; i < N_PAR; i++)
-        if (!isfinite(p[i])) return fail_rule(msg, len, PAR_NAME[i], p[i], "must be finite");
+        if (!isfinite(p[i])) return fail_rule(msg, len, i, p[i], "must be finite");
     static const struct { int i; const char *rule; } positive[] = {
         {PAR_m_ws, "m_ws > 0 (mass matrix positive definite)"},
         {PAR_J_ws, "J_ws > 0 (mass matrix positive definite)"},
-        {PAR_e0, "e0 > 0 (the contact points are a positive lateral distance apart)"},
-        {PAR_y_L, "y_L > 0 (the left spring sits at +y_L, a positive length)"},
-        {PAR_y_R, "y_R > 0 (the right spring sits at -y_R, a positive length)"},
-        {PAR_k_c, "k_c > 0 (without a wheel-rail stiffness the wheelset has no equilibrium)"}};
+        {PAR_e0, "e0 > 0 (lateral distances are positive lengths)"},
+        {PAR_y_L, "y_L > 0 (lateral distances are positive lengths)"},
+        {PAR_y_R, "y_R > 0 (lateral distances are positive lengths)"},
+        {PAR_k_c, "k_c > 0 (the wheelset stands on its wheel-rail contacts)"}};
     for (size_t k = 0; k < sizeof positive / sizeof positive[0]; k++)
-        if (!(p[positive[k].i] > 0))
-            return fail_rule(msg, len, PAR_NAME[positive[k].i], p[positive[k].i], positive[k].rule);
-    if (!(p[PAR_b_c] >= 0)) return fail_rule(msg, len, "b_c", p[PAR_b_c], "b_c >= 0");
-    if (!(p[PAR_g] >= 0)) return fail_rule(msg, len, "g", p[PAR_g], "g >= 0");
+        if (p[positive[k].i] <= 0)
+            return fail_rule(msg, len, positive[k].i, p[positive[k].i], positive[k].rule);
+    if (p[PAR_b_c] < 0) return fail_rule(msg, len, PAR_b_c, p[PAR_b_c], "b_c >= 0");
+    if (p[PAR_g] < 0) return fail_rule(msg, len, PAR_g, p[PAR_g], "g >= 0");
     const double e0 = p[PAR_e0], kc = p[PAR_k_c], bc = p[PAR_b_c];
     const double yL = p[PAR_y_L], yR = p[PAR_y_R], Q0L = p[PAR_Q0_L], Q0R = p[PAR_Q0_R];
     /* statics: N0_L + N0_R = Q0_L + Q0_R + m_ws g, e0 (N0_L - N0_R) = y_L Q0_L - y_R Q0_R */
     const double sum = Q0L + Q0R + p[PAR_m_ws] * p[PAR_g], diff = (yL * Q0L - yR * Q0R) / e0;
-    m->N0[0] = (sum + diff) / 2;
-    m->N0[1] = (sum - diff) / 2;
-    for (int w = 0; w < 2; w++)
-        if (!(m->N0[w] > 0)) {
-            snprintf(msg, len, "parameters Q0_L = %.17g, Q0_R = %.17g, m_ws = %.17g, g = %.17g, "
-                     "e0 = %.17g, y_L = %.17g, y_R = %.17g give the static %s wheel load N0_%c = "
-                     "%.17g, breaking the rule: N0_L > 0 and N0_R > 0 (at rest each wheel presses "
-                     "on the rail; the unloading dN/N0 needs N0 > 0)", Q0L, Q0R, p[PAR_m_ws],
-                     p[PAR_g], e0, yL, yR, w ? "right" : "left", w ? 'R' : 'L', m->N0[w]);
-            return false;
-        }
+    m->N0[0] = 0.5 * (sum + diff);
+    m->N0[1] = 0.5 * (sum - diff);
+    m->Q0[0] = Q0L;
+    m->Q0[1] = Q0R;
+    /* N0 may have any sign (Q0 may: a spring in tension); unloading is 0 where N0 = 0, as in
+     * the library, and a wheel with N0 < 0 shows contact_lost from the start */
     const double yw[2] = {e0, -e0}, ya[2] = {yL, -yR};
     for (int w = 0; w < 2; w++) {
         m->Wc[0][w] = 1.0;
@@ -141,7 +139,8 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
         }
         m->Dr[OUT_N_L + w][w] = kc;
         m->Ddr[OUT_N_L + w][w] = bc;
-        const double gain = -1.0 / m->N0[w];   /* unload = -(N - N0) / N0 */
+        const double gain = m->N0[w] != 0 ? -1.0 / m->N0[w] : 0.0;   /* -(N - N0) / N0 */
+        m->unload_gain[w] = gain;
         for (int c = 0; c < 4; c++) m->C[OUT_unload_L + w][c] = gain * m->C[OUT_N_L + w][c];
         m->Dr[OUT_unload_L + w][w] = gain * kc;
         m->Ddr[OUT_unload_L + w][w] = gain * bc;
@@ -171,7 +170,7 @@ static void forces(const WheelsetModel *m, const Inputs *u, double F0[2], double
         double f = 0.0, f1 = 0.0;
         for (int w = 0; w < 2; w++) {
             f += m->Wc[a][w] * (kc * u->r[w] + bc * u->dr[w]) -
-                 m->Hq[a][w] * (u->Q[w] - m->p[PAR_Q0_L + w]);
+                 m->Hq[a][w] * (u->Q[w] - m->Q0[w]);
             f1 += m->Wc[a][w] * (kc * u->dr[w]);
         }
         F0[a] = f;
@@ -218,7 +217,7 @@ static void outputs(ModelInstance *comp, const double s[4], const Inputs *u) {
         y[OUT_h_L + w] = hw;
         y[OUT_dh_L + w] = dhw;
         y[OUT_N_L + w] = m->N0[w] + dN;
-        y[OUT_unload_L + w] = -dN / m->N0[w];
+        y[OUT_unload_L + w] = m->unload_gain[w] * dN;
         lost |= y[OUT_N_L + w] < 0;
     }
     for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = y[i];
@@ -251,18 +250,25 @@ void model_initialize(ModelInstance *comp) {
     memset(D->s, 0, sizeof D->s);
     memset(D->r_end, 0, sizeof D->r_end);
     if (V[vr_start_on_inputs] == 0.0) return;   /* at rest in the static equilibrium */
-    /* at rest in equilibrium on the initial inputs: K q = Wc k_c r - Hq (Q - Q0), no jump */
-    const Inputs still = {{u.Q[0], u.Q[1]}, {u.r[0], u.r[1]}, {0.0, 0.0}};
-    double F0[2], F1[2];
-    forces(&D->m, &still, F0, F1);
+    /* riding the initial ramp r + dr t under Q (plate3dof.linear_system.LinearSystem.on_ramp):
+     * q = q0 + qd t with K qd = F1, K q0 + B qd = F0; at rest in equilibrium when dr = 0. At
+     * rest on moving rails the stiff contacts would kick the wheelset at t0. No jump. */
+    double F0[2], F1[2], qd[2];
+    forces(&D->m, &u, F0, F1);
     LaMat A, B;
-    for (int i = 0; i < 2; i++) {
-        for (int j = 0; j < 2; j++) A[i][j] = D->m.K[i][j];
-        B[i][0] = F0[i];
+    for (int pass = 0; pass < 2; pass++) {
+        for (int i = 0; i < 2; i++) {
+            for (int j = 0; j < 2; j++) A[i][j] = D->m.K[i][j];
+            B[i][0] = pass == 0 ? F1[i] : F0[i] - (D->m.B[i][0] * qd[0] + D->m.B[i][1] * qd[1]);
+        }
+        la_lu_solve(2, A, 1, B);
+        for (int i = 0; i < 2; i++) {
+            if (pass == 0) qd[i] = B[i][0];
+            else D->s[i] = B[i][0];
+        }
     }
-    la_lu_solve(2, A, 1, B);
-    D->s[0] = B[0][0];
-    D->s[1] = B[1][0];
+    D->s[2] = qd[0];
+    D->s[3] = qd[1];
     memcpy(D->r_end, u.r, sizeof D->r_end);
 }
 

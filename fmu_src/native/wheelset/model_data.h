@@ -17,6 +17,8 @@ typedef struct {
     double A[4][4];           /* sd = A s + [0; M^-1] F */
     double Bj[4][2];          /* state jump per unit rail jump: [0; M^-1 Wc b_c] */
     double N0[2];             /* static wheel loads */
+    double Q0[2];             /* static spring loads Q0_L, Q0_R */
+    double unload_gain[2];    /* -1/N0, 0 where N0 = 0 */
     /* the output map y = C s + Dr r + Ddr dr + DQ Q + y0 (directional derivatives) */
     double C[N_OUT][4], Dr[N_OUT][2], Ddr[N_OUT][2], DQ[N_OUT][2];
     double Jr[N_OUT][2];      /* co-simulation d y / d r through the jump rule: C Bj + Dr */

@@ -97,7 +97,8 @@ MODELS: dict[str, NativeModel] = {
         "Rigid plate on four spring-damper supports, 3 DOF (bounce w, roll phi_x, pitch phi_y), "
         "with mass, support and excitation asymmetry; co-simulation: exact first-order-hold "
         "step with the damper-jump rule; model exchange: the continuous model (plate3dof, "
-        "native C)", ("plate_model.c", "linalg.c"), ("plate_model.h", "linalg.h"), PLATE_STATES),
+        "native C)", ("plate_model.c", "linalg.c", "pyrepr.c"),
+        ("plate_model.h", "linalg.h", "pyrepr.h"), PLATE_STATES),
     "copy": NativeModel(
         "copy", {2: "Plate3dofCopy2", 3: "Plate3dofCopy3"},
         "The plate's variables with no physics: output i is a copy of input i mod 8 (the floor "
@@ -141,7 +142,7 @@ def _wheelset_model() -> NativeModel:
         "feedthrough from the forces) and the wheel-rail forces; co-simulation: exact "
         "first-order-hold step with the damper-jump rule; model exchange: the continuous "
         "model (plate3dof, native C)",
-        sources=("linalg.c",), headers=("linalg.h",), states=WHEELSET_STATES,
+        sources=("linalg.c", "pyrepr.c"), headers=("linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
         table=WHEELSET_VARIABLES, parameters=WHEELSET_PARAMETERS, outputs=WHEELSET_OUTPUTS,
         inputs=WHEELSET_INPUTS, defines=(), generated=(), default_experiment=(0.0, 1.0, 1e-4),
         resources=(), me_dependencies=wheelset_me_dependencies)
