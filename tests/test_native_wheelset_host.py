@@ -134,10 +134,53 @@ def test_host_checks_refused_calls_and_state(native, host, work, version):
     cases = {"nan-input": ["--check", "nan-input"], "bad-dt": ["--check", "bad-dt"],
              "sequence": ["--check", "sequence"], "state": ["--check", "state"],
              "bad-param": ["--check", "bad-param", "--bad", f"{fmu.vr['m_ws']}=-2.0"],
-             "bad-statics": ["--check", "bad-param", "--bad", f"{fmu.vr['Q0_R']}=-1e6"],
+             "bad-contact": ["--check", "bad-param", "--bad", f"{fmu.vr['k_c']}=0.0"],
              "instances": ["--instances", "20", "--csv", str(work / f"inst{version}.csv")]}
     for name, extra in cases.items():
         r = run_host(host, [*base, *extra])
         assert r.returncode == 0, (name, r.stderr[-3000:])
     r = run_host(host, [*base, "--check", "bad-param", "--bad", f"{fmu.vr['m_ws']}=-2.0"])
-    assert "parameter m_ws = -2 breaks the rule: m_ws > 0" in r.stderr
+    assert "parameter m_ws = -2.0 breaks the rule: m_ws > 0 (mass matrix positive definite)" \
+        in r.stderr
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_sanitizer_build_runs_the_reference_and_every_check_clean(native, work, version):
+    """The FMU's own sources/ compiled with gcc -fsanitize=address,undefined, run by the host
+    built the same way: the reference run (within 1e-12 of the CSV's peaks) and every check
+    exit 0 with no sanitizer report, leak checking on."""
+    out = work / f"asan{version}"
+    src = out / "sources"
+    src.mkdir(parents=True)
+    with zipfile.ZipFile(native[version]) as z:
+        for n in z.namelist():
+            if n.startswith("sources/") and not n.endswith("/"):
+                (src / Path(n).name).write_bytes(z.read(n))
+    fmu = HostFmu.read(native[version], work / f"unzipped{version}")
+    lib = out / f"{fmu.model_identifier}.so"
+    cmd = ["gcc", "-std=c11", "-O1", "-g", "-shared", "-fPIC", "-fsanitize=address,undefined",
+           "-fno-omit-frame-pointer", "-fno-sanitize-recover=all", "-I", str(src),
+           *sorted(str(p) for p in src.glob("*.c")), "-o", str(lib), "-lm"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    exe = build_host(out, target="gcc", sanitize=True)
+    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
+           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    u, ref = reference()
+    infile = write_inputs(out / "in.txt", u)
+    base = fmu.args(dt=REF.DT, steps=REF.STEPS, inputs=WHEELSET_INPUTS, outputs=REAL_OUTPUTS,
+                    bool_outputs=["contact_lost"], input_file=infile)
+    base[base.index("--lib") + 1] = str(lib)
+    cases = {"run": ["--csv", str(out / "run.csv")], "nan-input": ["--check", "nan-input"],
+             "bad-dt": ["--check", "bad-dt"], "sequence": ["--check", "sequence"],
+             "state": ["--check", "state"],
+             "bad-param": ["--check", "bad-param", "--bad", f"{fmu.vr['k_c']}=0.0"],
+             "instances": ["--instances", "10", "--csv", str(out / "inst.csv")]}
+    for name, extra in cases.items():
+        r = run_host(exe, [*base, *extra], env=env)
+        assert r.returncode == 0, (name, r.stderr[-4000:])
+        for marker in ("AddressSanitizer", "LeakSanitizer", "runtime error:"):
+            assert marker not in r.stderr, (name, r.stderr[-4000:])
+    _, y = read_csv(out / "run.csv")
+    for i, n in enumerate(REAL_OUTPUTS):
+        assert np.max(np.abs(y[:, 1 + i] - ref[n])) <= 1e-12 * np.max(np.abs(ref[n])), n
