@@ -573,3 +573,26 @@ def test_validate_clean_and_table_driven(fmus, version):
     for out in ("h_L", "h_R", "dh_L", "dh_R"):
         assert not deps[out] & {"Q_L", "Q_R"}
     assert md.modelExchange is not None and md.coSimulation is not None
+
+
+@pytest.mark.parametrize("kind", ["cs", "me"])
+def test_fmi3_adjoint_derivatives_are_the_transposed_directional_ones(fmus, kind):
+    """FMI 3 adjoint derivatives J^T seed against the directional ones J e_j, column by column
+    (the directional ones are held to finite differences above)."""
+    ws = Wheelset(fmus[3], 3, kind)
+    u = input_rows(REF.scenario(P1, dt=1e-3, steps=10))
+    if kind == "cs":
+        ws.run(u, 1e-3, params=P1)
+        knowns = WHEELSET_INPUTS
+    else:
+        ws.init(P1, u[3])
+        ws.set_states([1e-4, -2e-4, 0.01, -0.02])
+        knowns = (*STATES, *WHEELSET_INPUTS)
+    J = np.column_stack([ws.derivative(WHEELSET_OUTPUTS, knowns, np.eye(len(knowns))[j])
+                         for j in range(len(knowns))])
+    seed = np.random.default_rng(3).normal(size=len(WHEELSET_OUTPUTS))
+    adj = np.array(ws.fmu.getAdjointDerivative([ws.vr[n] for n in WHEELSET_OUTPUTS],
+                                               [ws.vr[n] for n in knowns], list(seed),
+                                               len(knowns)))
+    assert np.allclose(adj, J.T @ seed, rtol=1e-13, atol=1e-13 * np.abs(J.T @ seed).max())
+    assert np.count_nonzero(J) > len(knowns)   # not a trivially empty Jacobian
