@@ -596,3 +596,96 @@ def test_fmi3_adjoint_derivatives_are_the_transposed_directional_ones(fmus, kind
                                                len(knowns)))
     assert np.allclose(adj, J.T @ seed, rtol=1e-13, atol=1e-13 * np.abs(J.T @ seed).max())
     assert np.count_nonzero(J) > len(knowns)   # not a trivially empty Jacobian
+
+
+# ---- in the loop with the plate -------------------------------------------------------------
+
+def test_two_wheelset_fmus_and_the_plate_fmu_converge_to_the_monolithic_wagon(fmus, tmp_path):
+    """The native plate FMU on two wheelset FMUs (front: supports 1 left, 4 right; rear: 2, 3),
+    Gauss-Seidel with the wheelsets first (their h, dh need no Q), against the library's
+    monolithic 7-DOF wagon (plate3dof.vehicle_system) on smooth rails: displacements within
+    2e-4 and wheel-rail forces within 0.5 % of their peaks at dt = 1 ms (measured 1.1e-4 and
+    0.26 %), converging as dt shrinks, the wheelsets at first order (the spring forces are
+    held over a step; halving dt halves their errors). This checks the conventions the issue lists as traps: the
+    wheelset takes the plate's Q_j (its share of the static load), the axle boxes at +-ly from
+    C, N0 holding the wheelsets' weight."""
+    from plate3dof.cosim.native import build_native
+    from plate3dof.params import PARAMETER_NAMES
+    from plate3dof.vehicle_system import simulate_vehicle, wagon_system
+    from plate3dof.vehicles import wagon, wagon_wheelsets
+
+    plate_fmu = str(build_native(tmp_path, "plate", (2,), platforms="host")["Plate3dofNative2"])
+    plate_p = wagon()
+    front, rear = wagon_wheelsets(plate_p)
+    vs = wagon_system()
+    T_END, f = 0.4, 5.0
+    amp = np.array([2e-3, 1.5e-3, -1e-3, 2.5e-3])       # rails under wheels 1..4
+    delay = np.array([0.0, 0.06, 0.06, 0.0])            # the rear wheels later
+
+    def rails(t):
+        """r = amp (1 - cos w (t - delay)) from the delay on: the wheels start on level,
+        resting rails, and the rails stay smooth (r, dr continuous)."""
+        w = 2 * np.pi * f
+        tau = np.maximum(t[:, None] - delay, 0.0)
+        return amp * (1 - np.cos(w * tau)), amp * w * np.sin(w * tau)
+
+    def cosim(dt):
+        n = int(round(T_END / dt)) + 1
+        t = np.arange(n) * dt
+        r, dr = rails(t)
+        plate = Wheelset.__new__(Wheelset)   # the same thin fmpy driver, the plate's names
+        plate.version, plate.kind = 2, "cs"
+        plate.dir, plate.md = _unzipped(plate_fmu)
+        plate.fmu = FMU2Slave(guid=plate.md.guid, unzipDirectory=plate.dir,
+                              modelIdentifier=plate.md.coSimulation.modelIdentifier,
+                              instanceName="plate")
+        plate.fmu.instantiate()
+        plate.vr = {v.name: v.valueReference for v in plate.md.modelVariables}
+        plate.t = 0.0
+        pp = plate_p.as_dict()
+        wss = [Wheelset(fmus[2], 2), Wheelset(fmus[2], 2)]
+        sides = [(0, 3), (1, 2)]   # (left, right) support of each wheelset
+        plate.fmu.setupExperiment(startTime=0.0)
+        plate.fmu.enterInitializationMode()
+        plate.set(PARAMETER_NAMES, [pp[n] for n in PARAMETER_NAMES])
+        for ws, p in zip(wss, (front, rear)):
+            ws.enter_init(p.as_dict())
+        hs = [f"h{j}" for j in range(1, 5)] + [f"dh{j}" for j in range(1, 5)]
+        Qs = [f"Q{j}" for j in range(1, 5)]
+        out = []
+        for k in range(n):
+            h, dh = np.zeros(4), np.zeros(4)
+            for ws, (L, R) in zip(wss, sides):
+                ws.set(["r_L", "r_R", "dr_L", "dr_R"], [r[k, L], r[k, R], dr[k, L], dr[k, R]])
+                y = ws.get(["h_L", "h_R", "dh_L", "dh_R"])
+                h[[L, R]], dh[[L, R]] = y[:2], y[2:]
+            plate.set(hs, [*h, *dh])
+            Q = plate.get(Qs)
+            row = list(plate.get(["w", "phi_x", "phi_y"]))
+            for ws, (L, R) in zip(wss, sides):
+                ws.set(["Q_L", "Q_R"], [Q[L], Q[R]])
+            N = np.zeros(4)
+            for ws, (L, R) in zip(wss, sides):
+                N[[L, R]] = ws.get(["N_L", "N_R"])
+                row += list(ws.get(["z", "theta"]))
+            out.append(row + list(N))
+            if k == 0:
+                for fmu in (plate, *wss):
+                    fmu.fmu.exitInitializationMode()
+            if k < n - 1:
+                for fmu in (plate, *wss):
+                    fmu.step(dt)
+        mono = simulate_vehicle(vs, r, dr, dt)
+        names = ["w", "phi_x", "phi_y", "z_ws1", "theta_ws1", "z_ws2", "theta_ws2",
+                 "N1", "N2", "N3", "N4"]
+        ref = np.column_stack([mono[n] for n in names])
+        y = np.array(out)
+        return {n: np.max(np.abs(y[:, i] - ref[:, i])) / np.max(np.abs(ref[:, i]))
+                for i, n in enumerate(names)}
+
+    e1, e2 = cosim(1e-3), cosim(5e-4)
+    for n in e1:
+        assert e1[n] <= (5e-3 if n.startswith("N") else 2e-4), (n, e1[n])
+        assert e1[n] / e2[n] >= 1.6, (n, e1[n], e2[n])        # converging, at least order 1
+        if not n.startswith(("w", "phi")):   # the wheelsets: order 1 (Q held over a step)
+            assert e1[n] / e2[n] <= 2.6, (n, e1[n], e2[n])
