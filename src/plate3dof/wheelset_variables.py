@@ -36,38 +36,49 @@ def _parameter_meta(name: str) -> tuple[str, str]:
     return meta["unit"], meta["description"]
 
 
-# Direct dependencies of the outputs on the inputs in co-simulation. The outputs are
-# right-continuous, as the plate's: the state just after the inputs of the communication point
-# have acted, and a rail jump J = r - (r_k-1 + dr_k-1 dt) gives the wheel the damper impulse
-# b_c J. So positions depend on no input, velocities on the rail heights (through that jump
-# only), the contact forces on their own wheel's r, dr and (through the jump) on the other r;
-# the accelerations on everything. No output depends on Q_L, Q_R except the accelerations: a
-# loop plate -> wheelset -> plate breaks at h, dh.
-_R = ("r_L", "r_R")
-_CS_DEPENDS: dict[str, tuple[str, ...]] = {
-    "z": (), "theta": (), "dz": _R, "dtheta": _R, "ddz": WHEELSET_INPUTS,
-    "ddtheta": WHEELSET_INPUTS,
-    "h_L": (), "h_R": (), "dh_L": _R, "dh_R": _R,
-    "N_L": ("r_L", "r_R", "dr_L"), "N_R": ("r_L", "r_R", "dr_R"),
-    "unload_L": ("r_L", "r_R", "dr_L"), "unload_R": ("r_L", "r_R", "dr_R"),
-    "contact_lost": ("r_L", "r_R", "dr_L", "dr_R"),
-}
-
 WHEELSET_STATES: tuple[tuple[str, str], ...] = (("z", "dz"), ("theta", "dtheta"),
                                                 ("dz", "ddz"), ("dtheta", "ddtheta"))
-_POS, _VEL = ("z", "theta"), ("dz", "dtheta")
+_STATE_NAMES = ("z", "theta", "dz", "dtheta")
 
-# Model exchange: no jump; the outputs as functions of the continuous states and the inputs.
-WHEELSET_ME_DEPENDS: dict[str, tuple[str, ...]] = {
-    "z": ("z",), "theta": ("theta",), "dz": ("dz",), "dtheta": ("dtheta",),
-    # with the contact points at +-e0 the wheel-rail element does not couple bounce and roll
-    # (its stiffness 1 * (-e0) + 1 * e0 = 0), the springs enter as inputs
-    "ddz": ("z", "dz", *WHEELSET_INPUTS), "ddtheta": ("theta", "dtheta", *WHEELSET_INPUTS),
-    "h_L": _POS, "h_R": _POS, "dh_L": _VEL, "dh_R": _VEL,
-    "N_L": (*_POS, *_VEL, "r_L", "dr_L"), "N_R": (*_POS, *_VEL, "r_R", "dr_R"),
-    "unload_L": (*_POS, *_VEL, "r_L", "dr_L"), "unload_R": (*_POS, *_VEL, "r_R", "dr_R"),
-    "contact_lost": (*_POS, *_VEL, "r_L", "r_R", "dr_L", "dr_R"),
-}
+
+def generic_output_map() -> tuple:
+    """(C, D) of every FMU output (WHEELSET_OUTPUTS order) of a wheelset with every asymmetry
+    present, from the library's matrices (plate3dof.wheelset.WheelsetModel: its system and
+    output_matrices), so that no structural dependency hides behind a symmetric zero. C (14, 4)
+    on the state, D (14, 6) on the FMU's inputs (Q_L, Q_R, r_L, r_R, dr_L, dr_R), and Dcs, the
+    co-simulation D through the damper-jump rule (a rail jump J moves the state by Bdu J)."""
+    import numpy as np
+
+    from .wheelset import WheelsetModel
+
+    m = WheelsetModel(WheelsetParams(m_ws=1300.0, J_ws=700.0, e0=0.74, y_L=1.05, y_R=0.96,
+                                     k_c=8e8, b_c=6e4, Q0_L=9e4, Q0_R=7e4, g=9.81))
+    sy = m.system
+    Co, Du, Ddu, _ = m.output_matrices
+    C = np.vstack([np.eye(4), sy.A[2:], Co])
+    Du = np.vstack([np.zeros((4, 4)), sy.Bu[2:], Du])       # u = (Q - Q0, r)
+    Ddu = np.vstack([np.zeros((4, 4)), sy.Bdu[2:], Ddu])    # du = (dQ, dr)
+    D = np.hstack([Du, Ddu[:, 2:]])
+    Dcs = D.copy()
+    Dcs[:, :4] += C @ sy.Bdu
+    return C, D, Dcs
+
+
+def _dependencies() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ...]]]:
+    """Direct dependencies of each output: co-simulation (on the inputs, the jump rule
+    included) and model exchange (on the states and inputs, no jump). The contact flag
+    depends on what N_L and N_R depend on."""
+    C, D, Dcs = generic_output_map()
+    cs, me = {}, {}
+    for i, n in enumerate(WHEELSET_OUTPUTS):
+        cs[n] = tuple(u for j, u in enumerate(WHEELSET_INPUTS) if Dcs[i, j] != 0)
+        me[n] = tuple([s for k, s in enumerate(_STATE_NAMES) if C[i, k] != 0] +
+                      [u for j, u in enumerate(WHEELSET_INPUTS) if D[i, j] != 0])
+    for deps in (cs, me):
+        both = set(deps["N_L"]) | set(deps["N_R"])
+        deps["contact_lost"] = tuple(n for n in (*_STATE_NAMES, *WHEELSET_INPUTS) if n in both)
+    return cs, me
+
 
 _OUTPUT_META = {   # name: (unit, description)
     "z": ("m", "vertical displacement of the wheelset's centre from its static equilibrium "
@@ -87,6 +98,15 @@ _OUTPUT_META = {   # name: (unit, description)
     "unload_R": ("1", "unloading of the right wheel (N0_R - N_R) / N0_R (0 where N0_R = 0)"),
 }
 WHEELSET_OUTPUTS: tuple[str, ...] = tuple(_OUTPUT_META)
+
+# Co-simulation: the outputs are right-continuous, as the plate's (the state just after the
+# inputs of the communication point acted), and a rail jump J = r - (r_k-1 + dr_k-1 dt) gives
+# the wheel the damper impulse b_c J: positions depend on no input, velocities on the rail
+# heights (through that jump only), the contact forces on their own wheel's r, dr and (through
+# the jump) on the other r, the accelerations on everything. No output but the accelerations
+# depends on Q_L, Q_R: a loop plate -> wheelset -> plate breaks at h, dh. Model exchange: with
+# the contacts at +-e0 the wheel-rail element does not couple bounce and roll.
+_CS_DEPENDS, WHEELSET_ME_DEPENDS = _dependencies()
 
 
 def _wheelset_table() -> tuple[Variable, ...]:
