@@ -247,10 +247,27 @@ def test_dependency_order_and_time_points():
 
 # --- errors ------------------------------------------------------------------------------------
 def test_algebraic_loop_refused(fmu_dir):
+    """delta1 = w1 - h1 depends on h1 directly (the modelDescription says so): a loop of two
+    such outputs has nothing to start from, and the error names both connections."""
+    comps = {"p1": (fmu(fmu_dir, PLATE), {}), "p2": (fmu(fmu_dir, PLATE), {})}
+    conns = [("p1", "delta1", "p2", "h1"), ("p2", "delta1", "p1", "h1")]
+    with pytest.raises(ValueError, match=r"algebraic loop through direct feedthrough: "
+                       r"p1\.delta1 -> p2\.h1 \(feeds p2\.delta1 directly\), "
+                       r"p2\.delta1 -> p1\.h1 \(feeds p1\.delta1 directly\)"):
+        cosimulate(comps, conns, 0.1, 0.01)
+
+
+def test_feedback_loop_broken_at_outputs_without_feedthrough(fmu_dir):
+    """w1 (a position) does not depend on any input directly (the jump rule changes velocities
+    only): the same two plates fed back through w1 form a loop the master breaks there, and
+    its log says so. At rest it stays at rest (the equilibrium of both is h = 0)."""
     comps = {"p1": (fmu(fmu_dir, PLATE), {}), "p2": (fmu(fmu_dir, PLATE), {})}
     conns = [("p1", "w1", "p2", "h1"), ("p2", "w1", "p1", "h1")]
-    with pytest.raises(ValueError, match="cycle p1 -> p2 -> p1"):
-        cosimulate(comps, conns, 0.1, 0.01)
+    with Cosimulation(comps, conns) as sim:
+        assert sim.messages == ["feedback loop p1 <-> p2: broken at p1.w1, p2.w1 (outputs "
+                                "without direct feedthrough)"]
+        res = sim.run(0.05, 0.01, outputs=["p1.w", "p2.w"])
+    assert np.all(res["p1.w"] == 0) and np.all(res["p2.w"] == 0)
 
 
 @pytest.mark.parametrize("conn,match", [(("source", "h9", "plate", "h1"), "no variable 'h9'"),

@@ -3,14 +3,20 @@
     cosimulate(components, connections, stop_time, step_size, start_time=0.0, outputs=None)
 
 components: {instance: (FMU path, {variable: start value})}; connections: [(src instance,
-src variable, dst instance, dst variable)]. Any acyclic graph of co-simulation FMUs runs; a
-cycle (an algebraic loop, or a feedback this ordering cannot resolve) is refused with the
-cycle named.
+src variable, dst instance, dst variable)]. Any graph of co-simulation FMUs runs whose every
+cycle passes through an output without direct feedthrough (the modelDescription's
+ModelStructure): a feedback loop, broken there (the run's log, Cosimulation.messages, says
+where). A cycle through direct feedthrough only (an algebraic loop) is refused with its
+connections named. Schemes (Cosimulation.run): Jacobi (default), Gauss-Seidel and an
+iterative scheme with FMU state rollback; see run(). Components in a feedback loop leave
+initialization only after the values around the loop agree, so that each starts in one
+consistent equilibrium of the whole (for FMUs whose initial state follows their inputs, such
+as the plate and the wheelset with start_on_inputs).
 
-Order (Gauss-Seidel along the connection graph): the components are visited in topological
-order, sources first. At every communication point t_k, and at t0 during initialization, each
-component's outputs are passed to its successors before the successors' outputs are read, so
-values that pass through a direct feedthrough arrive in the same instant. Initialization: each
+Order: at every communication point t_k, and at t0 during initialization, the connected
+outputs are read in an order in which every output comes after the inputs it depends on
+directly were set (sources first), so values that pass through a direct feedthrough arrive in
+the same instant. Initialization: each
 component leaves initialization mode in that order right after its inputs were set, so the
 plate sees h(t0) (fmpy's simulate_ssp starts connectors at 0). Stepping: every component steps
 from t_k with its inputs of t_k. With the sources' timing convention (after doStep(t, dt) the
@@ -36,6 +42,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import logging
 import math
 import shutil
 from dataclasses import dataclass, field
@@ -45,6 +52,9 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from .status import FMULog, status_name
+
+_LOG = logging.getLogger(__name__)
+SCHEMES = ("jacobi", "gauss-seidel", "iterative")
 
 Value = float | int | bool | str
 Connection = tuple[str, str, str, str]
@@ -158,6 +168,162 @@ def dependency_order(names: Iterable[str], connections: Iterable[Connection]) ->
     for n in names:
         visit(n, [])
     return order[::-1]
+
+
+Feedthrough = Mapping[str, Mapping[str, frozenset[str] | set[str]]]
+"""{instance: {output: the inputs it depends on directly}} (the modelDescription's ModelStructure)."""
+
+
+def feedthrough_of(md: Any) -> dict[str, frozenset[str]]:
+    """Direct input dependencies of each output from fmpy's model description. FMI 2: an output
+    without a `dependencies` attribute depends on every input; an empty one on none."""
+    inputs = frozenset(v.name for v in md.modelVariables if v.causality == "input")
+    deps = {}
+    for u in md.outputs:
+        if u.dependencies is None:
+            deps[u.variable.name] = inputs
+        else:
+            deps[u.variable.name] = frozenset(d.name for d in u.dependencies if d.name in inputs)
+    return deps
+
+
+@dataclass(frozen=True)
+class LoopPlan:
+    """How a connection graph with feedback runs: the order of the connected outputs at a
+    communication point (each read after every input it depends on directly was set), the
+    feedback loops (sets of instances) and where each is broken (outputs without direct
+    feedthrough), and the order in which Gauss-Seidel steps the instances."""
+
+    outputs: list[tuple[str, str]]
+    loops: list[list[str]]
+    breaks: dict[int, list[str]]
+    step_order: list[str]
+
+    def log_lines(self) -> list[str]:
+        return [f"feedback loop {' <-> '.join(loop)}: broken at {', '.join(self.breaks[i])} "
+                "(outputs without direct feedthrough)" for i, loop in enumerate(self.loops)]
+
+
+def _sccs(nodes: Sequence[str], succ: Mapping[str, Sequence[str]]) -> list[list[str]]:
+    """Strongly connected components (Tarjan), each in the given node order."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in succ.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            out.append(sorted(comp, key=list(nodes).index))
+
+    for v in nodes:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def _stable_topological(nodes: Sequence[str], edges: Iterable[tuple[str, str]]) -> list[str]:
+    """Kahn's order, ties (and any remaining cycle) in the given node order."""
+    nodes = list(nodes)
+    pred: dict[str, set[str]] = {n: set() for n in nodes}
+    for a, b in edges:
+        if a != b:
+            pred[b].add(a)
+    order: list[str] = []
+    left = list(nodes)
+    while left:
+        ready = [n for n in left if not (pred[n] - set(order))] or left[:1]
+        order.append(ready[0])
+        left.remove(ready[0])
+    return order
+
+
+def loop_plan(names: Sequence[str], connections: Sequence[Connection], feedthrough: Feedthrough) -> LoopPlan:
+    """The exchange order of the connected outputs and the feedback loops of a connection graph.
+    A cycle that passes through direct feedthrough only (an algebraic loop) raises ValueError
+    naming its connections; a feedback loop is broken at outputs without direct feedthrough."""
+    names = list(names)
+    fed_by: dict[tuple[str, str], tuple[str, str]] = {(b, vb): (a, va) for a, va, b, vb in connections}
+    outs = list(dict.fromkeys((a, va) for a, va, _, _ in connections))
+    node = {o: f"{o[0]}.{o[1]}" for o in outs}
+    succ: dict[str, list[str]] = {node[o]: [] for o in outs}
+    # output (a, va) -> output (b, vo) when va feeds an input of b that vo depends on directly
+    for a, va, b, vb in connections:
+        for vo, deps in feedthrough.get(b, {}).items():
+            if vb in deps and (b, vo) in node:
+                succ[node[(a, va)]].append(node[(b, vo)])
+    for comp in _sccs([node[o] for o in outs], succ):
+        if len(comp) > 1 or comp[0] in succ[comp[0]]:
+            chain = _cycle_path(comp, succ)
+            links = []
+            for x, y in zip(chain, chain[1:]):
+                a, _, va = x.partition(".")
+                b, _, vo = y.partition(".")
+                vb = next(vb for (bb, vb), src in fed_by.items()
+                          if bb == b and src == (a, va) and vb in feedthrough[b][vo])
+                links.append(f"{x} -> {b}.{vb} (feeds {y} directly)")
+            raise ValueError("algebraic loop through direct feedthrough: " + ", ".join(links) +
+                             ": no output on it can be read before the inputs it depends on are "
+                             "set; break it with an output that has no direct feedthrough")
+    by_node = {node[o]: o for o in outs}
+    ordered = [by_node[n] for n in _stable_topological(list(succ), [(x, y) for x in succ for y in succ[x]])]
+    # feedback loops between instances, broken where an output has no direct feedthrough
+    inst_succ: dict[str, list[str]] = {n: [] for n in names}
+    for a, _, b, _ in connections:
+        if b not in inst_succ[a]:
+            inst_succ[a].append(b)
+    loops = [c for c in _sccs(names, inst_succ) if len(c) > 1]
+    breaks: dict[int, list[str]] = {}
+    keep: list[tuple[str, str]] = []
+    for a, va, b, _ in connections:
+        i = next((i for i, c in enumerate(loops) if a in c and b in c), None)
+        if i is None:
+            keep.append((a, b))
+            continue
+        # inputs of a fed from inside its loop: an output depending on none of them breaks it
+        inner = {vb for aa, _, bb, vb in connections if bb == a and aa in loops[i]}
+        if not feedthrough.get(a, {}).get(va, frozenset()) & inner:
+            breaks.setdefault(i, [])
+            if f"{a}.{va}" not in breaks[i]:
+                breaks[i].append(f"{a}.{va}")
+            keep.append((a, b))   # Gauss-Seidel: a steps first, b then uses a's new value
+    return LoopPlan(ordered, loops, breaks, _stable_topological(names, keep))
+
+
+def _cycle_path(comp: Sequence[str], succ: Mapping[str, Sequence[str]]) -> list[str]:
+    """One closed path inside a strongly connected component, from its first node."""
+    inside = set(comp)
+    start = comp[0]
+    prev: dict[str, str] = {}
+    queue = [start]
+    while queue:
+        v = queue.pop(0)
+        for w in succ[v]:
+            if w == start:
+                path = [v]
+                while path[-1] != start:
+                    path.append(prev[path[-1]])
+                return [start] + path[::-1][1:] + [start] if v != start else [start, start]
+            if w in inside and w not in prev:
+                prev[w] = v
+                queue.append(w)
+    return [start, start]
 
 
 def time_points(start_time: float, stop_time: float, step_size: float) -> np.ndarray:
@@ -330,6 +496,112 @@ def _index(idx: list[int]) -> list[int] | slice:
     return slice(idx[0], idx[-1] + 1) if idx == list(range(idx[0], idx[0] + len(idx))) else idx
 
 
+class _Iteration:
+    """The iterative scheme's step: passes from the saved FMU states until the connected values
+    at t_k + dt agree between two passes (see Cosimulation.run)."""
+
+    def __init__(self, sim: "Cosimulation", transfers, rates: Mapping[str, str], tolerance: float,
+                 max_iterations: int, abs_tolerance: float = 0.0):
+        self.sim, self.transfers = sim, transfers
+        self.abs_tolerance = abs_tolerance
+        self.tolerance, self.max_iterations = tolerance, max_iterations
+        conns = sim.connections
+        for inst in sim.instances.values():
+            if not getattr(inst.md.coSimulation, "canGetAndSetFMUstate", False):
+                raise ValueError(f"scheme 'iterative' needs FMU state rollback: instance "
+                                 f"{inst.name!r} ({inst.path.name}) cannot get and set its FMU state")
+        by_src: dict[str, list[str]] = {}
+        for a, va, _, _ in conns:
+            if va not in by_src.setdefault(a, []):
+                by_src[a].append(va)
+        self.reads = [(sim.instances[a].getter(vs), [[i for i, c in enumerate(conns) if c[:2] == (a, v)]
+                                                     for v in vs]) for a, vs in by_src.items()]
+        into = {(b, vb): i for i, (_, _, b, vb) in enumerate(conns)}
+        self.pairs: list[tuple[int, int]] = []   # (connection into the value, into its rate)
+        for key, rate in rates.items():
+            for what, name in (("key", key), ("value", rate)):
+                if tuple(str(name).partition(".")[::2]) not in into:
+                    raise ValueError(f"rates: the {what} {name!r} must be a connected input "
+                                     "('instance.variable')")
+            self.pairs.append((into[tuple(str(key).partition(".")[::2])],
+                               into[tuple(str(rate).partition(".")[::2])]))
+        self.sets = []
+        for b in dict.fromkeys(c[2] for c in conns):
+            names = [vb for (_, _, bb, vb) in conns if bb == b]
+            self.sets.append((sim.instances[b].setter(names), [into[(b, vb)] for vb in names]))
+        # only the connections inside a feedback loop are iterated: the others carry values
+        # known at t_k (a source's h and dh), which stay as they are
+        loop_of = {n: i for i, loop in enumerate(sim.plan.loops) for n in loop}
+        self.looped = np.array([a in loop_of and loop_of.get(b) == loop_of[a] for a, _, b, _ in conns])
+        # the convergence scale: the running peak of all connections of one unit (an input
+        # that stays near 0 is measured against its kind's peak, not against its own)
+        units = [getattr(sim.instances[a].var(va), "unit", None) or f"#{i}"
+                 for i, (a, va, _, _) in enumerate(conns)]
+        self.groups = [np.array([u == w for w in units]) for u in dict.fromkeys(units)]
+        self.scale = np.zeros(len(conns))
+
+    def values(self, t: float) -> np.ndarray:
+        """The value on every connection now."""
+        y = np.empty(len(self.sim.connections))
+        for get, idx in self.reads:
+            for value, conns in zip(get(t), idx):
+                y[conns] = value
+        return y
+
+    def _peak(self, y: np.ndarray) -> None:
+        for g in self.groups:
+            self.scale[g] = max(float(np.max(self.scale[g])), float(np.max(np.abs(y[g]))))
+
+    def step(self, do_steps, feeds, k: int, t: float, dt: float) -> int:
+        insts = [inst for inst, _, _ in do_steps]
+        u0 = self.values(t)
+        self._peak(u0)
+        saved = [inst.call("fmi2GetFMUstate", inst.fmu.getFMUstate, time=t) for inst in insts]
+        try:
+            y = self.pass_(do_steps, feeds, k, t, dt, None)   # the first pass: Jacobi
+            passes = 1
+            while True:
+                self._peak(y)
+                for inst, st in zip(insts, saved):
+                    inst.call("fmi2SetFMUstate", inst.fmu.setFMUstate, st, time=t)
+                u = np.where(self.looped, 0.5 * (u0 + y), u0)   # the mean over the step
+                for i, j in self.pairs:       # a value with its rate: start value, secant rate
+                    u[i] = u0[i]
+                    u[j] = (y[i] - u0[i]) / dt
+                y_new = self.pass_(do_steps, feeds, k, t, dt, u)
+                passes += 1
+                change = np.where(self.looped, np.abs(y_new - y), 0.0)
+                bound = np.maximum(self.tolerance * self.scale, self.abs_tolerance)
+                y = y_new
+                if np.all(change <= bound):
+                    return passes
+                if passes >= self.max_iterations:
+                    j = int(np.argmax(change - bound))
+                    a, va, b, vb = self.sim.connections[j]
+                    raise CosimError(", ".join(i.name for i in insts), "-", "iterative step", None, t,
+                                     [f"no convergence in {passes} passes: {a}.{va} -> {b}.{vb} "
+                                      f"still changed by {change[j]:.3g} (tolerance {bound[j]:.3g} = "
+                                      f"tolerance x the peak of its unit); use a smaller step or more iterations"])
+        finally:
+            for inst, st in zip(insts, saved):
+                inst.call("fmi2FreeFMUstate", inst.fmu.freeFMUstate, st, time=t)
+
+    def pass_(self, do_steps, feeds, k: int, t: float, dt: float, u) -> np.ndarray:
+        """One pass: the inputs u over the step (if given), every doStep from t, the exchange at
+        t + dt in the plan's order; returns the values on the connections at t + dt."""
+        if u is not None:
+            for put, idx in self.sets:
+                put(list(u[idx]), t)
+            for put, rows_of in feeds.values():
+                put(rows_of[k], t)
+        for inst, do_step, component in do_steps:
+            inst.call_c("fmi2DoStep", do_step, component, t, dt, 1, time=t)
+        for put, rows_of in feeds.values():
+            put(rows_of[k + 1], t + dt)
+        self.sim._transfer(self.transfers, t + dt)
+        return self.values(t + dt)
+
+
 class Cosimulation:
     """Instantiated components and their connections, runnable several times (reset between
     runs). Use as a context manager, or call close(); `cosimulate` does both for one run."""
@@ -363,7 +635,15 @@ class Cosimulation:
                 inst.instantiated = True
             self.connections = [tuple(c) for c in connections]
             self._check_connections()
-            self.order = dependency_order(self.instances, self.connections)
+            self.feedthrough = {n: feedthrough_of(i.md) for n, i in self.instances.items()}
+            self.plan = loop_plan(list(self.instances), self.connections, self.feedthrough)
+            # without feedback the order is the dependency order of before (same columns)
+            self.order = (self.plan.step_order if self.plan.loops
+                          else dependency_order(self.instances, self.connections))
+            self.messages: list[str] = list(self.plan.log_lines())
+            for line in self.messages:
+                _LOG.info(line)
+            self.iterations = np.zeros(0, dtype=int)
         except BaseException:
             self.close()
             raise
@@ -388,21 +668,16 @@ class Cosimulation:
             seen[(b, vb)] = c
 
     def _plan(self, outputs: Sequence[str] | None):
-        """Per instance in order: a getter of its connected outputs and where they go; the
-        recorded columns and their getters."""
-        transfers = []
-        for name in self.order:
-            conns = [c for c in self.connections if c[0] == name]
-            if not conns:
-                continue
-            srcs = list(dict.fromkeys(c[1] for c in conns))
-            get = self.instances[name].getter(srcs)
-            dests: dict[str, list[tuple[str, int]]] = {}
-            for _, va, b, vb in conns:
-                dests.setdefault(b, []).append((vb, srcs.index(va)))
-            puts = [(self.instances[b].setter([vb for vb, _ in pairs]), [i for _, i in pairs])
-                    for b, pairs in dests.items()]
-            transfers.append((name, get, puts))
+        """The connected outputs in the loop plan's order (each read after the inputs it
+        depends on directly were set), grouped into runs of one instance: a getter of those
+        outputs and where they go; the recorded columns and their getters."""
+        runs: list[tuple[str, list[str]]] = []
+        for name, var in self.plan.outputs:
+            if runs and runs[-1][0] == name:
+                runs[-1][1].append(var)
+            else:
+                runs.append((name, [var]))
+        transfers = [self._transfer_of(name, srcs, None) for name, srcs in runs]
         if outputs is None:
             columns = [f"{n}.{v.name}" for n in self.order for v in self.instances[n].md.modelVariables
                        if v.causality == "output" and v.type != "String"]
@@ -419,6 +694,19 @@ class Cosimulation:
                      for n, lst in by_inst.items()]
         return transfers, columns, recorders
 
+    def _transfer_of(self, name: str, srcs: Sequence[str], dst: str | None):
+        """(name, getter of srcs, [(setter, indices)]) for the connections from those outputs
+        (to instance dst only, if given)."""
+        srcs = list(srcs)
+        get = self.instances[name].getter(srcs)
+        dests: dict[str, list[tuple[str, int]]] = {}
+        for a, va, b, vb in self.connections:
+            if a == name and va in srcs and (dst is None or b == dst):
+                dests.setdefault(b, []).append((vb, srcs.index(va)))
+        puts = [(self.instances[b].setter([vb for vb, _ in pairs]), [i for _, i in pairs])
+                for b, pairs in dests.items()]
+        return name, get, puts
+
     def _transfer(self, transfers, time: float) -> None:
         for _, get, puts in transfers:
             values = get(time)
@@ -429,12 +717,33 @@ class Cosimulation:
     def run(self, stop_time: float, step_size: float, start_time: float = 0.0,
             start_values: Mapping[str, Mapping[str, Value]] | None = None,
             outputs: Sequence[str] | None = None,
-            inputs: Mapping[str, Sequence[float]] | None = None) -> np.ndarray:
+            inputs: Mapping[str, Sequence[float]] | None = None, scheme: str = "jacobi",
+            tolerance: float = 1e-9, max_iterations: int = 20,
+            rates: Mapping[str, str] | None = None, abs_tolerance: float = 1e-12) -> np.ndarray:
         """One run from start_time to stop_time. start_values ({instance: {var: value}})
         override the components' own start values for this run. inputs ({'instance.input':
         values}) feed unconnected inputs from arrays, one value per communication point (t0
         included, as time_points gives them), set at each point before the outputs are passed
-        on, like a connected input."""
+        on, like a connected input.
+
+        scheme: "jacobi" (every component steps from t_k with its inputs of t_k), "gauss-seidel"
+        (components step one after another in self.plan.step_order, each with the newest
+        outputs of those already stepped: in a feedback loop the owner of the outputs without
+        direct feedthrough steps first), or "iterative" (each step repeated from the saved FMU
+        states until the values on the connections inside feedback loops at t_k + dt change by at
+        most tolerance times the running peak of their unit (or abs_tolerance, in SI units: the
+        rounding floor near rest), at most max_iterations passes, else CosimError; over the step each input
+        gets the mean of its values at t_k and t_k + dt, or, for an input named as a key of
+        rates ({'instance.h1': 'instance.dh1'}), its value at t_k with the secant rate set on the
+        rate input). self.iterations holds the passes per step."""
+        if scheme not in SCHEMES:
+            raise ValueError(f"scheme = {scheme!r} must be one of {', '.join(SCHEMES)}")
+        if not (isinstance(max_iterations, int) and max_iterations >= 2):
+            raise ValueError(f"max_iterations = {max_iterations!r} must be an integer >= 2")
+        if not (math.isfinite(tolerance) and tolerance > 0):
+            raise ValueError(f"tolerance = {tolerance!r} must be finite and > 0")
+        if not (math.isfinite(abs_tolerance) and abs_tolerance >= 0):
+            raise ValueError(f"abs_tolerance = {abs_tolerance!r} must be finite and >= 0")
         unknown = set(start_values or {}) - set(self.instances)
         if unknown:
             raise ValueError(f"start_values for unknown instance(s) {sorted(unknown)}")
@@ -464,34 +773,104 @@ class Cosimulation:
             inst = self.instances[name]
             inst.call("fmi2EnterInitializationMode", inst.fmu.enterInitializationMode, time=t0)
             inst.initialized = True
-        # leave initialization in order, each component right after its inputs were set
+        # leave initialization in order, each component right after its inputs were set; the
+        # members of a feedback loop stay in initialization mode until the values around the
+        # loop agree (every component then starts in one consistent equilibrium)
+        looped = {n for loop in self.plan.loops for n in loop}
         for name in self.order:
             inst = self.instances[name]
             if name in feeds:
                 feeds[name][0](feeds[name][1][0], t0)
+            if name in looped:
+                continue
             inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode, time=t0)
             self._transfer([tr for tr in transfers if tr[0] == name], t0)
+        if looped:
+            self._initial_loop(transfers, looped, t0, tolerance, max_iterations)
+            for name in self.order:
+                if name in looped:
+                    inst = self.instances[name]
+                    inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode, time=t0)
+            self._transfer(transfers, t0)
         rows = np.empty((len(times), len(columns)))
         self._record(rows, 0, recorders, t0)
         steps = np.full(len(times) - 1, float(step_size))
         if not math.isclose(times[-1] - times[-2], step_size, rel_tol=1e-9):
             steps[-1] = times[-1] - times[-2]     # the last, shorter step onto stop_time
-        do_steps = [(inst, inst.fmu.dll.fmi2DoStep, inst.fmu.component)
-                    for inst in (self.instances[n] for n in self.order)]
+        by_name = {n: (self.instances[n], self.instances[n].fmu.dll.fmi2DoStep,
+                       self.instances[n].fmu.component) for n in self.order}
+        do_steps = [by_name[n] for n in self.order]
+        self.iterations = np.ones(len(steps), dtype=int)
+        if scheme == "gauss-seidel":
+            gs = self._gauss_seidel_plan()
+        if scheme == "iterative":
+            it = _Iteration(self, transfers, rates or {}, tolerance, max_iterations, abs_tolerance)
         for k, dt in enumerate(steps):
             t = float(times[k])
-            for inst, do_step, component in do_steps:
-                inst.call_c("fmi2DoStep", do_step, component, t, float(dt), 1, time=t)
             t_next = float(times[k + 1])
+            if scheme == "jacobi":
+                for inst, do_step, component in do_steps:
+                    inst.call_c("fmi2DoStep", do_step, component, t, float(dt), 1, time=t)
+            elif scheme == "gauss-seidel":
+                for name in self.order:
+                    for _, get, puts in gs[name]:
+                        values = get(t_next)
+                        for put, idx in puts:
+                            put([values[i] for i in idx], t_next)
+                    inst, do_step, component = by_name[name]
+                    inst.call_c("fmi2DoStep", do_step, component, t, float(dt), 1, time=t)
+            else:
+                self.iterations[k] = it.step(do_steps, feeds, k, t, float(dt))
+                self._record(rows, k + 1, recorders, t_next)
+                continue
             for put, rows_of in feeds.values():
                 put(rows_of[k + 1], t_next)
             self._transfer(transfers, t_next)
             self._record(rows, k + 1, recorders, t_next)
+        if scheme == "iterative" and len(steps):
+            line = (f"iterative scheme: {int(self.iterations.sum())} passes over {len(steps)} "
+                    f"steps (mean {self.iterations.mean():.2f}, max {int(self.iterations.max())})")
+            self.messages.append(line)
+            _LOG.info(line)
         out = np.empty(len(times), dtype=[("time", float)] + [(c, float) for c in columns])
         out["time"] = times
         for i, c in enumerate(columns):
             out[c] = rows[:, i]
         return out
+
+    def _gauss_seidel_plan(self):
+        """Per instance: the transfers into it from the instances that step before it."""
+        done: list[str] = []
+        plan = {}
+        for name in self.order:
+            plan[name] = []
+            for src in done:
+                srcs = list(dict.fromkeys(va for a, va, b, _ in self.connections if a == src and b == name))
+                if srcs:
+                    plan[name].append(self._transfer_of(src, srcs, name))
+            done.append(name)
+        return plan
+
+    def _initial_loop(self, transfers, looped: set[str], t0: float, tolerance: float,
+                      max_iterations: int) -> None:
+        """Exchange the values around the feedback loops (all still in initialization mode)
+        until they agree: each component's initial outputs follow from its inputs."""
+        mine = [tr for tr in transfers if tr[0] in looped]
+        last = None
+        for _ in range(max(max_iterations, 100)):
+            values = []
+            for _, get, puts in mine:
+                v = get(t0)
+                values.extend(v)
+                for put, idx in puts:
+                    put([v[i] for i in idx], t0)
+            values = np.asarray(values, dtype=float)
+            if last is not None and np.all(np.abs(values - last) <= tolerance * (1.0 + np.abs(values))):
+                return
+            last = values
+        raise CosimError(", ".join(sorted(looped)), "-", "initialization", None, t0,
+                         [f"the values around the feedback loop did not agree after "
+                          f"{max(max_iterations, 100)} exchanges"])
 
     def _feeds(self, inputs: Mapping[str, Sequence[float]], n_times: int):
         """{instance: (setter, rows)} for inputs fed from arrays, every name and length checked."""
