@@ -336,6 +336,66 @@ class Loop2:
     size = 34
 
 
+class Loop3:
+    """Motion both ways: the plate (its springs, inputs h, dh) and spring wheelsets (the same
+    springs, inputs the plate's w, dw above them) exchange only motions, which are states on
+    both sides: no output depends on an input directly, so a generic Jacobi master reads
+    everything fresh. Each side integrates the springs with the other's motion extrapolated."""
+
+    def __init__(self, mdl: PlateModel, mode: str):
+        p = mdl.p
+        self.mdl = mdl
+        self.plate = Plate(mdl, mode)
+        self.ws = [SpringWheelset(p.ly1, p.ly4, p.k[list(FRONT)], p.b[list(FRONT)]),
+                   SpringWheelset(p.ly2, p.ly3, p.k[list(REAR)], p.b[list(REAR)])]
+
+    def plate_w(self) -> tuple[np.ndarray, np.ndarray]:
+        """w_j, dw_j as the plate reports them now (exact mode: after the jump of the inputs set)."""
+        st, G = self.plate.st, self.mdl.G
+        s = st.post_jump(self.plate.h) if self.plate.mode == "exact" else st.s
+        return G.T @ s[:3], G.T @ s[3:]
+
+    def start(self, state7: np.ndarray, r0: np.ndarray, dr0: np.ndarray) -> None:
+        h = np.zeros(4)
+        for i, (ws, sup) in enumerate(zip(self.ws, (FRONT, REAR))):
+            ws.x = np.concatenate([state7[3 + 2 * i:5 + 2 * i], np.zeros(2)])
+            ws.r, ws.dr, ws.r_end = r0[list(sup)].copy(), dr0[list(sup)].copy(), r0[list(sup)].copy()
+            h[list(sup)] = ws.h()[0]
+        self.plate.st.set_state(StepperState(np.concatenate([state7[:3], np.zeros(3)]), h))
+        self.plate.h, self.plate.dh = h, np.zeros(4)
+        w, dw = self.plate_w()
+        for ws, sup in zip(self.ws, (FRONT, REAR)):
+            ws.w_in, ws.dw_in, ws.w_end = w[list(sup)].copy(), dw[list(sup)].copy(), w[list(sup)].copy()
+
+    def step(self, dt: float, scheme: str, r: np.ndarray, dr: np.ndarray) -> np.ndarray:
+        self.plate.step(dt)
+        for ws in self.ws:
+            ws.step(dt)
+        w, dw = self.plate_w()         # generic: read everything, then set everything
+        h, dh = np.zeros(4), np.zeros(4)
+        for ws, sup in zip(self.ws, (FRONT, REAR)):
+            h[list(sup)], dh[list(sup)] = ws.h()
+        for ws, sup in zip(self.ws, (FRONT, REAR)):
+            ws.w_in, ws.dw_in = w[list(sup)].copy(), dw[list(sup)].copy()
+            ws.r, ws.dr = r[list(sup)].copy(), dr[list(sup)].copy()
+        self.plate.h, self.plate.dh = h, dh
+        return self.plate.S()
+
+    def pack(self) -> np.ndarray:
+        st = self.plate.st
+        return np.concatenate([st.s, st.h_end, self.plate.h, self.plate.dh, *[np.concatenate(
+            [w.x, w.r_end, w.w_in, w.dw_in, w.w_end]) for w in self.ws]])
+
+    def unpack(self, X: np.ndarray) -> None:
+        self.plate.st.set_state(StepperState(X[:6], X[6:10]))
+        self.plate.h, self.plate.dh = X[10:14].copy(), X[14:18].copy()
+        for i, w in enumerate(self.ws):
+            o = 18 + 12 * i
+            w.x, w.r_end = X[o:o + 4].copy(), X[o + 4:o + 6].copy()
+            w.w_in, w.dw_in, w.w_end = X[o + 6:o + 8].copy(), X[o + 8:o + 10].copy(), X[o + 10:o + 12].copy()
+            w.r, w.dr = np.zeros(2), np.zeros(2)
+
+
 def one_step_map(loop, dt: float, scheme: str) -> np.ndarray:
     n = len(loop.pack())
     T = np.empty((n, n))
@@ -504,6 +564,20 @@ def cosim2(mdl, track, stop, dt):
     return t, q, S
 
 
+def cosim3(mdl, mode, track, stop, dt):
+    t = dt * np.arange(int(round(stop / dt)) + 1)
+    r, dr = track.h(t), track.dh(t)
+    loop = Loop3(mdl, mode)
+    loop.start(Monolithic(mdl).equilibrium(r[0]), r[0], dr[0])
+    q = np.empty((len(t), 3))
+    S = np.empty((len(t), 4))
+    q[0], S[0] = loop.plate.st.s[:3], loop.plate.S()
+    for k in range(len(t) - 1):
+        S[k + 1] = loop.step(dt, "generic", r[k + 1], dr[k + 1])
+        q[k + 1] = loop.plate.st.s[:3]
+    return t, q, S
+
+
 CASES = {  # name: (loop factory given the model, scheme)
     "form 1 exact, generic Jacobi": (lambda m: Loop(m, "exact"), "generic"),
     "form 1 exact, ordered Jacobi": (lambda m: Loop(m, "exact"), "ordered"),
@@ -512,12 +586,14 @@ CASES = {  # name: (loop factory given the model, scheme)
     "diag: generic, fresh h only": (lambda m: Loop(m, "exact"), "fresh-h"),
     "diag: generic, fresh dh only": (lambda m: Loop(m, "exact"), "fresh-dh"),
     "form 2 (forces in), generic": (lambda m: Loop2(m), "generic"),
+    "motion both ways exact, generic": (lambda m: Loop3(m, "exact"), "generic"),
+    "motion both ways cont., generic": (lambda m: Loop3(m, "continuous"), "generic"),
 }
 
 
 def main(argv: list[str]) -> int:
     mdl = PlateModel(wagon())
-    dts = np.geomspace(1e-4, 0.5, 120)
+    dts = np.geomspace(1e-4, 0.5, 80)
     print("spectral radius of the coupled one-step map (rail at rest), dt 0.1 ms .. 0.5 s;")
     print("unstable intervals (edges by bisection) and the frequency of the growing mode")
     for name, (make, scheme) in CASES.items():
@@ -549,6 +625,8 @@ def main(argv: list[str]) -> int:
                 make, scheme = CASES[c]
                 if c.startswith("form 2"):
                     tt, q, S = cosim2(mdl, track, stop, dt)
+                elif c.startswith("motion"):
+                    tt, q, S = cosim3(mdl, "exact" if "exact" in c else "continuous", track, stop, dt)
                 else:
                     tt, q, S = cosim(mdl, make(mdl).plate.mode, scheme, track, stop, dt)
                 ew, eS = errors(mdl, tt, q, S, t_ref, X_ref, S_ref)

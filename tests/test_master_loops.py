@@ -176,3 +176,69 @@ def test_algebraic_loop_named():
     # the same loop closed through b.z (no feedthrough) is a feedback loop, not an algebraic one
     plan = loop_plan(["a", "b"], [("a", "y", "b", "u"), ("b", "z", "a", "u")], ft)
     assert plan.breaks == {0: ["b.z"]}
+
+
+# --- a generic (libcosim-like) master: read every output after doStep, then set every input ------
+def s_peaks(res) -> tuple[float, float]:
+    """max |S_j| over the first half and over the last tenth of a run."""
+    S = np.column_stack([res[f"plate.S{j}"] for j in range(1, 5)])
+    n = len(S)
+    return float(np.abs(S[:n // 2]).max()), float(np.abs(S[-(n // 10):]).max())
+
+
+def test_force_coupling_unstable_in_a_generic_master(fmu_dir):
+    """The issue's finding with the FMUs as they ship: in the generic order the plate's S
+    carries the damper force of the old dh; at 1.5 ms (inside the window 1.30..2.01 ms that the
+    numpy analysis of benchmarks/closed_loop.py gives) the loop grows, in the ordered
+    exchange it decays to the static twist loads."""
+    comps, conns = vehicle_loop(fmu_dir)
+    with Cosimulation(comps, conns) as sim:
+        _, ordered_end = s_peaks(sim.run(1.0, 1.5e-3, outputs=OUTPUTS))
+        first, generic_end = s_peaks(sim.run(1.0, 1.5e-3, outputs=OUTPUTS, exchange="generic"))
+    assert ordered_end < 4e3            # the twist's static ~3.3 kN is what remains
+    assert generic_end > 10 * first     # grown past ten times the bump's peak
+
+
+@pytest.fixture(scope="module")
+def spring_wheelset_fmu(tmp_path_factory):
+    from pathlib import Path
+
+    from plate3dof.cosim.build import build_fmu
+
+    script = Path(__file__).parent / "fmus" / "plate3dof_test_spring_wheelset.py"
+    return build_fmu(script, tmp_path_factory.mktemp("spring_ws"))
+
+
+def motion_loop(fmu_dir, ws_fmu):
+    """The plate as it ships and two wheelsets carrying the axle-box springs, exchanging only
+    motion: plate w_j, dw_j -> wheelset, wheelset h, dh -> plate (plate3dof.motion_coupling)."""
+    p = wagon()
+    comps, _ = vehicle_loop(fmu_dir)
+    conns = []
+    for (ws, (left, right)), wp in zip(AXLES, wagon_wheelsets(p)):
+        comps[ws] = (ws_fmu, {**wp.as_dict(), "k_L": p.k[left - 1], "k_R": p.k[right - 1],
+                              "b_L": p.b[left - 1], "b_R": p.b[right - 1], "start_on_inputs": True})
+        for side, j in (("L", left), ("R", right)):
+            conns += [("track", f"h{j}", ws, f"r_{side}"), ("track", f"dh{j}", ws, f"dr_{side}"),
+                      (ws, f"h_{side}", "plate", f"h{j}"), (ws, f"dh_{side}", "plate", f"dh{j}"),
+                      ("plate", f"w{j}", ws, f"w_{side}"), ("plate", f"dw{j}", ws, f"dw_{side}")]
+    return comps, conns
+
+
+def test_motion_coupling_stable_and_accurate_in_a_generic_master(fmu_dir, spring_wheelset_fmu):
+    """Motion both ways: no output the generic master reads early depends on an input, so it
+    is stable at every dt from 0.1 ms to 10 ms, and at 1 ms within 1e-4 (displacements) and
+    0.2 % (forces) of the 7-DOF model on the same rail samples, second order."""
+    comps, conns = motion_loop(fmu_dir, spring_wheelset_fmu)
+    errs = {}
+    with Cosimulation(comps, conns) as sim:
+        assert "broken at front.h_L, front.dh_L, plate.w1" in sim.messages[0]
+        for dt in (1e-4, 1.5e-3, 1e-2):
+            first, end = s_peaks(sim.run(1.0, dt, outputs=OUTPUTS, exchange="generic"))
+            assert end < 0.1 * first, dt     # decayed to the static twist loads (3.3 kN)
+        for dt in (1e-3, 5e-4):
+            res = sim.run(STOP, dt, outputs=OUTPUTS, exchange="generic")
+            errs[dt] = peak_errors(res, *monolithic(dt))
+    assert errs[1e-3][0] < 1e-4 and errs[1e-3][1] < 2e-3
+    for which in (0, 1):
+        assert 1.7 < np.log2(errs[1e-3][which] / errs[5e-4][which]) < 2.5

@@ -719,7 +719,8 @@ class Cosimulation:
             outputs: Sequence[str] | None = None,
             inputs: Mapping[str, Sequence[float]] | None = None, scheme: str = "jacobi",
             tolerance: float = 1e-9, max_iterations: int = 20,
-            rates: Mapping[str, str] | None = None, abs_tolerance: float = 1e-12) -> np.ndarray:
+            rates: Mapping[str, str] | None = None, abs_tolerance: float = 1e-12,
+            exchange: str = "ordered") -> np.ndarray:
         """One run from start_time to stop_time. start_values ({instance: {var: value}})
         override the components' own start values for this run. inputs ({'instance.input':
         values}) feed unconnected inputs from arrays, one value per communication point (t0
@@ -735,7 +736,16 @@ class Cosimulation:
         rounding floor near rest), at most max_iterations passes, else CosimError; over the step each input
         gets the mean of its values at t_k and t_k + dt, or, for an input named as a key of
         rates ({'instance.h1': 'instance.dh1'}), its value at t_k with the secant rate set on the
-        rate input). self.iterations holds the passes per step."""
+        rate input). self.iterations holds the passes per step.
+
+        exchange: "ordered" (each output read after the inputs it depends on directly were set)
+        or "generic" (Jacobi only: every connected output read right after doStep, then every
+        input set, as libcosim and most SSP runners do: outputs with direct feedthrough then
+        carry the previous step's inputs; offered to reproduce such masters)."""
+        if exchange not in ("ordered", "generic"):
+            raise ValueError(f"exchange = {exchange!r} must be 'ordered' or 'generic'")
+        if exchange == "generic" and scheme != "jacobi":
+            raise ValueError(f"exchange = 'generic' is a Jacobi master's order (scheme = {scheme!r})")
         if scheme not in SCHEMES:
             raise ValueError(f"scheme = {scheme!r} must be one of {', '.join(SCHEMES)}")
         if not (isinstance(max_iterations, int) and max_iterations >= 2):
@@ -825,7 +835,13 @@ class Cosimulation:
                 continue
             for put, rows_of in feeds.values():
                 put(rows_of[k + 1], t_next)
-            self._transfer(transfers, t_next)
+            if exchange == "generic":   # read everything first, then set everything
+                read = [(get(t_next), puts) for _, get, puts in transfers]
+                for values, puts in read:
+                    for put, idx in puts:
+                        put([values[i] for i in idx], t_next)
+            else:
+                self._transfer(transfers, t_next)
             self._record(rows, k + 1, recorders, t_next)
         if scheme == "iterative" and len(steps):
             line = (f"iterative scheme: {int(self.iterations.sum())} passes over {len(steps)} "
