@@ -14,7 +14,8 @@ import numpy as np
 
 from plate3dof import PlateModel, simulate_closed_form, simulate_exact, time_grid
 from plate3dof.outputs import peak_relative_errors
-from plate3dof.report import key_figures, matrix_caption, matrix_row, plot_paper_matrix, write_table
+from plate3dof.report import (key_figures, matrix_caption, matrix_row, plot_paper_matrix,
+                              scenario_flags, write_table)
 from plate3dof.scenarios import paper_matrix
 
 
@@ -35,11 +36,12 @@ def main() -> None:
         lever = float(np.mean(np.concatenate([mdl.p.lx, mdl.p.ly])))
         err = max(peak_relative_errors(r.y, ref.y, lever).values())
         runs[sc.name] = r
-        rows.append(matrix_row(sc, key_figures(r), err))
+        rows.append(matrix_row(sc, key_figures(r), err, scenario_flags(sc, t, "paper_matrix")))
     table = write_table(rows, args.out / "results.csv",
                         matrix_caption("exact stepper against the closed form of eq. 11"))
     plots = plot_paper_matrix(t, runs, args.out, "library")
     worst = max(r["max_rel_dev"] for r in rows)
+    print(f"{sum(bool(r['warnings']) for r in rows)} of 72 runs flagged (see the warnings column)")
     print(f"72 runs in {time.perf_counter() - start:.1f} s; worst deviation from the closed form "
           f"{worst:.2e} (relative to the run's peak); table {table}; plots "
           f"{', '.join(str(p) for p in plots)}")

@@ -19,7 +19,8 @@ import numpy as np
 from plate3dof import simulate_exact
 from plate3dof.cosim.ssp import SSPRunner, list_variants, run_ssp_libcosim
 from plate3dof.cosim.ssp_packages import DEFAULT_LAB_RUN, ensure_ssp, scenario
-from plate3dof.report import key_figures, matrix_caption, matrix_row, plot_paper_matrix, write_table
+from plate3dof.report import (key_figures, matrix_caption, matrix_row, plot_paper_matrix,
+                              scenario_flags, write_table)
 from plate3dof.scenarios import paper_matrix
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,7 +73,7 @@ def main() -> None:
         dev = max(np.abs(cols[c] - ref[c]).max() / max(np.abs(ref[c]).max(), 1e-300)
                   for c in ("w", "w1", "Q1"))
         runs[name] = cols
-        rows.append(matrix_row(sc, key_figures(cols), dev))
+        rows.append(matrix_row(sc, key_figures(cols), dev, scenario_flags(sc, t, "paper_matrix_ssp")))
     runner.close()
     elapsed = time.perf_counter() - start
     order = [sc.name for sc in paper_matrix()]          # the rows in the library table's order
@@ -81,6 +82,8 @@ def main() -> None:
                         matrix_caption("the SSP run against the library's exact stepper (w, w1, Q1)"))
     plot_paper_matrix(t, runs, args.out, "via SSP", sheets=True)   # every run has the SSP's grid
     worst = max(r["max_rel_dev"] for r in rows)
+    print(f"{sum(bool(r['warnings']) for r in rows)} of {len(rows)} runs flagged (see the "
+          f"warnings column)")
     print(f"{len(rows)} runs through {ssp.name} in {elapsed:.1f} s; worst deviation from the "
           f"library's exact stepper {worst:.1e} (relative to the run's peak)")
     print(cross_check(ssp, runs[DEFAULT_LAB_RUN]))

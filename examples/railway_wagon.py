@@ -18,6 +18,7 @@ from plate3dof import modes
 from plate3dof.cosim.ssp import SSPRunner, list_variants
 from plate3dof.cosim.ssp_packages import ensure_ssp, wagon_run
 from plate3dof.report import figure_columns, header, plot_panels, write_table
+from plate3dof.validity import run_flags, warn, warnings_cell
 from plate3dof.vehicles import (LOAD_RATIO_LIMIT, TWIST_UNLOADING_LIMIT, load_ratios,
                                 static_wheel_loads, unloading_report, wagon)
 
@@ -35,7 +36,7 @@ def plot_run(name: str, res: np.ndarray, title: str, path: Path) -> Path:
         [("wheel load [kN]", [(f"Q{j}", 1e-3 * res[f"plate.Q{j}"]) for j in J])],
         [("unloading dQ/Q0 [-]", [(f"dQ{j}/Q0_{j}", res[f"plate.unload{j}"]) for j in J]
           + [(f"limit {TWIST_UNLOADING_LIMIT}", np.full_like(t, TWIST_UNLOADING_LIMIT), "ref")])],
-        [("bounce w [mm]", [("w (T)", 1e3 * res["plate.w"], "body")])],
+        [("bounce w [mm]", [("w (T: gravity centre)", 1e3 * res["plate.w"], "body")])],
         [("roll, pitch [mrad]", [("phi_x (roll)", 1e3 * res["plate.phi_x"]),
                                  ("phi_y (pitch)", 1e3 * res["plate.phi_y"])])],
     ]
@@ -67,6 +68,10 @@ def main() -> None:
             unload = np.column_stack([res[f"plate.unload{j}"] for j in J])
             rep = unloading_report(unload, Q)
             print(f"{name:>20}: {rep.line()}")
+            t = res["time"]
+            h = np.column_stack([res[f"source.h{j}"] for j in J])
+            flags = run_flags(p, float(t[1] - t[0]), float(t[-1] - t[0]), run.source, h, True)
+            warn(flags, f"railway_wagon {name}")
             figs = {"peak_w": np.abs(res["plate.w"]).max(), "peak_phi_x": np.abs(res["plate.phi_x"]).max(),
                     "peak_phi_y": np.abs(res["plate.phi_y"]).max(), "min_Q": Q.min(), "max_Q": Q.max()}
             rows.append({"run": name, "description": run.description,
@@ -75,7 +80,8 @@ def main() -> None:
                          "worst_wheel": rep.worst_wheel, "limit": rep.limit,
                          "utilisation": rep.utilisation, "passes": rep.passes,
                          # loads in kN as in the plots (a wagon's wheel loads are ~100 kN)
-                         **figure_columns(figs, {"min_Q": ("kN", 1e-3), "max_Q": ("kN", 1e-3)})})
+                         **figure_columns(figs, {"min_Q": ("kN", 1e-3), "max_Q": ("kN", 1e-3)}),
+                         "warnings": warnings_cell(flags)})
             plot_run(name, res, f"two-axle wagon: {run.description}", args.out / f"{name}.png")
     table = write_table(rows, args.out / "results.csv")
     print(f"{len(rows)} runs through {ssp.name} in {time.perf_counter() - start:.1f} s; "

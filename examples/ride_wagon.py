@@ -4,7 +4,9 @@
   track from 40 to 160 km/h: EN 12299 Wb-weighted floor acceleration and the vertical N_MV
   term above each axle and at mid-car, the worst wheel's RMS and expected largest dQ/Q0 over
   one minute against the twist-test limit 0.6, and the probability of exceeding it;
-- the lab plate (M5) on an ISO 8608 class C road at walking-to-cycling speeds: Wk-weighted
+- the lab plate (M5) on an ISO 8608 class A road from 6 to 15 m/s, the speeds from which the
+  standard's band (0.011 to 2.83 cycles/m) reaches past the plate's highest mode (11.1 Hz;
+  below them the RMS would miss the resonance, and plate3dof.validity flags it): Wk-weighted
   RMS and the ISO 2631-1 total value at a point A with its comfort label.
 
 One Monte Carlo check is printed beside the spectral numbers (32 seeds of the random source
@@ -23,10 +25,19 @@ import numpy as np
 from plate3dof import lab_plate
 from plate3dof.report import write_table
 from plate3dof.ride import monte_carlo, response_spectrum, ride_table, source_values, track_spectrum
+from plate3dof.ride import ROW_UNITS
 from plate3dof.ride_cli import plot_ride, print_table
 from plate3dof.vehicles import KMH, TWIST_UNLOADING_LIMIT, wagon
 
 SPEEDS_KMH = np.arange(40.0, 161.0, 20.0)
+LAB_SPEEDS = np.array([6.0, 8.0, 10.0, 12.0, 15.0])   # m/s
+
+
+def flag_lines(rows, what: str) -> None:
+    """The rows' validity flags, one line each (none for these runs: tests/test_validity.py)."""
+    for r in rows:
+        if r["warnings"]:
+            print(f"ride_wagon {what}, {r['v_kmh']:g} km/h, {r['point']}: warning: {r['warnings']}")
 
 
 def wagon_points(p) -> dict[str, tuple[float, float]]:
@@ -50,7 +61,8 @@ def main() -> int:
                           limit=TWIST_UNLOADING_LIMIT)
         print(f"\nwagon on {spectrum} (limit dQ/Q0 = {TWIST_UNLOADING_LIMIT}, 60 s exposure)")
         print_table(rows)
-        write_table(rows, args.out / f"wagon_{spectrum.lower()}.csv")
+        flag_lines(rows, f"wagon {spectrum}")
+        write_table(rows, args.out / f"wagon_{spectrum.lower()}.csv", units=ROW_UNITS)
         path = plot_ride(p, "rail", vals, 120 * KMH, pts, rows, args.out / f"wagon_{spectrum.lower()}.png",
                          welch_seed=1, kmh=True)
         print(f"figure: {path}")
@@ -69,13 +81,14 @@ def main() -> int:
 
     lab = lab_plate("M5")
     seat = {"A (0.3, 0.2)": (0.3, 0.2), "T": (0.0, 0.0)}
-    rows = ride_table(lab, "iso8608", np.array([0.5, 1.0, 2.0, 3.0, 5.0]), seat,
-                      {"road_class": "C"}, duration=60.0, limit=TWIST_UNLOADING_LIMIT)
-    print("\nlab plate M5 on ISO 8608 class C")
+    rows = ride_table(lab, "iso8608", LAB_SPEEDS, seat, {"road_class": "A"}, duration=60.0,
+                      limit=TWIST_UNLOADING_LIMIT)
+    print("\nlab plate M5 on ISO 8608 class A")
     print_table(rows)
-    write_table(rows, args.out / "lab_plate_iso_c.csv")
-    path = plot_ride(lab, "iso8608", {"road_class": "C"}, 2.0, seat, rows,
-                     args.out / "lab_plate_iso_c.png", welch_seed=1)
+    flag_lines(rows, "lab plate")
+    write_table(rows, args.out / "lab_plate_iso_a.csv", units=ROW_UNITS)
+    path = plot_ride(lab, "iso8608", {"road_class": "A"}, 10.0, seat, rows,
+                     args.out / "lab_plate_iso_a.png", welch_seed=1)
     print(f"figure: {path}")
     print(f"\n({time.perf_counter() - t0:.1f} s)")
     return 0

@@ -36,7 +36,7 @@ def plot(name: str, r: np.ndarray, title: str, out: Path) -> Path:
     J = range(1, 5)
     panels = [
         [("support height [mm]", [(f"h{j}", 1e3 * r[f"source.h{j}"]) for j in J])],
-        [("bounce w [mm]", [("w (T)", 1e3 * r["plate.w"], "body")])],
+        [("bounce w [mm]", [("w (T: gravity centre)", 1e3 * r["plate.w"], "body")])],
         [("roll, pitch [mrad]", [("phi_x (roll)", 1e3 * r["plate.phi_x"]),
                                  ("phi_y (pitch)", 1e3 * r["plate.phi_y"])])],
         [("wheel load [N]", [(f"Q{j}", r[f"plate.Q{j}"]) for j in J]

@@ -36,7 +36,8 @@ def _one_clear_line(r: subprocess.CompletedProcess, code: int, *words: str) -> s
 def _read(path: Path) -> dict[str, np.ndarray]:
     with path.open(newline="") as f:
         rows = list(csv.reader(f))
-    return {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(rows[0])}
+    return {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(rows[0])
+            if h != "warnings"}
 
 
 def test_help_on_every_command():
@@ -82,7 +83,9 @@ def test_run_writes_the_closed_form_solution_and_figures(tmp_path):
     printed = {k.strip(): v.strip() for k, v in
                (l.split(" = ") for l in r.stdout.splitlines() if " = " in l)}
     figs = key_figures(cols)
-    assert math.isclose(float(printed["peak_w"].split()[0]), figs["peak_w"], rel_tol=1e-5)
+    # printed in the tables' unit (mm), from the closed form's figures in m
+    assert printed["peak_w"].split()[1] == "mm"
+    assert math.isclose(float(printed["peak_w"].split()[0]), 1e3 * figs["peak_w"], rel_tol=1e-5)
     assert printed["liftoff"] == str(figs["liftoff"])
     for f in (tmp_path / "r.png", tmp_path / "r_loads.png"):
         assert f.read_bytes()[:8] == PNG
@@ -92,15 +95,16 @@ def test_run_writes_the_closed_form_solution_and_figures(tmp_path):
 
 
 def test_run_errors_are_one_clear_line(tmp_path):
-    _one_clear_line(cli("run", "--set", "Jx=-1", ok=False), 1, "plate3dof run: error:",
+    # one rule (docs/cli.md): whatever the user gave that is refused exits 2
+    _one_clear_line(cli("run", "--set", "Jx=-1", ok=False), 2, "plate3dof run: error:",
                     "parameter Jx = -1.0 breaks the rule")
     _one_clear_line(cli("run", "--plate", "M9", ok=False), 2, "M9", "M0, M1")
-    _one_clear_line(cli("run", "--source", "sine", ok=False), 1, "'sine' unknown")
+    _one_clear_line(cli("run", "--source", "sine", ok=False), 2, "'sine' unknown")
     _one_clear_line(cli("run", "--frobnicate", ok=False), 2, "unrecognized arguments: --frobnicate",
                     "plate3dof run --help")
     _one_clear_line(cli("run", "--set", "k1", ok=False), 2, "NAME=VALUE")
-    _one_clear_line(cli("run", "--ssp", tmp_path / "none.ssp", ok=False), 1, "not found")
-    _one_clear_line(cli("plot", tmp_path / "none.csv", ok=False), 1, "not found")
+    _one_clear_line(cli("run", "--ssp", tmp_path / "none.ssp", ok=False), 2, "not found")
+    _one_clear_line(cli("plot", tmp_path / "none.csv", ok=False), 2, "not found")
     _one_clear_line(cli(ok=False), 2, "plate3dof: error:")
 
 
@@ -132,8 +136,9 @@ def test_sweep_writes_the_table_and_plots_it(tmp_path):
     for row in rows[:4]:   # each against the closed form of its own scenario
         p = lab_plate("M2").replace(k3=float(row["k3"]))
         ref = key_figures(simulate_closed_form(p, excitation_case(row["source.case"], 0.006), t))
-        for k in ("peak_w", "min_Q", "max_Q", "rms_ddw"):
-            assert math.isclose(float(row[k]), ref[k], rel_tol=1e-9), k
+        for k, unit, scale in (("peak_w", "mm", 1e3), ("min_Q", "N", 1.0), ("max_Q", "N", 1.0),
+                               ("rms_ddw", "m/s2", 1.0)):   # the tables' units (mm, as plotted)
+            assert math.isclose(float(row[f"{k} [{unit}]"]), scale * ref[k], rel_tol=1e-9), k
     assert (tmp_path / "t.parquet").is_file()
     cli("plot", tmp_path / "t.csv")
     assert (tmp_path / "t.png").read_bytes()[:8] == PNG
@@ -141,11 +146,11 @@ def test_sweep_writes_the_table_and_plots_it(tmp_path):
 
 def test_bad_sweep_file_is_one_clear_line_and_non_zero(tmp_path):
     (tmp_path / "bad.toml").write_text(SWEEP.replace('k3 = [', 'k33 = ['))
-    line = _one_clear_line(cli("sweep", tmp_path / "bad.toml", ok=False), 1, "vary.k33")
+    line = _one_clear_line(cli("sweep", tmp_path / "bad.toml", ok=False), 2, "vary.k33")
     assert line.startswith("plate3dof sweep: error: ")
     (tmp_path / "broken.toml").write_text("method = \n")
-    _one_clear_line(cli("sweep", tmp_path / "broken.toml", ok=False), 1, "not valid TOML")
-    _one_clear_line(cli("sweep", tmp_path / "missing.toml", ok=False), 1, "not found")
+    _one_clear_line(cli("sweep", tmp_path / "broken.toml", ok=False), 2, "not valid TOML")
+    _one_clear_line(cli("sweep", tmp_path / "missing.toml", ok=False), 2, "not found")
 
 
 def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):

@@ -108,33 +108,34 @@ def test_source_values_typed_by_their_table(kind, name, value, rule):
 
 
 def test_cli_refuses_bad_values_with_the_librarys_message():
-    refused(cli("run", "--xA", "nan"), 1, "parameter xA = nan breaks the rule: must be finite")
-    refused(cli("run", "--yA", "inf"), 1, "parameter yA = inf")
-    refused(cli("run", "--source", "iso8608", "--source-set", "seed=1.5"), 1,
+    # bad values exit 2 as bad options do (docs/cli.md: one exit-status rule)
+    refused(cli("run", "--xA", "nan"), 2, "parameter xA = nan breaks the rule: must be finite")
+    refused(cli("run", "--yA", "inf"), 2, "parameter yA = inf")
+    refused(cli("run", "--source", "iso8608", "--source-set", "seed=1.5"), 2,
             "parameter seed = 1.5 breaks the rule: must be an integer")
     refused(cli("run", "--set", "m=abc"), 2, "parameter m = 'abc'", "must be a real number")
     refused(cli("run", "--set", "mm=1"), 2, "--set mm: not a plate parameter")
-    refused(cli("run", "--set", "m=1e-30"), 1, "natural frequencies")
-    refused(cli("run", "--set", "lx1=1e9"), 1, "natural frequencies")
+    refused(cli("run", "--set", "m=1e-30"), 2, "natural frequencies")
+    refused(cli("run", "--set", "lx1=1e9"), 2, "natural frequencies")
     line = refused(cli("modes", "--set", "k1=0", "--set", "k2=0", "--set", "k3=0", "--set", "k4=1"),
-                   1, "k1..k4 = (0.0, 0.0, 0.0, 1.0)")
+                   2, "k1..k4 = (0.0, 0.0, 0.0, 1.0)")
     assert "np.float64" not in line
 
 
 def test_cli_refuses_options_that_do_not_apply(tmp_path):
     ssp = tmp_path / "any.ssp"      # refused before the file is even looked at
-    for opt in (["--set", "m=40"], ["--plate", "M5"], ["--method", "fmu"], ["--stop", "1"],
-                ["--dt", "0.01"], ["--source", "rail"], ["--xA", "0.1"], ["--undamped"]):
+    for opt in (["--method", "fmu"], ["--stop", "1"], ["--dt", "0.01"], ["--source", "rail"],
+                ["--xA", "0.1"]):
         refused(cli("run", "--ssp", ssp, *opt), 2, opt[0], "does not apply with --ssp")
     refused(cli("run", "--stop-ssp", "1"), 2, "--stop-ssp does not apply without --ssp")
 
 
-def test_cli_prints_unitless_figures_bare():
-    r = cli("run", "--stop", "0.1")
+def test_cli_prints_figures_in_the_tables_units():
+    r = cli("run", "--stop", "0.2")
     assert r.returncode == 0, r.stderr
     line = next(l for l in r.stdout.splitlines() if "max_unload" in l)
     assert not line.rstrip().endswith(" 1"), line
-    assert next(l for l in r.stdout.splitlines() if "peak_w" in l).rstrip().endswith(" m")
+    assert next(l for l in r.stdout.splitlines() if "peak_w" in l).rstrip().endswith(" mm")
 
 
 # --- sweeps ----------------------------------------------------------------------------------------
@@ -154,7 +155,7 @@ def test_sweep_in_which_no_run_succeeds_exits_non_zero(tmp_path):
     refused(r, 1, "no run succeeded", "parameter m = -1.0 breaks the rule: m > 0")
     empty = tmp_path / "empty.toml"
     empty.write_text("")
-    refused(cli("sweep", empty), 1, "empty")
+    refused(cli("sweep", empty), 2, "empty")
 
 
 # --- FMU start values: the same rules and messages -----------------------------------------------
@@ -187,7 +188,8 @@ def test_paper_matrix_rows_physical_and_with_units():
     t = time_grid(2.0, 1e-3)
     row = matrix_row(sc, key_figures(simulate_closed_form(sc.params, sc.excitation, t)), 0.0)
     assert list(row)[4:] == ["peak_w [mm]", "peak_phi_x [mrad]", "peak_phi_y [mrad]", "min_Q [N]",
-                             "max_Q [N]", "max_unload", "liftoff", "rms_ddw [m/s2]", "max_rel_dev"]
+                             "max_Q [N]", "max_unload", "liftoff", "rms_ddw [m/s2]", "max_rel_dev",
+                             "warnings"]
     # undamped bounce under a step A under all four: w swings between 0 and 2 A (closed form)
     assert PAPER_AMPLITUDE == 0.005
     assert math.isclose(row["peak_w [mm]"], 2e3 * PAPER_AMPLITUDE, rel_tol=1e-4)

@@ -18,8 +18,12 @@ def test_ride_wagon_table_csv_and_plot(tmp_path, capsys):
     assert {r["point"] for r in rows} == {"above axle 1", "mid-car", "above axle 2"}
     # physics, not formatting: the floor above the axles rides worse than mid-car at 160 km/h
     # (pitch adds to bounce there), and wheel unloading grows with speed
-    at = {(r["point"], round(float(r["v_kmh"]))): r for r in rows}
-    assert float(at["above axle 2", 160]["a_w_Wb"]) > float(at["mid-car", 160]["a_w_Wb"])
+    # units kept in the file's headers, as on the console; speeds as typed (no 60.00000000000001)
+    assert {"v_kmh [km/h]", "a_w_Wb [m/s2]", "rms_ddwA [m/s2]", "warnings"} <= set(rows[0])
+    assert [r["v_kmh [km/h]"] for r in rows[:4]] == ["40.0", "80.0", "120.0", "160.0"]
+    assert all(r["warnings"] == "" for r in rows)   # the wagon's band covers its modes
+    at = {(r["point"], float(r["v_kmh [km/h]"])): r for r in rows}
+    assert float(at["above axle 2", 160]["a_w_Wb [m/s2]"]) > float(at["mid-car", 160]["a_w_Wb [m/s2]"])
     assert float(at["mid-car", 160]["rms_unload"]) > float(at["mid-car", 40]["rms_unload"])
     assert out_png.stat().st_size > 10_000
 
@@ -33,13 +37,13 @@ def test_ride_plate_point_and_labels(capsys):
 
 
 @pytest.mark.parametrize("argv,status,words", [
-    (["ride", "--speed", "0"], 1, "parameter v = 0.0"),
+    (["ride", "--speed", "0"], 2, "parameter --speed = 0.0"),
     (["ride", "--speed", "5:1"], 2, "--speed"),
     (["ride", "--point", "seat=0.2"], 2, "--point"),
-    (["ride", "--track-set", "road_class=Q"], 1, "road_class"),
-    (["ride", "--track", "rail", "--track-set", "road_class=C"], 1, "road_class"),
-    (["ride", "--undamped"], 1, "b1..b4"),
-    (["ride", "--track-set", "n_min=2", "--track-set", "n_max=1"], 1, "n_max"),
+    (["ride", "--track-set", "road_class=Q"], 2, "road_class"),
+    (["ride", "--track", "rail", "--track-set", "road_class=C"], 2, "road_class"),
+    (["ride", "--undamped"], 2, "b1..b4"),
+    (["ride", "--track-set", "n_min=2", "--track-set", "n_max=1"], 2, "n_max"),
 ])
 def test_ride_errors_are_one_line(argv, status, words, capsys):
     assert main(argv) == status

@@ -1,7 +1,10 @@
 """The `plate3dof` command line: build, run, sweep, modes, plot.
 
 Each command has --help. An error ends the command with one line on stderr, naming what was
-wrong, and a non-zero exit status (2 for bad usage, 1 for anything else); no traceback.
+wrong, and no traceback. One exit-status rule (docs/cli.md): 2 when the command refuses what it
+was given (an option, a value, a file name or a file's content) before any run, 1 when a run
+it started fails, 130 when interrupted. A run the model cannot vouch for (plate3dof.validity)
+prints one `warning:` line a flag on stderr and keeps the flag in its results table.
 """
 from __future__ import annotations
 
@@ -52,41 +55,68 @@ def _assignments(items: Sequence[str] | None, what: str) -> dict[str, Any]:
 
 
 def _plate_args(p: argparse.ArgumentParser) -> None:
-    # defaults None: `run --ssp` can tell an option given from one left out (and refuse it)
+    # defaults None: `run --ssp` can tell an option given from one left out
     p.add_argument("--plate", help="lab plate mass case M0..M5 of docs/model.md (default M0)")
-    p.add_argument("--undamped", action="store_true", help="the lab plate without damping (b = 0)")
+    p.add_argument("--wagon", action="store_true", help="the two-axle railway wagon "
+                   "(plate3dof.vehicles) instead of the lab plate; --set still applies")
+    p.add_argument("--undamped", action="store_true", help="the plate without damping (b = 0)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a plate parameter, e.g. --set k1=25000 (repeatable)")
 
 
-def _params(args):
-    from .scenarios import MASS_CASES, lab_plate
-    from .params import PlateParams
-
+def _overrides(args) -> dict[str, float]:
+    """--set NAME=VALUE, each a plate parameter and a real number."""
     from .params import PARAMETER_NAMES, ParameterError
 
-    plate = args.plate or "M0"
-    if plate not in MASS_CASES:
-        raise UsageError(f"--plate {plate!r}: use one of {', '.join(MASS_CASES)}")
     overrides = _assignments(args.set, "--set")
-    for name, v in overrides.items():   # a word where a number belongs is bad usage (exit 2)
+    for name, v in overrides.items():
         if name not in PARAMETER_NAMES:
             raise UsageError(f"--set {name}: not a plate parameter (known: "
                              f"{', '.join(PARAMETER_NAMES)})")
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise UsageError(f"--set: {ParameterError(name, v, 'must be a real number')}")
-    return PlateParams.from_dict({**lab_plate(plate, not args.undamped).as_dict(), **overrides})
+    return overrides
 
 
-def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> Path:
+def _base_plate(args) -> dict[str, float] | None:
+    """The named parameter set (--plate CASE or --wagon, damped unless --undamped), or None
+    when neither is given."""
+    from .scenarios import MASS_CASES, lab_plate
+
+    if getattr(args, "wagon", False):
+        if args.plate:
+            raise UsageError(f"--plate {args.plate} and --wagon: give one of them")
+        from .vehicles import wagon
+
+        return wagon(damped=not args.undamped).as_dict()
+    if args.plate is None and not args.undamped:
+        return None
+    plate = args.plate or "M0"
+    if plate not in MASS_CASES:
+        raise UsageError(f"--plate {plate!r}: use one of {', '.join(MASS_CASES)}")
+    return lab_plate(plate, not args.undamped).as_dict()
+
+
+def _params(args):
+    from .params import PlateParams
+    from .scenarios import lab_plate
+
+    base = _base_plate(args) or lab_plate("M0").as_dict()
+    return PlateParams.from_dict({**base, **_overrides(args)})
+
+
+def _write_csv(path: Path, columns: dict[str, np.ndarray], warnings: str = "") -> Path:
+    """A time series as CSV, numbers by repr, and a last column `warnings`: the run's flags
+    (plate3dof.validity) in its first row, empty below (and empty throughout when none)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
     with path.open("w", newline="") as f:
         wr = csv.writer(f)
-        wr.writerow(names)
-        wr.writerows([[repr(float(v)) for v in row] for row in data])
+        wr.writerow(names + ["warnings"])
+        wr.writerows([[repr(float(v)) for v in row] + [warnings if i == 0 else ""]
+                      for i, row in enumerate(data)])
     return path
 
 
@@ -102,12 +132,18 @@ def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
 
 
 def _print_figures(figs: dict) -> None:
-    from .report import KEY_UNITS
+    """Key figures in the units of the tables and plots (report.TABLE_UNITS: peak_w in mm,
+    angles in mrad, loads in N), so one quantity reads the same everywhere."""
+    from .report import TABLE_UNITS
 
-    for k, v in figs.items():   # SI units; unitless figures bare
-        unit = KEY_UNITS.get(k, "")
+    for k, v in figs.items():
+        unit, scale = TABLE_UNITS.get(k, ("", 1.0))
         print(f"{k:>12} = {v}" if isinstance(v, bool)
-              else f"{k:>12} = {v:.6g}" + (f" {unit}" if unit not in ("", "1") else ""))
+              else f"{k:>12} = {v * scale:.6g}" + (f" {unit}" if unit not in ("", "1") else ""))
+
+
+def _where(args) -> str:
+    return f"{PROG} {getattr(args, 'command', '') or ''}".strip()
 
 
 # --- build ----------------------------------------------------------------------------------------
@@ -116,7 +152,7 @@ def cmd_build(args) -> int:
 
     out = Path(args.out)
     fmus = build_all(out / "fmu", Path(args.fmu_src) if args.fmu_src else None,
-                     native=None if args.native == "none" else args.native)
+                     native=_native_platforms(args.native))
     for name, path in fmus.items():
         print(f"FMU  {name}: {path}")
     if args.no_ssp:
@@ -132,10 +168,26 @@ def cmd_build(args) -> int:
     return 0
 
 
+def _native_platforms(text: str) -> str | list[str] | None:
+    """--native all | host | none | a comma-separated platform list (as build_native takes)."""
+    from .cosim.native import TARGETS
+
+    if text in ("all", "host"):
+        return text
+    if text == "none":
+        return None
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in TARGETS]
+    if unknown or not names:
+        raise UsageError(f"--native {text!r}: use all, host, none or a comma-separated list of "
+                         f"{', '.join(TARGETS)}")
+    return names
+
+
 # --- run --------------------------------------------------------------------------------------------
-# options of a scenario run (not of --ssp) and of an SSP run (not of a scenario), by dest
-SCENARIO_OPTIONS = {"plate": "--plate", "undamped": "--undamped", "set": "--set", "xA": "--xA",
-                    "yA": "--yA", "source": "--source", "source_set": "--source-set",
+# options of a scenario run (not of --ssp) and of an SSP run (not of a scenario), by dest; the
+# plate options (--plate, --wagon, --undamped, --set) apply to both: to an SSP's plate instance
+SCENARIO_OPTIONS = {"xA": "--xA", "yA": "--yA", "source": "--source", "source_set": "--source-set",
                     "start": "--start", "stop": "--stop", "dt": "--dt", "method": "--method",
                     "fmu_dir": "--fmu-dir"}
 SSP_OPTIONS = {"variant": "--variant", "stop_ssp": "--stop-ssp", "dt_ssp": "--dt-ssp"}
@@ -148,20 +200,24 @@ def _refuse_options(args, options: dict[str, str], why: str) -> None:
 
 
 def cmd_run(args) -> int:
+    from .validity import warn, warnings_cell
+
     if args.ssp:
-        _refuse_options(args, SCENARIO_OPTIONS, "with --ssp (the package holds its own plate, "
-                        "source and experiment; use --variant, --stop-ssp, --dt-ssp)")
-        columns = _run_ssp(args)
+        _refuse_options(args, SCENARIO_OPTIONS, "with --ssp (the package holds its own source "
+                        "and experiment; use --variant, --stop-ssp, --dt-ssp, and --plate, "
+                        "--wagon, --set for its plate)")
+        columns, flags = _run_ssp(args)
     else:
         _refuse_options(args, SSP_OPTIONS, "without --ssp")
-        columns = _run_scenario(args)
+        columns, flags = _run_scenario(args)
     from .report import key_figures
 
+    warn(flags, _where(args))
     plate_cols = _plate_columns(columns)
     if plate_cols is not None:
         _print_figures(key_figures(plate_cols))
     if args.out:
-        print(f"wrote {_write_csv(Path(args.out), columns)}")
+        print(f"wrote {_write_csv(Path(args.out), columns, warnings_cell(flags))}")
     if args.plot:
         for path in _plot_series(columns, Path(args.plot), args.title or _run_title(args)):
             print(f"wrote {path}")
@@ -187,11 +243,11 @@ def _run_title(args) -> str:
     return f"lab plate {args.plate or 'M0'} ({damping}{sets}); {kind} source ({src or 'defaults'})"
 
 
-def _run_scenario(args) -> dict[str, np.ndarray]:
+def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     from .simulate import simulate_exact, time_grid
     from .sweep import check_source, source_inputs, source_values
-
     from .params import check_point
+    from .validity import (RUN_BYTES_PER_POINT, check_memory, check_steps, progress, run_flags)
 
     p = _params(args)
     xA, yA = check_point(0.0 if args.xA is None else args.xA, 0.0 if args.yA is None else args.yA)
@@ -202,20 +258,25 @@ def _run_scenario(args) -> dict[str, np.ndarray]:
     # the source's own defaults (profiles.SOURCES) for whatever --source-set leaves out
     src = {"kind": kind, **_assignments(args.source_set, "--source-set")}
     check_source(src, "source")
-    if not (dt > 0 and stop > 0 and math.isfinite(dt) and math.isfinite(stop)):
-        raise UsageError(f"--stop {stop!r} and --dt {dt!r} must be finite and > 0")
+    n = check_steps(stop, dt, stop_name="--stop", dt_name="--dt")
+    check_memory(n + 1, RUN_BYTES_PER_POINT, stop=stop, dt=dt, stop_name="--stop", dt_name="--dt")
     t = time_grid(stop, dt)
     # as in sweeps: the paper's step acts at t0, a track profile starts in equilibrium on itself
     on_inputs = start == "inputs" or (start == "auto" and src["kind"] != "heaviside")
+    h, dh = source_inputs(src, p.as_dict(), t)
+    flags = run_flags(p, dt, stop, kind, h, on_inputs)
     if method == "library":
         from .stepper import ExactStepper
 
-        h, dh = source_inputs(src, p.as_dict(), t)
         state = ExactStepper(p).on_inputs(h[0]) if on_inputs else None
-        res = simulate_exact(p, h, dh, dt, state=state, xA=xA, yA=yA)
+        bar = progress(len(t), desc="run")
+        try:
+            res = simulate_exact(p, h, dh, dt, state=state, xA=xA, yA=yA, progress=bar.update)
+        finally:
+            bar.close()
         cols = {n: res.as_structured()[n] for n in res.as_structured().dtype.names}
         cols.update({f"h{j}": h[:, j - 1] for j in range(1, 5)})
-        return cols
+        return cols, flags
     from .cosim.master import run_plate_with_source
     from .outputs import OUTPUT_NAMES
     from .sweep import find_plate_fmu, find_source_fmu
@@ -228,17 +289,50 @@ def _run_scenario(args) -> dict[str, np.ndarray]:
                                 stop_time=stop, step_size=dt,
                                 outputs=[f"plate.{n}" for n in OUTPUT_NAMES]
                                 + [f"source.h{j}" for j in range(1, 5)])
-    return {"time": res["time"], **{n.partition(".")[2]: res[n] for n in res.dtype.names[1:]}}
+    return ({"time": res["time"], **{n.partition(".")[2]: res[n] for n in res.dtype.names[1:]}},
+            flags)
 
 
-def _run_ssp(args) -> dict[str, np.ndarray]:
-    from .cosim.ssp import run_ssp
+def _run_ssp(args) -> tuple[dict[str, np.ndarray], list]:
+    """An SSP package: its variant (a parameter set by name), its experiment unless overridden,
+    and for its plate instance the named plate (--plate, --wagon) and --set overrides. The plate
+    the run will use is validated and flagged before the FMUs start."""
+    from .cosim.ssp import resolve, run_ssp
+    from .params import PARAMETER_NAMES, PlateParams
+    from .validity import RUN_BYTES_PER_POINT, check_memory, check_steps, run_flags
 
     path = Path(args.ssp)
     if not path.is_file():
         raise FileNotFoundError(f"SSP file {str(path)!r} not found")
-    res = run_ssp(path, args.variant, stop_time=args.stop_ssp, step_size=args.dt_ssp)
-    return {n: res[n] for n in res.dtype.names}
+    r = resolve(path, args.variant)
+    plate = _base_plate(args) or {}
+    overrides = {**plate, **_overrides(args)}
+    flags = []
+    start_values = None
+    instance = next((n for n in r.components if set(PARAMETER_NAMES) <= set(r.components[n][1])),
+                    "plate" if "plate" in r.components else None)
+    if overrides and instance is None:
+        raise UsageError(f"--plate, --wagon, --set: {path.name} has no plate instance to set")
+    stop = args.stop_ssp if args.stop_ssp is not None else r.stop_time
+    dt = args.dt_ssp if args.dt_ssp is not None else r.step_size
+    if stop is not None and dt is not None:
+        n = check_steps(stop, dt, r.start_time, stop_name="--stop-ssp", dt_name="--dt-ssp")
+        check_memory(n + 1, RUN_BYTES_PER_POINT, stop=stop, dt=dt, stop_name="--stop-ssp",
+                     dt_name="--dt-ssp")
+    if instance is not None:
+        from .variables import PLATE_VARIABLES
+
+        # what the plate FMU will run with: its own defaults, the SSP's bindings, the overrides
+        defaults = {v.name: v.start for v in PLATE_VARIABLES if v.name in PARAMETER_NAMES}
+        bound = {k: v for k, v in r.components[instance][1].items() if k in PARAMETER_NAMES}
+        p = PlateParams.from_dict({**defaults, **bound, **overrides})
+        if stop is not None and dt is not None:
+            flags = run_flags(p, dt, stop - r.start_time)
+        if overrides:
+            start_values = {instance: overrides}
+    res = run_ssp(path, args.variant, stop_time=args.stop_ssp, step_size=args.dt_ssp,
+                  start_values=start_values)
+    return {n: res[n] for n in res.dtype.names}, flags
 
 
 def _plate_columns(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
@@ -271,6 +365,7 @@ def cmd_sweep(args) -> int:
                      chunk_size=args.chunk_size, progress=not args.no_progress)
     out = Path(args.out) if args.out else Path("out") / f"{sw.name}.csv"
     files = write_table(rows, out)
+    _warn_rows(rows, _where(args))
     print(summary(rows))
     for f in files:
         print(f"wrote {f}")
@@ -282,6 +377,20 @@ def cmd_sweep(args) -> int:
     if failed:
         print(f"{failed} run(s) failed: see the 'error' column", file=sys.stderr)
     return 0
+
+
+def _warn_rows(rows: list[dict], where: str) -> None:
+    """One warning line a kind of flag in a table of runs: how many runs, the first one's."""
+    first: dict[str, tuple[int, str]] = {}
+    count: dict[str, int] = {}
+    for r in rows:
+        for item in filter(None, str(r.get("warnings") or "").split(" | ")):
+            code = item.partition(":")[0]
+            count[code] = count.get(code, 0) + 1
+            first.setdefault(code, (r.get("run", "?"), item))
+    for code, (run, item) in first.items():
+        print(f"{where}: warning: {count[code]} run(s) flagged {code} (see the 'warnings' "
+              f"column; run {run}: {item.partition(': ')[2]})", file=sys.stderr)
 
 
 # --- modes -----------------------------------------------------------------------------------------
@@ -300,6 +409,9 @@ def cmd_modes(args) -> int:
     q0 = PlateModel(p).static_loads
     print()
     print("static loads Q0_j [N]: " + ", ".join(f"{q:.2f}" for q in q0))
+    from .validity import static_load_flags, warn
+
+    warn(static_load_flags(p), _where(args))
     return 0
 
 
@@ -307,16 +419,14 @@ def cmd_modes(args) -> int:
 def cmd_plot(args) -> int:
     header, data = _read_csv(Path(args.file))
     out = Path(args.out) if args.out else Path(args.file).with_suffix(".png")
-    if "status" in header:
-        print(f"wrote {_plot_table(header, data, out, args.x, args.title)}")
+    if "time" not in header:   # a table of runs: a sweep, the paper matrix, a ride table
+        print(f"wrote {_plot_table(header, data, out, args.x, args.title, args.file)}")
         return 0
-    if "time" not in header:
-        raise ValueError(f"{args.file}: neither a time series (no 'time' column) nor a sweep "
-                         f"table (no 'status' column)")
     try:
-        columns = {h: np.array([float(r[i]) for r in data]) for i, h in enumerate(header)}
+        columns = {h: np.array([float(r[i]) for r in data]) for i, h in enumerate(header)
+                   if h != "warnings"}
     except ValueError as e:
-        raise ValueError(f"{args.file}: a time series needs numbers in every cell ({e})") from None
+        raise UsageError(f"{args.file}: a time series needs numbers in every cell ({e})") from None
     for path in _plot_series(columns, out, args.title):
         print(f"wrote {path}")
     return 0
@@ -332,7 +442,7 @@ def _plot_series(columns: dict[str, np.ndarray], out: Path, title: str | None) -
     if cols is None or "time" not in columns:
         raise ValueError("no plate outputs (w, w1..w4) and time to plot")
     t = np.asarray(columns["time"], dtype=float)
-    title = title or "vertical displacement of T and of the supports"
+    title = title or "vertical displacement of the gravity centre T and of the supports"
     path = plot_supports(t, {"": cols}, out, title)       # the title once, above both panels
     J = [j for j in range(1, 5) if f"Q{j}" in cols]
     panels = [[("wheel load [N]", [(f"Q{j}", cols[f"Q{j}"]) for j in J]
@@ -343,55 +453,110 @@ def _plot_series(columns: dict[str, np.ndarray], out: Path, title: str | None) -
     return [path, second]
 
 
+# columns of a results table that are results (plotted on y), by name without the unit
+RESULT_COLUMNS = ("peak_w", "peak_phi_x", "peak_phi_y", "min_Q", "max_Q", "max_unload",
+                  "rms_ddw", "rms_ddwA", "a_w_Wk", "a_w_Wb", "a_v", "N_MV_z", "rms_unload",
+                  "expected_max_unload", "P_unload_gt_limit", "P_in_duration", "utilisation",
+                  "peak_unload1", "peak_unload2", "peak_unload3", "peak_unload4")
+NOT_INPUTS = {"run", "status", "error", "warnings", "liftoff", "max_rel_dev", "worst_wheel",
+              "comfort", "passes", "description", "source"}
+
+
 def _plot_table(header: list[str], data: list[list[str]], out: Path, x: str | None,
-                title: str | None) -> Path:
-    """Key figures of a sweep table against one varied column (failed runs left out)."""
-    from .report import KEY_FIGURES, KEY_UNITS
+                title: str | None, file: str | Path = "table") -> Path:
+    """Results of a table of runs (a sweep table, the paper matrix's results.csv, a ride or
+    wagon table) against one varied column, one panel a result column, in the table's own
+    units. Runs that differ in another varied column are separate series (each its colour,
+    marker and legend entry); failed runs are left out; lift-off and flagged runs are marked.
+    A table without a numeric varied column puts its runs side by side, labelled."""
+    from .report import TABLE_UNITS
     from .report import header as with_unit      # `header` here is the table's header row
 
-    rows = [dict(zip(header, r)) for r in data if dict(zip(header, r)).get("status") == "ok"]
+    name = {h: h.split(" [")[0] for h in header}
+    rows = [dict(zip(header, r)) for r in data]
+    if "status" in header:
+        rows = [r for r in rows if r.get("status") == "ok"]
     if not rows:
-        raise ValueError("the table has no successful run to plot")
+        raise UsageError(f"{file}: the table has no successful run to plot")
 
     def numeric(col: str) -> bool:
         try:
             [float(r[col]) for r in rows]
             return True
-        except (ValueError, KeyError):
+        except (ValueError, KeyError, TypeError):
             return False
 
-    if x is None:
-        skip = {"run", "status", "error", *KEY_FIGURES}
-        candidates = [c for c in header if c not in skip and numeric(c)
-                      and len({r[c] for r in rows}) > 1]
-        x = candidates[0] if candidates else "run"
-    if x not in header:
-        raise ValueError(f"--x {x!r}: no such column (columns: {', '.join(header)})")
-    if not numeric(x):
-        raise ValueError(f"--x {x!r}: the column is not numeric")
+    ys = [h for h in header if name[h] in RESULT_COLUMNS and numeric(h)]
+    if not ys:
+        raise UsageError(f"{file}: neither a time series (no 'time' column) nor a table of runs "
+                         f"(no result column such as peak_w or a_w_Wk)")
+    varying = [h for h in header if h not in ys and name[h] not in NOT_INPUTS
+               and len({r[h] for r in rows}) > 1]
+    if x is not None:
+        match = [h for h in header if x in (h, name[h])]
+        if not match:
+            raise UsageError(f"--x {x!r}: no such column (columns: {', '.join(header)})")
+        x = match[0]
+        if not numeric(x):
+            raise UsageError(f"--x {x!r}: the column is not numeric")
+    else:
+        x = next((h for h in varying if numeric(h)), None)
+    label_of = "run" if "run" in header else None
+    groups: dict[tuple, list[dict]] = {}
+    others = [h for h in varying if h != x] if x is not None else []
+    for r in rows:
+        groups.setdefault(tuple(r[h] for h in others), []).append(r)
+    # the legend names a series by its first varied columns (the sweep's own, in its order)
+    shown = others[:2]
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    xs = np.array([float(r[x]) for r in rows])
-    lift = np.array([r.get("liftoff") == "True" for r in rows])
-    panels = [k for k in KEY_FIGURES if k != "liftoff" and k in header]
-    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.0 * len(panels)), sharex=True)
-    for ax, k in zip(np.atleast_1d(axes), panels):
-        ys = np.array([float(r[k]) for r in rows])
-        ax.plot(xs[~lift], ys[~lift], "o", ms=4, label="contact")
-        if lift.any():
-            ax.plot(xs[lift], ys[lift], "x", color="C3", ms=5, label="lift-off")
-        ax.set_ylabel(with_unit(k, KEY_UNITS.get(k, "")), fontsize=8)
+    n = len(ys)
+    width = 7.5 if x is not None else max(7.5, 0.16 * len(rows) + 2)
+    fig, axes = plt.subplots(n, 1, figsize=(width, 1.9 * n + 1.0), sharex=True, squeeze=False,
+                             layout="constrained")
+    axes = axes[:, 0]
+    markers = "osD^v<>Pp*hX"
+    position = {id(r): i for i, r in enumerate(rows)}
+    for ax, col in zip(axes, ys):
+        unit, scale = TABLE_UNITS.get(col, ("", 1.0)) if col == name[col] else ("", 1.0)
+        for g, (key, rr) in enumerate(groups.items()):
+            xs = (np.array([float(r[x]) for r in rr]) if x is not None
+                  else np.array([position[id(r)] for r in rr], dtype=float))
+            vals = np.array([float(r[col]) for r in rr]) * scale
+            order = np.argsort(xs, kind="stable")
+            label = (", ".join(f"{h}={r0}" for h, r0 in zip(others, key) if h in shown)
+                     or "runs")
+            ax.plot(xs[order], vals[order], marker=markers[g % len(markers)], ms=4,
+                    ls="-" if x is not None and len(rr) > 1 else "none", lw=0.9,
+                    color=f"C{g % 10}", label=label)
+            lift = np.array([r.get("liftoff") == "True" for r in rr])
+            flagged = np.array([bool(r.get("warnings")) for r in rr])
+            if lift.any():
+                ax.plot(xs[lift], vals[lift], "x", color="k", ms=7, mew=1.2,
+                        label="lift-off (some Q < 0)" if g == 0 or "lift-off (some Q < 0)"
+                        not in ax.get_legend_handles_labels()[1] else None)
+            if flagged.any():
+                ax.plot(xs[flagged], vals[flagged], "s", mfc="none", color="k", ms=9,
+                        label="flagged (see the warnings column)"
+                        if "flagged (see the warnings column)"
+                        not in ax.get_legend_handles_labels()[1] else None)
+        ax.set_ylabel(with_unit(col, unit) if unit else col, fontsize=8)
         ax.grid(alpha=0.3)
-    np.atleast_1d(axes)[0].legend(fontsize=8)
+    axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                   title=", ".join(shown) if len(groups) > 1 else None, title_fontsize=7)
     from .params import PARAMETER_NAMES, parameter_meta
 
-    np.atleast_1d(axes)[-1].set_xlabel(with_unit(x, parameter_meta(x)["unit"]) if x in PARAMETER_NAMES
-                                       else x)
-    fig.suptitle(title or f"key figures against {x}")
-    fig.tight_layout()
+    if x is not None:
+        axes[-1].set_xlabel(with_unit(x, parameter_meta(x)["unit"]) if x in PARAMETER_NAMES
+                            else x)
+    else:
+        labels = [str(r[label_of]) if label_of else str(i) for i, r in enumerate(rows)]
+        axes[-1].set_xticks(range(len(rows)), labels, rotation=90, fontsize=6)
+    fig.suptitle(title or (f"results against {x}" if x is not None else "results of each run"))
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)
@@ -410,8 +575,10 @@ def build_parser() -> argparse.ArgumentParser:
                        "fmu_src/native into OUT/fmu and the SSP packages into OUT/ssp.")
     b.add_argument("--out", default=str(DEFAULT_BUILD), help="output folder (default build/)")
     b.add_argument("--fmu-src", help="folder of the FMU scripts (default: the project's fmu_src/)")
-    b.add_argument("--native", default="all", choices=["all", "host", "none"],
-                   help="native (C) FMUs for every platform (default), for this machine only, or none")
+    b.add_argument("--native", default="all", metavar="all|host|none|PLATFORM,...",
+                   help="native (C) FMUs for every platform (default), for this machine only, "
+                   "none, or a comma-separated list (x86_64-linux, aarch64-linux, "
+                   "x86_64-windows, x86_64-darwin, aarch64-darwin)")
     b.add_argument("--no-ssp", action="store_true", help="build the FMUs only")
     b.set_defaults(func=cmd_build)
 
@@ -434,8 +601,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--method", choices=("library", "fmu"),
                    help="library (default): exact stepper in-process; fmu: plate and source FMUs")
     r.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmu)")
-    r.add_argument("--ssp", help="run this .ssp package instead (its own parameters and "
-                   "experiment: the scenario options above are refused with it)")
+    r.add_argument("--ssp", help="run this .ssp package instead (its own source and "
+                   "experiment: the scenario options above are refused with it; --plate, "
+                   "--wagon, --undamped and --set set its plate instance)")
     r.add_argument("--variant", help="SSP variant (an .ssd beside SystemStructure.ssd)")
     r.add_argument("--stop-ssp", type=float, dest="stop_ssp", help="override the SSP's stop time")
     r.add_argument("--dt-ssp", type=float, dest="dt_ssp", help="override the SSP's step size")
@@ -487,6 +655,16 @@ def _one_line(e: BaseException) -> str:
     return " ".join(msg.split())
 
 
+def _refused(e: BaseException) -> bool:
+    """Whether an error refuses what the user gave (exit 2): bad usage, a value breaking a
+    rule (ParameterError, a sweep file's SweepError), a file that is not there. Anything else
+    is a run that failed (exit 1)."""
+    from .params import ParameterError
+    from .sweep import SweepError
+
+    return isinstance(e, (UsageError, ParameterError, SweepError, FileNotFoundError))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -499,13 +677,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except UsageError as e:
-        print(f"{where}: error: {_one_line(e)} (see {where} --help)", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print(f"{where}: interrupted", file=sys.stderr)
         return 130
     except Exception as e:  # noqa: BLE001 - the one clear line, no traceback
+        if _refused(e):   # one rule for bad options and bad values alike: exit 2
+            print(f"{where}: error: {_one_line(e)} (see {where} --help)", file=sys.stderr)
+            return 2
         print(f"{where}: error: {_one_line(e)}", file=sys.stderr)
         return 1
 

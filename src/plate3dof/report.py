@@ -66,12 +66,18 @@ def figure_columns(figs: Mapping[str, object],
     return out
 
 
-def write_table(rows: Sequence[Mapping[str, object]], path: Path, caption: str | None = None) -> Path:
+def write_table(rows: Sequence[Mapping[str, object]], path: Path, caption: str | None = None,
+                units: Mapping[str, str] | None = None) -> Path:
     """CSV of run rows (dicts with the same keys), plus a Markdown twin for reading (with the
-    caption above the table, e.g. what the run's amplitude was)."""
+    caption above the table, e.g. what the run's amplitude was). `units`: name -> unit, shown
+    in both headers as 'name [unit]' (the console's headers). Every table has a `warnings`
+    column (the runs' validity flags; empty when there are none)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    keys = list(rows[0])
+    rows = [{**r, "warnings": r.get("warnings", "")} for r in rows]
+    names = list(rows[0])
+    keys = [header(k, (units or {}).get(k, "")) for k in names]
+    rows = [{h: r[k] for h, k in zip(keys, names)} for r in rows]
     with path.open("w", newline="") as f:
         wr = csv.DictWriter(f, keys)
         wr.writeheader()
@@ -90,6 +96,9 @@ def write_table(rows: Sequence[Mapping[str, object]], path: Path, caption: str |
 # Four curves that may coincide (symmetric supports) stay told apart: line style and marker,
 # the markers of each curve offset so they do not sit on one another
 LINE_STYLES = (("-", "o"), ("--", "s"), ("-.", "^"), (":", "v"))
+REF_COLOR, REF_DASH = "0.45", (0, (8, 2, 1, 2, 1, 2))   # reference levels: grey, dash-dot-dot
+# the gravity centre T in legends and titles, said once where a newcomer meets it
+T_LABEL = "w (T: gravity centre)"
 
 Curve = tuple             # (legend label, values against t[, "body" | "ref"])
 Panel = tuple[str, Sequence[Curve]]             # (y axis label with unit, curves)
@@ -102,8 +111,9 @@ def _draw_panel(ax, t: np.ndarray, panel: Panel, title: str | None = None) -> No
         if kind == ["body"]:          # the body's own motion (w of T): bold black, beneath
             ax.plot(t, y, "k", lw=2.5, label=label)
             continue
-        if kind == ["ref"]:           # a reference level (Q = 0, a limit): thin, red, dotted
-            ax.plot(t, y, color="r", ls=":", lw=1.0, label=label)
+        if kind == ["ref"]:           # a reference level (Q = 0, a limit): grey, long dashes,
+            # no marker: no data curve is grey or drawn with this dash (LINE_STYLES, C0..C3)
+            ax.plot(t, y, color=REF_COLOR, ls=REF_DASH, lw=1.6, label=label, zorder=1.5)
             continue
         ls, marker = LINE_STYLES[i % len(LINE_STYLES)]
         every = (i * max(n // 48, 1), max(n // 12, 1))
@@ -162,7 +172,7 @@ def plot_supports(t: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray]],
     (when the run has them)."""
     rows = []
     for cols in series.values():
-        row: list[Panel] = [("displacement [mm]", [("w (T)", 1e3 * np.asarray(cols["w"]), "body")]
+        row: list[Panel] = [("displacement [mm]", [(T_LABEL, 1e3 * np.asarray(cols["w"]), "body")]
                              + [(f"w{j}", 1e3 * np.asarray(cols[f"w{j}"])) for j in range(1, 5)])]
         if _has(cols, "phi_x") and _has(cols, "phi_y"):
             row.append(("rotation [mrad]", [("phi_x (roll)", 1e3 * np.asarray(cols["phi_x"])),
@@ -186,19 +196,35 @@ def matrix_caption(check: str) -> str:
 
     return (f"The paper's 72 runs on the lab plate: a Heaviside of {PAPER_AMPLITUDE * 1e3:g} mm "
             f"at t = 0 under the supports of each excitation case, the plate at rest in the "
-            f"h = 0 equilibrium; wheel loads Q include the static loads; max_unload = max "
+            f"h = 0 equilibrium; peak_w is the largest |w| of the gravity centre T, peak_phi_x "
+            f"and peak_phi_y of roll and pitch; wheel loads Q include the static loads; "
+            f"max_unload = max "
             f"dQ/Q0 (> 1: the wheel would lift, liftoff = True); max_rel_dev: {check}, relative "
             f"to the run's peak.")
 
 
-def matrix_row(sc, figs: Mapping[str, object], max_rel_dev: float) -> dict[str, object]:
-    """One row of a paper-matrix table (a scenarios.Scenario and its key figures): the same
-    columns, in the same order, for every way the matrix is run."""
+def matrix_row(sc, figs: Mapping[str, object], max_rel_dev: float,
+               warnings: str = "") -> dict[str, object]:
+    """One row of a paper-matrix table (a scenarios.Scenario and its key figures, its validity
+    flags as validity.warnings_cell gives them): the same columns, in the same order, for every
+    way the matrix is run."""
     from .scenarios import MASS_DESCRIPTIONS
 
     return {"run": sc.name, "mass_case": f"{sc.mass_case} ({MASS_DESCRIPTIONS[sc.mass_case]})",
             "excitation": sc.excitation_case, "damped": sc.damped, **figure_columns(figs),
-            "max_rel_dev": float(max_rel_dev)}
+            "max_rel_dev": float(max_rel_dev), "warnings": warnings}
+
+
+def scenario_flags(sc, t: np.ndarray, where: str | None = None) -> str:
+    """The validity flags of one paper-matrix run on the grid t (printed as warning lines when
+    `where` is given), as a table cell."""
+    from .validity import run_flags, warn, warnings_cell
+
+    dt = float(t[1] - t[0])
+    flags = run_flags(sc.params, dt, float(t[-1] - t[0]), "heaviside", sc.excitation.h(t), False)
+    if where:
+        warn(flags, f"{where} {sc.name}")
+    return warnings_cell(flags)
 
 
 def plot_paper_matrix(t: np.ndarray, runs: Mapping[str, Mapping[str, np.ndarray]], out: Path,

@@ -44,7 +44,7 @@ from .outputs import OUTPUT_INDEX, OUTPUTS
 from .params import ParameterError, PlateParams
 from .profiles import SOURCES, SIDE_OF_SUPPORT
 from .profiles.base import FRONT_REAR_SIGN, Vehicle
-from .profiles.random_track import RandomTrack, frequencies
+from .profiles.random_track import MAX_HARMONICS, RandomTrack, frequencies
 from .profiles.spectra import exponential_coherence, iso8608_psd, rail_psd
 
 EULER_GAMMA = 0.5772156649015329
@@ -148,6 +148,8 @@ def input_csd_spatial(track: TrackSpectrum, X: np.ndarray, n: np.ndarray) -> np.
 
 
 def _speeds(v) -> np.ndarray:
+    from .validity import check_speed
+
     v = np.atleast_1d(np.asarray(v, dtype=float))
     if v.ndim != 1 or v.size == 0:
         raise ParameterError("v", v, "v is a speed or a 1-D list of speeds [m/s]")
@@ -155,6 +157,7 @@ def _speeds(v) -> np.ndarray:
         if not (math.isfinite(x) and x > 0):
             raise ParameterError("v", float(x), "v > 0 [m/s]: at standstill a track does not "
                                  "excite the vehicle (S(f) = G(f/v)/v has no limit at v = 0)")
+        check_speed(float(x), "v")
     return v
 
 
@@ -303,6 +306,13 @@ def _resolution(sets: Sequence[PlateParams], v: np.ndarray, track: TrackSpectrum
         return int(n_points)
     width = min(float(np.min(2 * m.damping_ratio * m.natural_hz)) for m in map(modes, sets))
     need = math.ceil(8 * float(v.max()) * (track.n_max - track.n_min) / width)
+    if need > MAX_HARMONICS:   # name what the user set (the speed, the band), not the bands
+        raise ParameterError("v", float(v.max()), f"at {float(v.max()):g} m/s the band "
+                             f"{track.n_min:g}..{track.n_max:g} cycles/m spans "
+                             f"{float(v.max()) * (track.n_max - track.n_min):.4g} Hz and "
+                             f"resolving the narrowest resonance (half-power width {width:.3g} "
+                             f"Hz) by 8 bands needs {need:,} bands, more than {MAX_HARMONICS:,}: "
+                             f"lower the speed or narrow the band (n_max)")
     return int(min(MAX_POINTS, max(track.n_points, need)))
 
 
@@ -522,8 +532,11 @@ def ride_table(params: PlateParams, kind: str, speeds, points: Mapping[str, tupl
     instant and within `duration` (the worst wheel)."""
     from . import comfort
 
+    from .validity import unload_flags, warnings_cell
+
     v = _speeds(speeds)
     spec = track_spectrum(kind, source_values(kind, params, float(v[0]), values))
+    flags = ride_flags(params, spec, v)
     rail = kind == "rail"
     vert = "Wb" if rail else "Wk"
     loads = response_spectrum(params, spec, v, UNLOAD + ("ddphi_x", "ddphi_y"), n_points=n_points)
@@ -541,7 +554,9 @@ def ride_table(params: PlateParams, kind: str, speeds, points: Mapping[str, tupl
         S = wr.psd[0, :, :, 0]
         Be = (np.sum(S, axis=1) * wr.df[:, 0]) ** 2 / (np.sum(S ** 2, axis=1) * wr.df[:, 0])
         for k, vk in enumerate(v):
-            row: dict[str, object] = {"v_kmh": float(vk) * 3.6, "point": name, "xA": xA, "yA": yA,
+            # km/h to 12 digits: 60 km/h, not the 60.00000000000001 of (60 / 3.6) * 3.6
+            row: dict[str, object] = {"v_kmh": float(f"{float(vk) * 3.6:.12g}"), "point": name,
+                                      "xA": xA, "yA": yA,
                                       "rms_ddwA": float(r.rms[0, k, 0]), f"a_w_{vert}": float(a_w[k])}
             if rail:
                 nmv = float(comfort.nmv_vertical_spectral(a_w[k], Be[k]))
@@ -553,9 +568,19 @@ def ride_table(params: PlateParams, kind: str, speeds, points: Mapping[str, tupl
             row.update({"worst_wheel": j + 1, "rms_unload": float(rms_u[k, j]),
                         "expected_max_unload": float(peak_u[k, j]),
                         "P_unload_gt_limit": float(p_inst[k, j]),
-                        "P_in_duration": float(p_T[k].max())})
+                        "P_in_duration": float(p_T[k].max()),
+                        "warnings": warnings_cell(flags[k] + unload_flags(float(peak_u[k, j])))})
             rows.append(row)
     return rows
+
+
+def ride_flags(params: PlateParams, track: TrackSpectrum, v) -> list[list]:
+    """The validity flags of a ride at each speed (plate3dof.validity): a static load Q0_j <= 0,
+    and a band that ends below the highest mode's resonance at that speed."""
+    from .validity import band_flags, static_load_flags
+
+    static = static_load_flags(params)
+    return [static + band_flags(params, track.n_max, float(x)) for x in _speeds(v)]
 
 
 ROW_UNITS = {"v_kmh": "km/h", "xA": "m", "yA": "m", "rms_ddwA": "m/s2", "a_w_Wk": "m/s2",

@@ -29,9 +29,7 @@ def add_parser(sub, plate_args: Callable[[argparse.ArgumentParser], None]) -> No
                        description="Stationary random response in the frequency domain: RMS and "
                        "ISO 2631-1 / EN 12299 weighted accelerations at points A, comfort labels, "
                        "expected largest wheel unloading and the probability over a limit.")
-    plate_args(r)
-    r.add_argument("--wagon", action="store_true", help="the two-axle railway wagon "
-                   "(plate3dof.vehicles) instead of the lab plate; --set still applies")
+    plate_args(r)   # --plate, --wagon, --undamped, --set
     r.add_argument("--track", choices=("iso8608", "rail"),
                    help="random track kind (profiles.SOURCES); default iso8608, rail for --wagon")
     r.add_argument("--track-set", action="append", metavar="NAME=VALUE",
@@ -60,6 +58,11 @@ def add_parser(sub, plate_args: Callable[[argparse.ArgumentParser], None]) -> No
 
 
 def _speeds(items: list[str] | None, kmh: bool, usage) -> np.ndarray:
+    """The speeds [m/s]; each as typed checked by validity.check_speed, the message naming
+    --speed and the value in the unit the user typed it in."""
+    from .params import ParameterError
+    from .validity import MAX_SPEED
+
     out: list[float] = []
     for item in items or (["80"] if kmh else ["10"]):
         parts = item.split(":")
@@ -67,12 +70,23 @@ def _speeds(items: list[str] | None, kmh: bool, usage) -> np.ndarray:
             if len(parts) == 1:
                 out.append(float(parts[0]))
             elif len(parts) == 3:
+                if int(parts[2]) < 1:
+                    raise ValueError
                 out.extend(np.linspace(float(parts[0]), float(parts[1]), int(parts[2])).tolist())
             else:
                 raise ValueError
         except ValueError:
-            raise usage(f"--speed {item!r}: write V or A:B:N") from None
-    return np.array(out) / (3.6 if kmh else 1.0)
+            raise usage(f"--speed {item!r}: write V or A:B:N (N >= 1)") from None
+    unit, scale = ("km/h", 3.6) if kmh else ("m/s", 1.0)
+    for x in out:
+        if not (math.isfinite(x) and x > 0):
+            raise ParameterError("--speed", x, f"a speed > 0 [{unit}]: at standstill a track "
+                                 f"does not excite the vehicle")
+        if x > MAX_SPEED * scale:
+            other = f"{MAX_SPEED * 3.6:.0f} km/h" if not kmh else f"{MAX_SPEED:g} m/s"
+            raise ParameterError("--speed", x, f"a speed <= {MAX_SPEED * scale:.4g} {unit} "
+                                 f"({other}: above the wheel-on-rail speed record, 574.8 km/h)")
+    return np.array(out) / scale
 
 
 def _points(items: list[str] | None, p: PlateParams, wagon: bool, usage) -> dict[str, tuple[float, float]]:
@@ -102,7 +116,8 @@ def _fmt(v: object) -> str:
 
 
 def print_table(rows: list[dict[str, object]]) -> None:
-    keys = [k for k in rows[0] if k not in ("xA", "yA")]
+    """The ride table on the console (the flags go to stderr, one line each)."""
+    keys = [k for k in rows[0] if k not in ("xA", "yA", "warnings")]
     head = [f"{k} [{ROW_UNITS[k]}]" if k in ROW_UNITS else k for k in keys]
     cells = [[_fmt(r[k]) for k in keys] for r in rows]
     width = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(head)]
@@ -140,31 +155,47 @@ def cmd_series(args) -> int:
     return 0
 
 
-def cmd_ride(args) -> int:
-    from .cli import UsageError, _assignments, _params
+def _option_value(name: str, value: float, rule: str, ok: bool) -> None:
+    from .params import ParameterError
 
+    if not ok:
+        raise ParameterError(name, value, rule)
+
+
+def cmd_ride(args) -> int:
+    from .cli import UsageError, _assignments, _params, _where
+    from .params import ParameterError
     if args.series:
         return cmd_series(args)
-    if args.wagon:
-        from .vehicles import wagon
-
-        p = PlateParams.from_dict({**wagon(damped=not args.undamped).as_dict(),
-                                   **_assignments(args.set, "--set")})
-    else:
-        p = _params(args)
+    p = _params(args)
     kind = args.track or ("rail" if args.wagon else "iso8608")
     values = _assignments(args.track_set, "--track-set")
     speeds = _speeds(args.speed, args.kmh, UsageError)
     points = _points(args.point, p, args.wagon, UsageError)
-    rows = ride_table(p, kind, speeds, points, values, duration=args.duration, limit=args.limit)
+    # the options by their own names (not the library's `level`, `duration`)
+    _option_value("--limit", args.limit, "a finite dQ/Q0 limit > 0 (EN 14363 twist: 0.6)",
+                  math.isfinite(args.limit) and args.limit > 0)
+    _option_value("--duration", args.duration, "a finite exposure > 0 [s]",
+                  math.isfinite(args.duration) and args.duration > 0)
+    try:
+        rows = ride_table(p, kind, speeds, points, values, duration=args.duration,
+                          limit=args.limit)
+    except ParameterError as e:
+        if e.parameter == "v":   # the resolution needed at the speed the user set
+            raise ParameterError("--speed", e.value * (3.6 if args.kmh else 1.0),
+                                 e.rule) from None
+        raise
     spec_name = track_spectrum(kind, source_values(kind, p, speeds[0], values)).name
     print(f"ride on {spec_name}, {len(speeds)} speed(s), limit dQ/Q0 = {args.limit}, "
           f"duration {args.duration:g} s (one-sided PSDs, Gaussian statistics)")
     print_table(rows)
+    from .cli import _warn_rows
+
+    _warn_rows([{**r, "run": f"{r['v_kmh']:g} km/h, {r['point']}"} for r in rows], _where(args))
     if args.csv:
         from .report import write_table
 
-        print(f"table: {write_table(rows, Path(args.csv))}")
+        print(f"table: {write_table(rows, Path(args.csv), units=ROW_UNITS)}")
     if args.plot:
         v_plot = speeds[0] if args.plot_speed is None else args.plot_speed / (3.6 if args.kmh else 1.0)
         path = plot_ride(p, kind, values, v_plot, points, rows, Path(args.plot), args.welch,

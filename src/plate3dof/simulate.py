@@ -21,6 +21,7 @@ from .params import PlateParams
 from .stepper import ExactStepper, StepperState
 
 Inputs = Callable[[np.ndarray], np.ndarray]
+PROGRESS_EVERY = 10_000   # points between two progress callbacks of simulate_exact
 
 
 @dataclass
@@ -66,8 +67,11 @@ def _result(mdl: PlateModel, t, s, h, dh, xA: float, yA: float) -> Result:
 
 def simulate_exact(params: PlateParams | PlateModel, h: np.ndarray, dh: np.ndarray, dt: float,
                    t0: float = 0.0, state: StepperState | None = None, xA: float = 0.0,
-                   yA: float = 0.0, jump_rule: bool = True) -> Result:
-    """Exact stepper over inputs sampled at the communication points t0 + k dt (rows of h, dh)."""
+                   yA: float = 0.0, jump_rule: bool = True,
+                   progress: Callable[[int], object] | None = None) -> Result:
+    """Exact stepper over inputs sampled at the communication points t0 + k dt (rows of h, dh).
+    progress(n): called with the number of points done since the last call (a tqdm bar's
+    update), every PROGRESS_EVERY points and at the end."""
     mdl = _model(params)
     h = np.asarray(h, dtype=float)
     dh = np.asarray(dh, dtype=float)
@@ -78,6 +82,10 @@ def simulate_exact(params: PlateParams | PlateModel, h: np.ndarray, dh: np.ndarr
         s[k] = st.post_jump(h[k]) if jump_rule else st.s
         if k < n - 1:
             st.step(h[k], dh[k], dt, jump_rule=jump_rule)
+        if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
+            progress(PROGRESS_EVERY)
+    if progress is not None and n % PROGRESS_EVERY:
+        progress(n % PROGRESS_EVERY)
     t = t0 + dt * np.arange(n)
     return _result(mdl, t, s, h, dh, xA, yA)
 

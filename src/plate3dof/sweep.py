@@ -327,6 +327,13 @@ def sweep_from_dict(d: dict, origin: str = "sweep") -> Sweep:
     if abs(sw.n_steps * sw.step_size - sw.stop_time) > 1e-9 * sw.stop_time:
         fail(f"stop_time = {sw.stop_time!r} breaks the rule: a whole number of steps of "
              f"step_size = {sw.step_size!r}")
+    from .validity import check_memory
+
+    try:   # one run's histories must fit, whatever the chunking (a batch solve holds one)
+        check_memory(sw.n_steps + 1, SWEEP_BYTES_PER_POINT, stop=sw.stop_time, dt=sw.step_size,
+                     stop_name="stop_time", dt_name="step_size")
+    except ParameterError as e:
+        fail(str(e))
     # every run's source must be complete: catches e.g. a misspelt key under vary."source.x"
     for varied in sw.runs()[:1]:
         try:
@@ -389,7 +396,17 @@ def _row_start(index: int, sc: dict, varied: dict) -> dict:
         values = dict(sc["params"])
     row.update({n: _native(values.get(n, math.nan)) for n in PARAMETER_NAMES})
     row.update({n: None for n in FIGURE_NAMES})   # filled in when the run succeeds
+    row["warnings"] = ""                          # the run's flags (plate3dof.validity)
     return row
+
+
+def _flag(row: dict, sweep: "Sweep", p: PlateParams, sc: dict, h: np.ndarray | None) -> None:
+    """The run's validity flags into its row (the table shows them, not only the console)."""
+    from .validity import run_flags, warnings_cell
+
+    row["warnings"] = warnings_cell(run_flags(p, sweep.step_size, sweep.stop_time,
+                                              sc["source"].get("kind"), h,
+                                              bool(sc["start_on_inputs"])))
 
 
 def _fail(row: dict, err: BaseException | str) -> dict:
@@ -414,6 +431,7 @@ def _start_on_inputs(sc: dict) -> bool:
 
 
 BATCH_MEMORY = 64e6   # bytes of output histories one batch solve may hold
+SWEEP_BYTES_PER_POINT = 70 * 8 + 8 * 8   # a run's histories (runs_per_solve's) and its h, dh
 
 
 def runs_per_solve(n_points: int) -> int:
@@ -438,6 +456,7 @@ def run_batch_chunk(sweep: Sweep, items: Sequence[tuple[int, dict]]) -> list[dic
             h, dh = source_inputs(sc["source"], p.as_dict(), t)
             on = _start_on_inputs(sc)
             state = ExactStepper(p).on_inputs(h[0]) if on else ExactStepper.at_rest()
+            _flag(row, sweep, p, sc, h)
         except Exception as e:  # noqa: BLE001 - any failure belongs to this run only
             _fail(row, e)
             continue
@@ -564,6 +583,15 @@ def run_fmu_chunk(sweep: Sweep, items: Sequence[tuple[int, dict]], fmus: dict[st
         except Exception as e:  # noqa: BLE001
             _fail(row, e)
             continue
+        try:   # flags where the library can judge the set; else the FMU's own refusal speaks
+            from .validity import DETERMINISTIC_SOURCES
+
+            p = plate_params(sc)
+            h = (source_inputs(src, values, time_grid(sweep.stop_time, sweep.step_size))[0]
+                 if src["kind"] in DETERMINISTIC_SOURCES else None)
+            _flag(row, sweep, p, sc, h)
+        except Exception:  # noqa: BLE001
+            pass
         pair = (fmus["plate"], fmus[src["kind"]])
         try:
             sim = worker_cosimulation(*pair)
@@ -687,13 +715,34 @@ def columns(rows: Sequence[dict]) -> list[str]:
     return list(keys)
 
 
+def _table_rows(rows: Sequence[dict]) -> list[dict]:
+    """The rows as the table shows them: key figures under headers with their units, in the
+    units of every other table and plot (report.TABLE_UNITS: peak_w [mm], angles [mrad])."""
+    from .report import TABLE_UNITS, header
+
+    out = []
+    for r in rows:
+        t = {}
+        for k, v in r.items():
+            if k in TABLE_UNITS:
+                unit, scale = TABLE_UNITS[k]
+                k = header(k, unit)
+                if isinstance(v, float) and scale != 1.0:
+                    v = v * scale
+            t[k] = v
+        out.append(t)
+    return out
+
+
 def write_table(rows: Sequence[dict], path: str | os.PathLike) -> list[Path]:
     """Write the rows as CSV at `path` (.csv added if missing), and a .parquet twin when pyarrow
-    is installed. Returns the files written."""
+    is installed; the key figures under headers with units (peak_w [mm], ...: TABLE_UNITS),
+    which read_table turns back into the rows' SI names and values. Returns the files written."""
     path = Path(path)
     if path.suffix.lower() != ".csv":
         path = path.with_suffix(".csv")
     path.parent.mkdir(parents=True, exist_ok=True)
+    rows = _table_rows(rows)
     cols = columns(rows)
     with path.open("w", newline="") as f:
         wr = csv.DictWriter(f, cols, restval="")
@@ -724,9 +773,21 @@ def _csv_value(v: Any) -> Any:
 
 
 def read_table(path: str | os.PathLike) -> list[dict]:
-    """Read a table written by write_table (CSV): numbers as float, true/false as bool."""
+    """Read a table written by write_table (CSV): numbers as float, true/false as bool, the key
+    figures back under their names in SI units (peak_w [mm] -> peak_w [m])."""
+    from .report import TABLE_UNITS, header
+
+    back = {header(k, u): (k, scale) for k, (u, scale) in TABLE_UNITS.items()}
+    out = []
     with Path(path).open(newline="") as f:
-        return [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(f)]
+        for r in csv.DictReader(f):
+            row = {}
+            for k, v in r.items():
+                name, scale = back.get(k, (k, 1.0))
+                val = _parse(v)
+                row[name] = val / scale if isinstance(val, float) and scale != 1.0 else val
+            out.append(row)
+    return out
 
 
 def _parse(v: str) -> Any:

@@ -1,0 +1,297 @@
+"""Where the model's results can be trusted: one place for the rules every entry point applies.
+
+Two classes of rule (docs/cli.md "Results you can trust"):
+
+- **refused**: an input whose only outcome is nonsense or a crash raises ParameterError naming
+  what the user set (the option or key, its value and the rule): a step larger than the run, a
+  run that is not a whole number of steps, a run whose output would not fit in memory, a speed
+  faster than any wheeled vehicle, a damping so light that the ride spectrum cannot resolve
+  its resonance at the speed given.
+- **flagged**: a run that computes, but whose numbers the model cannot vouch for, gets a Flag:
+  one line on the console (`warn`), the `warnings` column of every result table
+  (`warnings_cell`) and, in the FMUs, an fmi2Warning-category log message. The flags:
+  outputs sampled coarser than SAMPLES_PER_PERIOD points a period of the highest natural
+  frequency (peaks missed); a static wheel load Q0_j <= 0 (the gravity centre outside the
+  supports: the plate hangs on a spring; refused for unilateral contact); an excitation
+  amplitude larger than the largest static spring deflection max_j Q0_j / k_j (it can unload
+  a support completely: the linear model's dQ/Q0 passes 1); a run shorter than one period of the lowest natural frequency (no full
+  oscillation: peaks and settling not reached); a track band that ends below the highest mode
+  at that speed (the RMS misses the resonance); an expected largest unloading dQ/Q0 above 1 in
+  the ride analysis (the wheel lifts, the linear model does not).
+
+No FMI import here: the FMU shells call these functions.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass
+from typing import Iterable, Sequence, TextIO
+
+import numpy as np
+
+from .params import ParameterError, PlateParams, natural_frequencies
+
+SAMPLES_PER_PERIOD = 10      # output points a period of the highest natural frequency, at least
+MAX_SPEED = 170.0            # m/s (612 km/h): above the wheel-on-rail record, 574.8 km/h (2007)
+STEP_TOLERANCE = 1e-9        # relative: (stop - start) / dt this close to a whole number is one
+PROGRESS_POINTS = 200_000    # a run of more communication points shows a progress bar (~2 s)
+# bytes a communication point of `plate3dof run` holds at its peak: h, dh, the states, the
+# outputs, their structured copy, the column dict and the CSV text (measured ~1.1 kB; rounded up)
+RUN_BYTES_PER_POINT = 1500
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A result the model cannot vouch for: a short code (the kind of flag) and what happened,
+    with what to change."""
+
+    code: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.code}: {self.message}"
+
+
+class ValidityWarning(UserWarning):
+    """The warnings-module category of a Flag (for library users who filter warnings)."""
+
+
+# --- refused ------------------------------------------------------------------------------------
+def _positive(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(name, value, "must be a real number")
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(name, value, f"{name} is finite and > 0")
+    return float(value)
+
+
+def check_steps(stop: float, dt: float, start: float = 0.0, *, stop_name: str = "stop",
+                dt_name: str = "dt") -> int:
+    """The number of steps of a run from `start` to `stop` at the communication step `dt`, or
+    ParameterError naming the one value at fault (by the names the user knows them by): each
+    finite and > 0, dt <= stop - start (at least one step), and stop - start a whole number of
+    steps (else the run would end short of stop, or past it)."""
+    span = _positive(stop_name, stop) - float(start)
+    step = _positive(dt_name, dt)
+    if span <= 0:
+        raise ParameterError(stop_name, stop, f"{stop_name} > the start time {float(start)!r}")
+    if step > span:
+        raise ParameterError(dt_name, dt, f"{dt_name} <= {stop_name} = {float(stop)!r} (a step "
+                             f"larger than the run leaves one output point, at the start)")
+    ratio = span / step
+    n = int(round(ratio))
+    if abs(ratio - n) > STEP_TOLERANCE * max(1.0, ratio):
+        lo = n if n * step < span else n - 1
+        raise ParameterError(dt_name, dt, f"{stop_name} = {float(stop)!r} is a whole number of "
+                             f"steps {dt_name} (here {ratio:.6g}: the run would end at "
+                             f"{float(start) + lo * step:.6g} s, not at {stop_name}); use "
+                             f"{dt_name} = {span / max(n, 1):.6g} or {stop_name} = "
+                             f"{float(start) + lo * step:.6g}")
+    return n
+
+
+def memory_limit() -> float:
+    """Bytes one run may hold: half of this machine's physical memory (a fixed share, so that a
+    refusal does not depend on what else runs), 4 GiB where that cannot be read."""
+    try:
+        return 0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 4.0 * 2 ** 30
+
+
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("TiB", 2 ** 40), ("GiB", 2 ** 30), ("MiB", 2 ** 20)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes / 2 ** 10:.3g} KiB"
+
+
+def check_memory(n_points: int, bytes_per_point: float, *, stop: float, dt: float,
+                 stop_name: str = "stop", dt_name: str = "dt", limit: float | None = None) -> None:
+    """Refuse, before anything is allocated, a run whose histories would not fit: say how much
+    it needs, how much it may have and the largest stop at this dt (or the smallest dt)."""
+    limit = memory_limit() if limit is None else float(limit)
+    need = float(n_points) * float(bytes_per_point)
+    if need <= limit:
+        return
+    max_points = max(int(limit // bytes_per_point) - 1, 1)
+    raise ParameterError(stop_name, stop, f"the output of {n_points:,} points ({stop_name} / "
+                         f"{dt_name} at {dt_name} = {float(dt)!r}) would take {_size(need)}, more "
+                         f"than the {_size(limit)} a run may use (half the physical memory); "
+                         f"use {stop_name} <= {max_points * float(dt):.6g} at this {dt_name}, or "
+                         f"{dt_name} >= {float(stop) / max_points:.3g}")
+
+
+def check_speed(v: float, name: str = "v") -> float:
+    """A vehicle speed [m/s]: finite, > 0 and at most MAX_SPEED (faster than any wheeled
+    vehicle has run: the track spectra were measured for road and rail traffic)."""
+    value = _positive(name, v)
+    if value > MAX_SPEED:
+        raise ParameterError(name, v, f"{name} <= {MAX_SPEED:g} m/s ({MAX_SPEED * 3.6:.0f} km/h, "
+                             f"above the wheel-on-rail speed record): here {value * 3.6:.4g} km/h")
+    return value
+
+
+# --- flagged --------------------------------------------------------------------------------------
+def sampling_flags(p: PlateParams, dt: float) -> list[Flag]:
+    """Outputs sampled coarser than SAMPLES_PER_PERIOD points a period of the highest natural
+    frequency miss the peaks (the stepper is exact at its points, but sees only those)."""
+    f3 = float(natural_frequencies(p)[-1])
+    period = 1.0 / f3
+    if dt * SAMPLES_PER_PERIOD <= period * (1 + 1e-12):
+        return []
+    return [Flag("coarse_sampling", f"outputs every {float(dt):g} s, {period / dt:.3g} points a "
+                 f"period of the highest natural frequency {f3:.4g} Hz (period {period:.4g} s): "
+                 f"peaks are missed; a step dt <= {period / SAMPLES_PER_PERIOD:.3g} s resolves "
+                 f"them")]
+
+
+def short_run_flags(p: PlateParams, duration: float) -> list[Flag]:
+    """A run shorter than one period of the lowest natural frequency never completes an
+    oscillation: its peaks are not yet reached."""
+    f1 = float(natural_frequencies(p)[0])
+    if duration * f1 >= 1.0 - 1e-12:
+        return []
+    return [Flag("short_run", f"the run lasts {float(duration):g} s, less than one period "
+                 f"({1 / f1:.4g} s) of the lowest natural frequency {f1:.4g} Hz: the peaks are "
+                 f"not reached; run at least {1 / f1:.3g} s")]
+
+
+def static_loads(p: PlateParams) -> np.ndarray:
+    """Q0_j of the plate at rest (PlateModel's, imported late: model imports nothing from here)."""
+    from .model import PlateModel
+
+    return PlateModel(p).static_loads
+
+
+def static_load_flags(p: PlateParams, unilateral: bool = False) -> list[Flag]:
+    """Q0_j <= 0: the gravity centre is outside the supports (or g = 0) and support j pulls the
+    plate down. A bilateral (linear) spring can; a unilateral contact cannot: refused then."""
+    q0 = static_loads(p)
+    bad = [j + 1 for j in range(4) if not q0[j] > 0]
+    if not bad:
+        return []
+    loads = ", ".join(f"Q0_{j} = {q0[j - 1]:.4g} N" for j in bad)
+    rule = (f"every static wheel load Q0_j > 0 (here {loads}): the gravity centre (ex = "
+            f"{p.ex:g} m, ey = {p.ey:g} m) lies outside the supports and the plate hangs on "
+            f"support {bad[0]}")
+    if unilateral:
+        raise ParameterError("ex, ey", (p.ex, p.ey), rule + "; a unilateral contact cannot pull")
+    return [Flag("static_load", f"{loads} <= 0: the gravity centre (ex = {p.ex:g} m, ey = "
+                 f"{p.ey:g} m) lies outside the supports, the plate would tip over at rest and "
+                 f"hangs on support {bad[0]}'s spring; dQ/Q0 is measured against that load")]
+
+
+def static_deflection(p: PlateParams) -> tuple[float, int]:
+    """The largest static spring deflection max_j Q0_j / k_j [m] (of the supports with k_j > 0)
+    and its support j: no input smaller than it can stretch every spring past its unloaded
+    length; a larger one can unload a support completely."""
+    q0 = static_loads(p)
+    k = np.asarray(p.k, dtype=float)
+    d = np.where(k > 0, q0 / np.where(k > 0, k, 1.0), -np.inf)
+    j = int(np.argmax(d))
+    return float(d[j]), j + 1
+
+
+def amplitude_flags(p: PlateParams, amplitude: float, what: str = "amplitude") -> list[Flag]:
+    """An excitation larger than the largest static spring deflection max_j Q0_j / k_j can
+    unload a support completely: the linear model's dQ/Q0 passes 1 (a real wheel lifts; the
+    model keeps pulling)."""
+    d, j = static_deflection(p)
+    if not (d > 0) or not abs(amplitude) > d:
+        return []
+    return [Flag("amplitude", f"the excitation {what} = {float(amplitude):g} m exceeds the "
+                 f"largest static spring deflection max Q0_j/k_j = {d * 1e3:.3g} mm (support "
+                 f"{j}) {abs(amplitude) / d:.3g} times: it can unload a support completely, "
+                 f"the linear model's dQ/Q0 passes 1 (a wheel lifts; the model does not); "
+                 f"amplitudes are in metres")]
+
+
+# kinds whose height changes are the excitation itself (a step, a bump, a sine); for random and
+# measured tracks the long waves are followed quasi-statically and `ride` judges the spectrum
+DETERMINISTIC_SOURCES = ("heaviside", "obstacles", "harmonic")
+
+
+def source_amplitude(kind: str, h: np.ndarray, start_on_inputs: bool) -> float | None:
+    """The largest change of any support height over the run from where the plate started (h at
+    t0 when it starts on its inputs, else 0), for the deterministic kinds; None for the others."""
+    if kind not in DETERMINISTIC_SOURCES:
+        return None
+    h = np.asarray(h, dtype=float)
+    ref = h[0] if start_on_inputs else np.zeros(h.shape[-1])
+    return float(np.max(np.abs(h - ref))) if h.size else 0.0
+
+
+def run_flags(p: PlateParams, dt: float, duration: float, kind: str | None = None,
+              h: np.ndarray | None = None, start_on_inputs: bool = False) -> list[Flag]:
+    """Every flag of one time-domain run (the plate p, step dt, length `duration`, the source
+    kind and its sampled heights h (N, 4))."""
+    flags = static_load_flags(p) + sampling_flags(p, dt) + short_run_flags(p, duration)
+    if kind is not None and h is not None:
+        a = source_amplitude(kind, h, start_on_inputs)
+        if a is not None:
+            flags += amplitude_flags(p, a, f"amplitude ({kind}, largest change of h_j)")
+    return flags
+
+
+def band_flags(p: PlateParams, n_max: float, v: float, zeta_top: float | None = None) -> list[Flag]:
+    """At speed v the track band [n_min, n_max] is met up to v n_max [Hz]. Below the highest
+    natural frequency's resonance (f3 and two half-power half-widths above it, f3 (1 + 2
+    zeta3)) the RMS misses it: say how far n_max must reach."""
+    from .modes import modes
+
+    m = modes(p)
+    i = int(np.argmax(m.natural_hz))
+    f3 = float(m.natural_hz[i])
+    zeta = float(m.damping_ratio[i]) if zeta_top is None else zeta_top
+    need = f3 * (1 + 2 * max(zeta, 0.0))
+    if v * n_max >= need:
+        return []
+    return [Flag("track_band", f"at {v:g} m/s ({v * 3.6:.4g} km/h) the track band ends at "
+                 f"{v * n_max:.3g} Hz (n_max = {n_max:g} cycles/m), below the highest mode's "
+                 f"resonance {f3:.4g} Hz (+ 2 zeta: {need:.3g} Hz): the RMS misses it; extend "
+                 f"the band to n_max >= {need / v:.3g} cycles/m (--track-set n_max=...)")]
+
+
+def unload_flags(expected_max_unload: float, limit_name: str = "expected_max_unload") -> list[Flag]:
+    """The ride analysis' expected largest dQ/Q0 above 1: the wheel lifts, the linear model
+    (always in contact, Gaussian) does not."""
+    if not expected_max_unload > 1.0:
+        return []
+    return [Flag("amplitude", f"{limit_name} = {expected_max_unload:.3g} > 1: the track drives "
+                 f"the linear model's dQ/Q0 past 1 (the wheel lifts off; the model does not)")]
+
+
+# --- reporting -------------------------------------------------------------------------------------
+def warnings_cell(flags: Iterable[Flag]) -> str:
+    """The `warnings` column of a result table: the flags joined by ' | ', '' when none."""
+    return " | ".join(str(f) for f in flags)
+
+
+def warn(flags: Sequence[Flag], where: str = "plate3dof", stream: TextIO | None = None) -> None:
+    """One line a flag on stderr: 'WHERE: warning: CODE: MESSAGE'."""
+    out = sys.stderr if stream is None else stream
+    for f in flags:
+        print(f"{where}: warning: {' '.join(str(f).split())}", file=out)
+
+
+def progress(total: int, enabled: bool | None = None, desc: str = "run"):
+    """A tqdm bar for runs of more than PROGRESS_POINTS points (None: decide by size), else a
+    do-nothing stand-in with the same update/close."""
+    if enabled is None:
+        enabled = total > PROGRESS_POINTS
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, leave=False)
+
+
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
