@@ -167,12 +167,29 @@ def test_sweep_files_and_the_table(tmp_path):
     assert [f.suffix for f in files] == [".csv", ".parquet"]
     back = read_table(files[0])
     assert [r["status"] for r in back] == ["ok", "ok", "failed", "failed"]
+    # the file shows the tables' units (peak_w in mm, angles in mrad); read back in SI
+    scale = {"peak_w": ("peak_w [mm]", 1e3), "peak_phi_x": ("peak_phi_x [mrad]", 1e3),
+             "peak_phi_y": ("peak_phi_y [mrad]", 1e3), "min_Q": ("min_Q [N]", 1.0),
+             "max_Q": ("max_Q [N]", 1.0), "max_unload": ("max_unload", 1.0),
+             "liftoff": ("liftoff", 1.0), "rms_ddw": ("rms_ddw [m/s2]", 1.0)}
     for r, b in zip(rows, back):
         for k in FIGURE_NAMES:
-            assert (b[k] == "" if r[k] is None else b[k] == r[k]), k   # exact round trip
+            if r[k] is None:
+                assert b[k] == "", k
+            elif scale[k][1] == 1.0:
+                assert b[k] == r[k], k                            # exact round trip
+            else:
+                assert math.isclose(b[k], r[k], rel_tol=4e-16), k  # one rounding of * 1e3 / 1e3
     import pyarrow.parquet as pq
     t = pq.read_table(files[1]).to_pylist()
-    assert t == [{k: r.get(k) for k in t[0]} for r in rows]
+    assert len(t) == len(rows)
+    for r, row in zip(rows, t):
+        for k in FIGURE_NAMES:
+            head, f = scale[k]
+            assert row[head] == (r[k] if r[k] is None or f == 1.0 else r[k] * f), k
+        assert {k: row[k] for k in ("run", "status", "error", "k1")} == \
+            {k: r[k] for k in ("run", "status", "error", "k1")}
+        assert row["warnings"] == r["warnings"]
     assert back[2]["error"] == "parameter k1 = -3.0 breaks the rule: k1 >= 0"
 
 

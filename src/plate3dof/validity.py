@@ -286,7 +286,7 @@ def progress(total: int, enabled: bool | None = None, desc: str = "run"):
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, leave=False)
+    return tqdm(total=total, desc=desc, unit="step", unit_scale=True)
 
 
 class _NoBar:

@@ -1,0 +1,296 @@
+"""Results a user can trust (issue 20): every run outside the model's validity is refused (exit
+2, one line naming what the user set, its value and the rule) or flagged (a warning line on
+stderr and the flag in the results table itself), and none of the project's own valid runs
+(the paper matrix, the wagon and road examples, the ride example) gains a flag.
+
+Each expected number comes from another route than the code under test: statics of a rigid
+plate on equal springs by hand, natural frequencies from modes() (the damped state-space
+eigenproblem, not validity's Cholesky route), peaks against a fine step, the ride RMS with the
+band extended as the flag asks."""
+from __future__ import annotations
+
+import csv
+import importlib.util
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plate3dof import ParameterError, lab_plate, modes
+from plate3dof.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE = Path(sys.executable).with_name("plate3dof")
+
+
+def cli(*args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([str(EXE), *map(str, args)], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def refused(r, *words: str) -> str:
+    """Exit 2, one line on stderr, no traceback, the words in it."""
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+    return lines[0]
+
+
+def warnings_of(stderr: str) -> list[str]:
+    return [line for line in stderr.splitlines() if ": warning: " in line]
+
+
+def csv_rows(path: Path) -> list[dict]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def example(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+# --- refused -------------------------------------------------------------------------------------
+def test_a_step_larger_than_the_run_is_refused_naming_dt():
+    line = refused(cli("run", "--stop", 0.5, "--dt", 1), "parameter --dt = 1.0",
+                   "--dt <= --stop = 0.5")
+    assert "--stop 0.5" not in line      # only the value at fault is named
+
+
+def test_dt_zero_names_only_dt():
+    line = refused(cli("run", "--dt", 0), "parameter --dt = 0.0", "finite and > 0")
+    assert "--stop" not in line
+
+
+def test_a_run_that_would_end_short_of_stop_is_refused():
+    # 1 / 0.3 = 3.33 steps: the grid would end at 0.9 s (the issue's run never reached t = 1)
+    line = refused(cli("run", "--stop", 1, "--dt", 0.3), "--dt = 0.3", "whole number of steps",
+                   "end at 0.9 s")
+    assert "--stop = 0.9" in line
+
+
+def test_a_run_that_would_not_fit_in_memory_is_refused_before_allocating():
+    # 1e9 s at 1 ms: 1e12 + 1 points; the estimate is RUN_BYTES_PER_POINT a point
+    from plate3dof.validity import RUN_BYTES_PER_POINT
+
+    line = refused(cli("run", "--stop", 1e9), "parameter --stop = 1000000000.0",
+                   "1,000,000,000,001 points", "half the physical memory", "use --stop <=")
+    need = (10 ** 12 + 1) * RUN_BYTES_PER_POINT / 2 ** 40
+    assert f"{need:.3g} TiB" in line
+    assert "MemoryError" not in line
+
+
+def test_memory_rule_in_the_library_says_what_to_change():
+    from plate3dof.validity import check_memory
+
+    check_memory(1000, 100.0, stop=1.0, dt=1e-3, limit=1e6)        # 1e5 bytes: fits
+    with pytest.raises(ParameterError) as e:
+        check_memory(10 ** 6 + 1, 100.0, stop=1000.0, dt=1e-3, limit=1e6)
+    assert e.value.parameter == "stop"
+    # the largest run that fits: 1e6 / 100 = 10000 points, 9999 steps of 1 ms
+    assert "use stop <= 9.999 at this dt" in str(e.value)
+
+
+def test_a_speed_past_any_vehicle_is_refused_naming_speed():
+    line = refused(cli("ride", "--speed", "1e6"), "parameter --speed = 1000000.0", "<= 170 m/s")
+    assert "n_harmonics" not in line                    # not a parameter the user never set
+    refused(cli("ride", "--plate", "M5", "--speed", 1000), "--speed = 1000.0")
+    refused(cli("ride", "--kmh", "--speed", 700), "--speed = 700.0", "<= 612 km/h")
+
+
+def test_a_resolution_past_the_limit_is_refused_naming_speed():
+    """A lightly damped plate at 100 m/s: 8 bands across the narrowest half-power width
+    2 zeta f need more than the sources' 100 000 harmonics."""
+    sets = [f"b{j}=0.5" for j in range(1, 5)]
+    p = lab_plate("M5").replace(b1=0.5, b2=0.5, b3=0.5, b4=0.5)
+    m = modes(p)
+    width = float(np.min(2 * m.damping_ratio * m.natural_hz))
+    need = 8 * 100.0 * (2.83 - 0.011) / width
+    assert need > 100_000
+    args = ["ride", "--plate", "M5", "--speed", 100] + [a for s in sets for a in ("--set", s)]
+    refused(cli(*args), "parameter --speed = 100.0", "100,000", "lower the speed")
+
+
+def test_ride_options_are_named_as_given():
+    """(Not listed in the issue.) --limit and --duration refused under their own names, not
+    the library's `level` and `duration` arguments."""
+    line = refused(cli("ride", "--limit", "nan"), "parameter --limit = nan")
+    assert "level" not in line
+    refused(cli("ride", "--duration", "0"), "parameter --duration = 0.0")
+    refused(cli("ride", "--speed", "1:5:0"), "--speed '1:5:0'")
+
+
+def test_unilateral_contact_refuses_a_hanging_plate():
+    from plate3dof.validity import static_load_flags
+
+    p = lab_plate("M0").replace(ex=0.9)
+    assert [f.code for f in static_load_flags(p)] == ["static_load"]
+    with pytest.raises(ParameterError, match="unilateral contact cannot pull"):
+        static_load_flags(p, unilateral=True)
+    assert static_load_flags(lab_plate("M0"), unilateral=True) == []
+
+
+def test_unknown_plate_and_unknown_source_case_answer_alike():
+    a = refused(cli("run", "--plate", "NOPE"), "NOPE")
+    b = refused(cli("run", "--source-set", "case=NOPE"), "NOPE")
+    assert a.endswith("(see plate3dof run --help)") and b.endswith("(see plate3dof run --help)")
+
+
+# --- flagged ---------------------------------------------------------------------------------------
+def test_coarse_sampling_is_flagged_and_the_peak_is_indeed_missed(tmp_path):
+    r = cli("run", "--stop", 1, "--dt", 0.05, "--source-set", "amplitude=0.005", "--out",
+            tmp_path / "r.csv")
+    assert r.returncode == 0, r.stderr
+    (line,) = warnings_of(r.stderr)
+    f3 = float(np.max(modes(lab_plate("M0")).natural_hz))          # 11.41 Hz (docs/model.md)
+    assert "coarse_sampling" in line and f"{f3:.4g} Hz" in line
+    assert f"dt <= {1 / f3 / 10:.3g} s" in line
+    rows = csv_rows(tmp_path / "r.csv")
+    assert "coarse_sampling" in rows[0]["warnings"] and all(r["warnings"] == "" for r in rows[1:])
+    # the flag is right: the peak at 0.05 s is well below the peak at the step it advises
+    fine = cli("run", "--stop", 1, "--dt", 0.005, "--source-set", "amplitude=0.005")
+    assert warnings_of(fine.stderr) == []
+    peak = lambda out: float(next(l for l in out.splitlines() if "peak_w" in l).split()[2])  # noqa: E731
+    assert peak(r.stdout) < 0.9 * peak(fine.stdout)
+
+
+def test_a_static_load_below_zero_is_flagged_with_the_hand_statics():
+    """T 0.9 m ahead on the symmetric M0 (four equal springs at x = +-0.45 m): Q0 = m g / 4 +
+    m g ex X_j / sum X^2 = 118.7 + 237.4 (front) and 118.7 - 237.4 (rear)."""
+    r = cli("modes", "--set", "ex=0.9")
+    assert r.returncode == 0, r.stderr
+    (line,) = warnings_of(r.stderr)
+    mg = 48.4 * 9.81
+    rear = mg / 4 - mg * 0.9 * 0.45 / (4 * 0.45 ** 2)
+    assert "static_load" in line and f"Q0_2 = {rear:.4g} N" in line and f"Q0_3 = {rear:.4g} N" in line
+    assert "Q0_1" not in line                               # the front carries 356.1 N
+
+
+def test_an_amplitude_in_the_wrong_unit_is_flagged():
+    r = cli("run", "--stop", 0.5, "--source-set", "amplitude=5")
+    assert r.returncode == 0, r.stderr
+    (line,) = warnings_of(r.stderr)
+    # the largest static spring deflection of M0: m g / 4 / k = 5.94 mm
+    assert "amplitude" in line and f"{48.4 * 9.81 / 4 / 20000 * 1e3:.3g} mm" in line
+    assert "metres" in line
+    ok = cli("run", "--stop", 0.5, "--source-set", "amplitude=0.005")
+    assert warnings_of(ok.stderr) == []
+
+
+def test_a_run_shorter_than_one_period_is_flagged():
+    """(Not listed in the issue.) 0.1 s is less than a period of M0's bounce, 6.47 Hz."""
+    r = cli("run", "--stop", 0.1, "--source-set", "amplitude=0.005")
+    (line,) = warnings_of(r.stderr)
+    f1 = float(np.min(modes(lab_plate("M0")).natural_hz))
+    assert "short_run" in line and f"({1 / f1:.4g} s)" in line
+
+
+def test_a_track_band_below_the_modes_is_flagged_and_extending_it_as_told_clears_it():
+    from plate3dof.ride import ride_table
+
+    p = lab_plate("M5")
+    r = cli("ride", "--plate", "M5", "--speed", 2)
+    (line,) = warnings_of(r.stderr)
+    assert "track_band" in line and "5.66 Hz" in line     # 2 m/s x 2.83 cycles/m
+    n_max = float(line.split("n_max >= ")[1].split()[0])
+    # the advice: the top mode and two half-power half-widths above it, met at 2 m/s
+    m = modes(p)
+    i = int(np.argmax(m.natural_hz))
+    assert n_max == pytest.approx(m.natural_hz[i] * (1 + 2 * m.damping_ratio[i]) / 2, rel=2e-3)
+    short = ride_table(p, "iso8608", [2.0], {"T": (0.0, 0.0)})[0]
+    full = ride_table(p, "iso8608", [2.0], {"T": (0.0, 0.0)}, {"n_max": n_max * 1.001})[0]
+    assert short["warnings"].startswith("track_band") and "track_band" not in full["warnings"]
+    assert full["rms_ddwA"] > 2 * short["rms_ddwA"]       # the resonance the cut band missed
+    # and with it the unloading the cut band hid: class C at 2 m/s lifts the wheels
+    assert "expected_max_unload" in full["warnings"] and full["expected_max_unload"] > 1
+
+
+def test_an_expected_unloading_past_one_is_flagged_in_the_ride_table(tmp_path):
+    r = cli("ride", "--plate", "M5", "--speed", 10, "--track-set", "road_class=C",
+            "--csv", tmp_path / "ride.csv")
+    (line,) = warnings_of(r.stderr)
+    assert "amplitude" in line and "expected_max_unload" in line
+    (row,) = csv_rows(tmp_path / "ride.csv")
+    assert float(row["expected_max_unload"]) > 1 and "expected_max_unload" in row["warnings"]
+
+
+def test_a_long_run_shows_a_progress_bar(monkeypatch, capsys):
+    import plate3dof.validity as validity
+
+    monkeypatch.setattr(validity, "PROGRESS_POINTS", 100)
+    assert main(["run", "--stop", "0.5", "--source-set", "amplitude=0.005"]) == 0
+    assert "501/501" in capsys.readouterr().err           # every point counted
+    monkeypatch.setattr(validity, "PROGRESS_POINTS", 10 ** 6)
+    assert main(["run", "--stop", "0.5", "--source-set", "amplitude=0.005"]) == 0
+    assert "501/501" not in capsys.readouterr().err
+
+
+def test_a_sweep_table_shows_its_flagged_run(tmp_path):
+    from plate3dof.sweep import read_table, run_local, sweep_from_dict, write_table
+
+    sw = sweep_from_dict({"stop_time": 0.5, "base": {"plate": "M0"},
+                          "vary": {"source.amplitude": [0.005, 5.0]}}, "s.toml")
+    files = write_table(run_local(sw), tmp_path / "t.csv")
+    rows = read_table(files[0])
+    assert rows[0]["warnings"] == "" and rows[1]["warnings"].startswith("amplitude")
+    assert rows[1]["liftoff"] is True         # the flag beside what the run computed
+
+
+# --- none of the project's own valid runs is flagged ----------------------------------------------
+def test_the_paper_matrix_has_no_flag():
+    from plate3dof import time_grid
+    from plate3dof.report import scenario_flags
+    from plate3dof.scenarios import paper_matrix
+
+    t = time_grid(2.0, 1e-3)                 # examples/paper_matrix.py's grid, the SSP's too
+    assert [sc.name for sc in paper_matrix() if scenario_flags(sc, t)] == []
+
+
+def test_the_wagon_and_road_examples_have_no_flag():
+    from plate3dof.cosim.ssp_packages import WAGON_RUNS, WAGON_STEP, wagon_set
+    from plate3dof.profiles import SOURCES
+    from plate3dof.simulate import time_grid
+    from plate3dof.validity import run_flags
+    from plate3dof.vehicles import wagon
+
+    p = wagon()
+    for run in WAGON_RUNS:                   # examples/railway_wagon.py's runs, on their grid
+        t = time_grid(run.stop_time, WAGON_STEP)
+        h = SOURCES[run.source].build({k: v for k, v in wagon_set(run).values.items()
+                                       if k in {x.name for x in SOURCES[run.source].parameters}}).h(t)
+        assert run_flags(p, WAGON_STEP, run.stop_time, run.source, h, True) == [], run.name
+    road = example("road_and_wedge")
+    for name, (spec, params, stop, on_inputs) in road.RUNS.items():
+        t = time_grid(stop, 1e-3)
+        h = spec.build(params).h(t)
+        kind = next(k for k, v in SOURCES.items() if v is spec)
+        assert run_flags(lab_plate("M5"), 1e-3, stop, kind, h, on_inputs) == [], name
+
+
+def test_the_ride_example_has_no_flag():
+    from plate3dof.ride import ride_table
+    from plate3dof.vehicles import KMH, wagon
+
+    ex = example("ride_wagon")
+    p = wagon()
+    for spectrum in ("FRA4", "GERMAN_LOW"):
+        rows = ride_table(p, "rail", ex.SPEEDS_KMH * KMH, ex.wagon_points(p), {"spectrum": spectrum})
+        assert [r["warnings"] for r in rows if r["warnings"]] == [], spectrum
+    rows = ride_table(lab_plate("M5"), "iso8608", ex.LAB_SPEEDS, {"T": (0.0, 0.0)},
+                      {"road_class": "A"})
+    assert [r["warnings"] for r in rows if r["warnings"]] == []
+
+
+def test_the_lab_supports_sweep_example_has_no_flag(tmp_path):
+    from plate3dof.sweep import load_sweep, run_local
+
+    rows = run_local(load_sweep(ROOT / "examples" / "sweep_lab_supports.toml"))
+    assert [r["run"] for r in rows if r["warnings"]] == []
