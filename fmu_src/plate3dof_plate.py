@@ -34,6 +34,7 @@ from plate3dof.model import PlateModel  # noqa: E402
 from plate3dof.outputs import OUTPUT_NAMES, OutputMap  # noqa: E402
 from plate3dof.params import PARAMETER_NAMES, ParameterError, PlateParams, check_point, format_value  # noqa: E402
 from plate3dof.variables import INPUT_NAMES, PLATE_VARIABLES  # noqa: E402
+from plate3dof.validity import sampling_flags, short_run_flags, static_load_flags  # noqa: E402
 
 _CAUSALITY = {c.name: c for c in Fmi2Causality}
 _VARIABILITY = {v.name: v for v in Fmi2Variability}
@@ -84,6 +85,9 @@ class Plate3dofPlate(Fmi2Slave):
         self._stale = True                 # outputs need recomputing (inputs or state changed)
         self._plate: AffinePlate | None = None
         self._x = np.zeros(18)             # (s, h_end | h, dh): the stepper state, then the inputs
+        self._stop_time = None             # the experiment's, for the short-run flag
+        self._flagged_steps: set[float] = set()   # step sizes already judged (one log each)
+        self._params = None                # the validated PlateParams (for the flags)
 
     # --- registration from the one variable table ---------------------------------------------
     def _register(self, v) -> None:
@@ -115,6 +119,8 @@ class Plate3dofPlate(Fmi2Slave):
                 vals[i] = math.nan
             return
         self._failure = None
+        self._params = p
+        self._flagged_steps = set()
         model = PlateModel(p)
         self._plate = AffinePlate(OutputMap(model, xA, yA))   # the state self._x[:10] stays
         for i, q in zip(self._q0, model.static_loads):
@@ -165,6 +171,12 @@ class Plate3dofPlate(Fmi2Slave):
 
     def _log_error(self, msg: str) -> None:
         self.log(msg, Fmi2Status.error)
+
+    def _log_flags(self, flags) -> None:
+        """The library's validity flags (plate3dof.validity) as fmi2Warning-category messages:
+        the run goes on, the importer's log says what the model cannot vouch for."""
+        for f in flags:
+            self.log(f"results outside the model's validity: {f}", Fmi2Status.warning)
 
     # --- the FMI value interface: fast paths, never raising -------------------------------------
     def get_real(self, vrs):
@@ -236,6 +248,7 @@ class Plate3dofPlate(Fmi2Slave):
     # --- FMI life cycle -----------------------------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._time = float(start_time)
+        self._stop_time = None if stop_time is None else float(stop_time)
 
     def exit_initialization_mode(self):
         try:
@@ -243,6 +256,10 @@ class Plate3dofPlate(Fmi2Slave):
             if self._failure is None:
                 self._x[:10] = self._initial_state()
                 self._stale = True
+                flags = static_load_flags(self._params)
+                if self._stop_time is not None and self._stop_time > self._time:
+                    flags += short_run_flags(self._params, self._stop_time - self._time)
+                self._log_flags(flags)
             else:  # refused here already; every step is refused until the parameters are valid
                 self._log_error(f"invalid parameters, the FMU will not step: {self._failure}")
             self._initialized = True
@@ -265,6 +282,9 @@ class Plate3dofPlate(Fmi2Slave):
                 bad = next(i for i, x in enumerate(u) if not math.isfinite(x))
                 return self._refuse(current_time, f"input {INPUT_NAMES[bad]} = {format_value(u[bad])} breaks "
                                     "the rule: inputs must be finite")
+            if step_size not in self._flagged_steps:   # judged once a step size: no per-step cost
+                self._flagged_steps.add(step_size)
+                self._log_flags(sampling_flags(self._params, step_size))
             x = self._x
             x[10:] = u
             x[:10] = self._plate.step_matrix(step_size) @ x

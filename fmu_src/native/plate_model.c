@@ -311,8 +311,9 @@ int plate_validate(const double p[N_PAR], double xA, double yA, char *msg, size_
         }
     double JxJy = p[PAR_Jx] * p[PAR_Jy];
     if (JxJy <= p[PAR_Dxy] * p[PAR_Dxy]) {
-        py_repr(JxJy, v, sizeof v);
-        snprintf(rule, sizeof rule, "Jx*Jy > Dxy^2 (mass matrix positive definite; Jx*Jy = %s)", v);
+        char jj[32];   /* a repr fits in 32: sized so that gcc sees the rule cannot truncate */
+        py_repr(JxJy, jj, sizeof jj);
+        snprintf(rule, sizeof rule, "Jx*Jy > Dxy^2 (mass matrix positive definite; Jx*Jy = %s)", jj);
         return fail_x(msg, len, "Dxy", p[PAR_Dxy], rule);
     }
     for (int j = 0; j < 4; j++) {
@@ -357,7 +358,7 @@ int plate_validate(const double p[N_PAR], double xA, double yA, char *msg, size_
             for (int c = b + 1; c < nc && flat; c++)
                 flat = !spans_plane(X, Y, carrying[a], carrying[b], carrying[c]);
     if (flat) {
-        char t1[128], t2[128];
+        char t1[136], t2[136];   /* "(a, b, c, d)" of four 31-character reprs: 133 bytes */
         py_tuple4(p + PAR_lx1, t1, sizeof t1);
         py_tuple4(p + PAR_ly1, t2, sizeof t2);
         snprintf(v, sizeof v, "(%s, %s)", t1, t2);

@@ -42,6 +42,11 @@ bool model_parameters(ModelInstance *comp, char *failure, size_t len) {
         return false;
     }
     for (int j = 0; j < 4; j++) V[Q0_VR[j]] = D->m.Q0[j];
+    for (int j = 0; j < 4; j++)   /* plate3dof.validity.static_load_flags: the run goes on */
+        if (!(D->m.Q0[j] > 0))
+            logMessage(comp, Warning, LOG_STATUS_WARNING, "results outside the model's validity: "
+                       "static_load: Q0_%d = %.6g N <= 0: the gravity centre lies outside the "
+                       "supports and the plate hangs on a spring", j + 1, D->m.Q0[j]);
     /* a jump J of h moves the state by Br J, so d y / d h = C Br + Dh at a communication point */
     for (int i = 0; i < N_OUT; i++)
         for (int j = 0; j < 4; j++) {
@@ -79,6 +84,26 @@ void model_invalid_outputs(ModelInstance *comp) {
     V[vr_liftoff] = 0.0;
 }
 
+/* The highest natural frequency [Hz]: the largest eigenvalue of Minv K (similar to a symmetric
+ * positive semi-definite matrix) by power iteration; only for a new step size. */
+static double highest_frequency(const PlateModel *m) {
+    double A[3][3], v[3] = {1.0, 0.7, 0.3}, lam = 0.0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            A[i][j] = 0.0;
+            for (int k = 0; k < 3; k++) A[i][j] += m->Minv[i][k] * m->K[k][j];
+        }
+    for (int it = 0; it < 500; it++) {
+        double w[3], n = 0.0;
+        for (int i = 0; i < 3; i++) w[i] = A[i][0] * v[0] + A[i][1] * v[1] + A[i][2] * v[2];
+        for (int i = 0; i < 3; i++) n = fmax(n, fabs(w[i]));
+        if (!(n > 0)) return 0.0;
+        lam = n / fmax(fmax(fabs(v[0]), fabs(v[1])), fabs(v[2]));
+        for (int i = 0; i < 3; i++) v[i] = w[i] / n;
+    }
+    return sqrt(lam) / (2.0 * 3.14159265358979323846);
+}
+
 Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) {
     const PlateDiscretisation *d = NULL;
     for (int i = 0; i < D->nDisc; i++)
@@ -90,6 +115,12 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
                      "double precision (the plate's parameters are too extreme for it)", dt);
             return Error;
         }
+        double f3 = highest_frequency(&D->m);   /* plate3dof.validity.sampling_flags */
+        if (f3 > 0 && 10.0 * dt > (1.0 + 1e-12) / f3)
+            logMessage(comp, Warning, LOG_STATUS_WARNING, "results outside the model's validity: "
+                       "coarse_sampling: outputs every %g s, %.3g points a period of the highest "
+                       "natural frequency %.4g Hz: peaks are missed; a step dt <= %.3g s resolves "
+                       "them", dt, 1.0 / (f3 * dt), f3, 0.1 / f3);
         PlateDiscretisation *slot = &D->disc[D->nextDisc];
         *slot = fresh;
         D->nextDisc = (D->nextDisc + 1) % N_DISCRETISATIONS;
