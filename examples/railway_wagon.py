@@ -17,7 +17,8 @@ import numpy as np
 from plate3dof import modes
 from plate3dof.cosim.ssp import SSPRunner, list_variants
 from plate3dof.cosim.ssp_packages import ensure_ssp, wagon_run
-from plate3dof.report import figure_columns, header, plot_panels, write_table
+from plate3dof.report import (PITCH_LABEL, ROLL_LABEL, T_LABEL, figure_columns, header,
+                              plot_panels, write_table)
 from plate3dof.validity import run_flags, warn, warnings_cell
 from plate3dof.vehicles import (LOAD_RATIO_LIMIT, TWIST_UNLOADING_LIMIT, load_ratios,
                                 static_wheel_loads, unloading_report, wagon)
@@ -36,9 +37,9 @@ def plot_run(name: str, res: np.ndarray, title: str, path: Path) -> Path:
         [("wheel load [kN]", [(f"Q{j}", 1e-3 * res[f"plate.Q{j}"]) for j in J])],
         [("unloading dQ/Q0 [-]", [(f"dQ{j}/Q0_{j}", res[f"plate.unload{j}"]) for j in J]
           + [(f"limit {TWIST_UNLOADING_LIMIT}", np.full_like(t, TWIST_UNLOADING_LIMIT), "ref")])],
-        [("bounce w [mm]", [("w (T: gravity centre)", 1e3 * res["plate.w"], "body")])],
-        [("roll, pitch [mrad]", [("phi_x (roll)", 1e3 * res["plate.phi_x"]),
-                                 ("phi_y (pitch)", 1e3 * res["plate.phi_y"])])],
+        [("bounce w [mm]", [(T_LABEL, 1e3 * res["plate.w"], "body")])],
+        [("roll, pitch [mrad]", [(ROLL_LABEL, 1e3 * res["plate.phi_x"]),
+                                 (PITCH_LABEL, 1e3 * res["plate.phi_y"])])],
     ]
     return plot_panels(t, panels, path, title)
 

@@ -22,7 +22,7 @@ from plate3dof.cosim.build import build_all
 from plate3dof.cosim.master import run_plate_with_source
 from plate3dof.outputs import OUTPUT_NAMES
 from plate3dof.profiles import ISO8608, OBSTACLES
-from plate3dof.report import plot_panels
+from plate3dof.report import PITCH_LABEL, ROLL_LABEL, T_LABEL, plot_panels
 from plate3dof.stepper import ExactStepper
 
 RUNS = {
@@ -36,9 +36,9 @@ def plot(name: str, r: np.ndarray, title: str, out: Path) -> Path:
     J = range(1, 5)
     panels = [
         [("support height [mm]", [(f"h{j}", 1e3 * r[f"source.h{j}"]) for j in J])],
-        [("bounce w [mm]", [("w (T: gravity centre)", 1e3 * r["plate.w"], "body")])],
-        [("roll, pitch [mrad]", [("phi_x (roll)", 1e3 * r["plate.phi_x"]),
-                                 ("phi_y (pitch)", 1e3 * r["plate.phi_y"])])],
+        [("bounce w [mm]", [(T_LABEL, 1e3 * r["plate.w"], "body")])],
+        [("roll, pitch [mrad]", [(ROLL_LABEL, 1e3 * r["plate.phi_x"]),
+                                 (PITCH_LABEL, 1e3 * r["plate.phi_y"])])],
         [("wheel load [N]", [(f"Q{j}", r[f"plate.Q{j}"]) for j in J]
           + [("Q = 0 (lift-off)", np.zeros_like(r["time"]), "ref")])],
     ]

@@ -99,6 +99,9 @@ LINE_STYLES = (("-", "o"), ("--", "s"), ("-.", "^"), (":", "v"))
 REF_COLOR, REF_DASH = "0.45", (0, (8, 2, 1, 2, 1, 2))   # reference levels: grey, dash-dot-dot
 # the gravity centre T in legends and titles, said once where a newcomer meets it
 T_LABEL = "w (T: gravity centre)"
+# the paper's angle signs (docs/model.md), opposite to ISO 8855's: said in every legend
+ROLL_LABEL = "phi_x (roll; > 0: left side down)"
+PITCH_LABEL = "phi_y (pitch; > 0: front up)"
 
 Curve = tuple             # (legend label, values against t[, "body" | "ref"])
 Panel = tuple[str, Sequence[Curve]]             # (y axis label with unit, curves)
@@ -175,8 +178,8 @@ def plot_supports(t: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray]],
         row: list[Panel] = [("displacement [mm]", [(T_LABEL, 1e3 * np.asarray(cols["w"]), "body")]
                              + [(f"w{j}", 1e3 * np.asarray(cols[f"w{j}"])) for j in range(1, 5)])]
         if _has(cols, "phi_x") and _has(cols, "phi_y"):
-            row.append(("rotation [mrad]", [("phi_x (roll)", 1e3 * np.asarray(cols["phi_x"])),
-                                            ("phi_y (pitch)", 1e3 * np.asarray(cols["phi_y"]))]))
+            row.append(("rotation [mrad]", [(ROLL_LABEL, 1e3 * np.asarray(cols["phi_x"])),
+                                            (PITCH_LABEL, 1e3 * np.asarray(cols["phi_y"]))]))
         rows.append(row)
     return plot_panels(t, rows, path, title, row_titles=list(series))
 
