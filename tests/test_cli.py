@@ -166,7 +166,10 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     from plate3dof.profiles import SOURCES
     from plate3dof.variables import PLATE_VARIABLES
 
-    out = cli("build", "--out", tmp_path / "b", "--native", "host").stdout
+    from plate3dof.cosim.native import host_platform
+
+    # --native takes a platform list as build_native does (here the host's name)
+    out = cli("build", "--out", tmp_path / "b", "--native", host_platform()).stdout
     fmus = sorted((tmp_path / "b" / "fmu").glob("*.fmu"))
     ssps = sorted((tmp_path / "b" / "ssp").glob("*.ssp"))
     # the plate and each source: one pythonfmu FMU, one native FMI 2.0 and one FMI 3.0 FMU
@@ -202,3 +205,51 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     ys = np.column_stack([s[f"{plate}.{n}"] for n in OUTPUT_NAMES])
     assert max(peak_relative_errors(ys, ref.y, 0.5).values()) <= 1e-12
     assert (tmp_path / "s.png").read_bytes()[:8] == PNG
+
+    # the SSP's plate set by name and overridden (--plate, --set): the library on that plate
+    cli("run", "--ssp", ssp, "--plate", "M5", "--set", "k1=25000", "--out", tmp_path / "s5.csv")
+    s5 = _read(tmp_path / "s5.csv")
+    ref5 = simulate_exact(lab_plate("M5").replace(k1=25000.0), prof.h(s5["time"]),
+                          prof.dh(s5["time"]), r.step_size)
+    ys5 = np.column_stack([s5[f"{plate}.{n}"] for n in OUTPUT_NAMES])
+    assert max(peak_relative_errors(ys5, ref5.y, 0.5).values()) <= 1e-12
+    _one_clear_line(cli("run", "--ssp", ssp, "--set", "k1=-1", ok=False), 2, "k1 = -1.0")
+
+
+def test_wagon_on_run_and_modes():
+    """--wagon as on `ride`: the modes are the wagon's, the run is the wagon's closed form."""
+    from plate3dof import modes
+    from plate3dof.vehicles import wagon
+
+    out = cli("modes", "--wagon").stdout
+    for f in modes(wagon()).natural_hz:
+        assert f"{f:.3f}" in out or f"{f:.2f}" in out, (f, out)
+    r = cli("run", "--wagon", "--source-set", "amplitude=0.01", "--stop", 1)
+    t = time_grid(1.0, 1e-3)
+    ref = key_figures(simulate_closed_form(wagon(), excitation_case("E0", 0.01), t))
+    printed = float(next(l for l in r.stdout.splitlines() if "peak_w" in l).split()[2])
+    assert math.isclose(printed, 1e3 * ref["peak_w"], rel_tol=1e-5)
+    _one_clear_line(cli("run", "--wagon", "--plate", "M5", ok=False), 2, "--wagon")
+
+
+def test_build_refuses_an_unknown_platform():
+    _one_clear_line(cli("build", "--native", "x86_64-linux,vax-vms", ok=False), 2,
+                    "--native 'x86_64-linux,vax-vms'", "aarch64-darwin")
+
+
+def test_plot_takes_the_main_jobs_own_tables(tmp_path):
+    """The paper matrix's results.csv and a ride table (headers with units) plot as they are."""
+    from plate3dof.report import matrix_row, write_table
+    from plate3dof.scenarios import paper_matrix
+
+    t = time_grid(0.5, 1e-3)
+    rows = [matrix_row(sc, key_figures(simulate_closed_form(sc.params, sc.excitation, t)), 0.0)
+            for sc in paper_matrix()[:6]]
+    write_table(rows, tmp_path / "results.csv")
+    cli("plot", tmp_path / "results.csv")
+    assert (tmp_path / "results.png").read_bytes()[:8] == PNG
+    cli("ride", "--plate", "M5", "--speed", "6:12:3", "--track-set", "road_class=A",
+        "--csv", tmp_path / "ride.csv")
+    r = cli("plot", tmp_path / "ride.csv")
+    assert f"wrote {tmp_path / 'ride.png'}" in r.stdout
+    assert (tmp_path / "ride.png").read_bytes()[:8] == PNG
