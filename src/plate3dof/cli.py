@@ -240,7 +240,8 @@ def _run_title(args) -> str:
                     for k, v in given.items())
     damping = "undamped" if args.undamped else "damped"
     sets = "".join(f", {s}" for s in args.set or ())
-    return f"lab plate {args.plate or 'M0'} ({damping}{sets}); {kind} source ({src or 'defaults'})"
+    plate = "two-axle wagon" if args.wagon else f"lab plate {args.plate or 'M0'}"
+    return f"{plate} ({damping}{sets}); {kind} source ({src or 'defaults'})"
 
 
 def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
