@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "c_host" / "fmi2_host.c"
 
 #: the FMI platform folder of each binary format the host can run here: (FMI 2, FMI 3)
-PLATFORM_DIRS = {"linux": ("linux64", "x86_64-linux"), "windows": ("win64", "x86_64-windows")}
+PLATFORM_DIRS = {"linux": ("linux64", "x86_64-linux"), "windows": ("win64", "x86_64-windows"),
+                 "aarch64-linux": ("aarch64-linux", "aarch64-linux")}
 
 
 def fmi_headers() -> Path:
@@ -51,6 +52,10 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
         exe = out_dir / ("fmi2_host_asan" if sanitize else "fmi2_host")
         cmd = [*zig_cc(), "-target", "x86_64-linux-gnu.2.17", *common, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
+    elif target == "aarch64-linux":   # run under qemu-aarch64 (run_host(..., qemu=True))
+        exe = out_dir / "fmi2_host_aarch64"
+        cmd = [*zig_cc(), "-target", "aarch64-linux-gnu.2.17", *common, str(HOST_C),
+               *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "windows":
         exe = out_dir / "fmi2_host.exe"
         cmd = [*zig_cc(), "-target", "x86_64-windows-gnu", *common, str(HOST_C),
@@ -62,7 +67,8 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
         cmd = ["gcc", *common, *san, str(HOST_C), *map(str, extra_sources), "-o", str(exe),
                "-ldl", "-lm"]
     else:
-        raise ValueError(f"target = {target!r} breaks the rule: one of 'linux', 'windows', 'gcc'")
+        raise ValueError(f"target = {target!r} breaks the rule: one of 'linux', 'aarch64-linux', "
+                         "'windows', 'gcc'")
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(f"building the C test host failed ({' '.join(cmd)}):\n{r.stderr}")
@@ -111,7 +117,7 @@ class HostFmu:
 
     def binary(self, platform: str = "linux") -> Path:
         folder = PLATFORM_DIRS[platform][self.fmi - 2]
-        ext = {"linux": ".so", "windows": ".dll"}[platform]
+        ext = {"linux": ".so", "aarch64-linux": ".so", "windows": ".dll"}[platform]
         return self.unzipped / "binaries" / folder / (self.model_identifier + ext)
 
     def resources(self, platform: str = "linux") -> str:
@@ -186,12 +192,36 @@ def pythonfmu_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
 
 
 def run_host(exe: Path, args: Sequence[str], *, env: Mapping[str, str] | None = None,
-             wine: bool = False, timeout: float = 600) -> subprocess.CompletedProcess:
-    """Run the host (under wine for a Windows build); no check of the exit status here."""
-    cmd = [wine_command(), str(exe), *args] if wine else [str(exe), *args]
+             wine: bool = False, qemu: bool = False, timeout: float = 600
+             ) -> subprocess.CompletedProcess:
+    """Run the host (under wine for a Windows build, under qemu-aarch64 for an aarch64 Linux
+    one); no check of the exit status here."""
     if wine:
+        cmd = [wine_command(), str(exe), *args]
         env = {**(os.environ if env is None else env), "WINEDEBUG": "-all"}
+    elif qemu:   # -L: the aarch64 glibc (ld-linux, libc, libm, libdl) of Debian's cross package
+        cmd = [qemu_command(), "-L", str(aarch64_sysroot()), str(exe), *args]
+    else:
+        cmd = [str(exe), *args]
     return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
+
+
+def qemu_command() -> str:
+    """Debian's qemu-user installs qemu-aarch64 (user-mode emulation of one aarch64 process)."""
+    path = shutil.which("qemu-aarch64") or shutil.which("qemu-aarch64-static")
+    if not path:
+        raise FileNotFoundError("qemu-aarch64 is not installed (Debian: apt-get install qemu-user "
+                                "libc6-arm64-cross)")
+    return path
+
+
+def aarch64_sysroot() -> Path:
+    """The aarch64 glibc the emulated host and the FMU load (Debian's libc6-arm64-cross)."""
+    root = Path("/usr/aarch64-linux-gnu")
+    if not (root / "lib" / "ld-linux-aarch64.so.1").exists():
+        raise FileNotFoundError(f"no aarch64 glibc in {root} (Debian: apt-get install "
+                                "libc6-arm64-cross)")
+    return root
 
 
 def wine_command() -> str:

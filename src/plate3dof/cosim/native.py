@@ -60,13 +60,21 @@ class Target:
     ext: str
 
 
+#: the minimum macOS of each macOS binary (docs/native_fmu.md "Runtime needs")
+MACOS_MIN: dict[str, str] = {"x86_64-darwin": "10.13", "aarch64-darwin": "11.0"}
+
 TARGETS: dict[str, Target] = {
     "x86_64-linux": Target("x86_64-linux-gnu.2.17", "linux64", "x86_64-linux", ".so"),
     # FMI 2.0 defines no aarch64 folder: the FMI 3.0 name is used (docs/native_fmu.md)
     "aarch64-linux": Target("aarch64-linux-gnu.2.17", "aarch64-linux", "aarch64-linux", ".so"),
     "x86_64-windows": Target("x86_64-windows-gnu", "win64", "x86_64-windows", ".dll"),
-    "x86_64-darwin": Target("x86_64-macos", "darwin64", "x86_64-darwin", ".dylib"),
-    "aarch64-darwin": Target("aarch64-macos", "darwin64", "aarch64-darwin", ".dylib"),
+    # macOS: the deployment target set explicitly, else the compiler stamps its newest SDK (15.0
+    # and up) as the minimum and older systems refuse to load the dylib. 11.0 is the first arm64
+    # macOS; 10.13 the oldest that current Apple toolchains (Xcode 14 and later) target.
+    "x86_64-darwin": Target(f"x86_64-macos.{MACOS_MIN['x86_64-darwin']}", "darwin64",
+                            "x86_64-darwin", ".dylib"),
+    "aarch64-darwin": Target(f"aarch64-macos.{MACOS_MIN['aarch64-darwin']}", "darwin64",
+                             "aarch64-darwin", ".dylib"),
 }
 
 
