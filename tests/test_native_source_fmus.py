@@ -37,6 +37,11 @@ from plate3dof.profiles import SOURCES
 from test_native_sources import PARAMETER_SETS, source_times
 
 RTOL_SOURCE = 1e-14   # relative to the run's peak of |h| (or |dh|)
+RTOL_RANDOM = 1e-12   # iso8608, rail: the C recurrence vs numpy's direct sum (test_native_sources)
+
+
+def rtol_source(kind: str) -> float:
+    return RTOL_RANDOM if kind in ("iso8608", "rail") else RTOL_SOURCE
 RTOL_SSP = 1e-12      # relative to the run's peak of each output
 ERROR = 3
 OUTS = [f"{s}{j}" for s in ("h", "dh") for j in range(1, 5)]
@@ -142,7 +147,7 @@ def test_native_source_equals_pythonfmu_source(fmu_dir, kind, version):
                 py.close()
                 nat.close()
             err = peak_errors(b, a)
-            assert max(err.values()) <= RTOL_SOURCE, (kind, i, err)
+            assert max(err.values()) <= rtol_source(kind), (kind, i, err)
 
 
 @pytest.mark.parametrize("version", (2, 3))

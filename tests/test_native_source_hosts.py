@@ -20,7 +20,7 @@ import pytest
 from host_support import HostFmu, build_host, read_csv, run_host, wine_command
 from plate3dof.cosim.native import build_native, fmu_file
 from plate3dof.profiles import SOURCES
-from test_native_source_fmus import OUTS, RTOL_SOURCE, peak_errors
+from test_native_source_fmus import OUTS, peak_errors, rtol_source
 from test_native_sources import PARAMETER_SETS
 
 #: communication points per kind: the random tracks cost milliseconds a point in pythonfmu, and
@@ -91,7 +91,7 @@ def test_native_source_in_the_c_host_on_linux_and_under_wine(native_sources, wor
     ref = np.hstack([profile.h(t), profile.dh(t)])
     assert np.abs(ref[:, :4]).max() > 0, "the run must excite: a zero run would prove nothing"
     err = peak_errors(linux, ref)
-    assert max(err.values()) <= RTOL_SOURCE, (kind, err)
+    assert max(err.values()) <= rtol_source(kind), (kind, err)
     # the same C for two ABIs; libm (glibc vs the UCRT) may differ in a last bit
     err_win = peak_errors(windows, linux)
     assert max(err_win.values()) <= 1e-15, (kind, err_win)

@@ -21,6 +21,9 @@ from plate3dof.profiles.measured import MeasuredTrack
 from plate3dof.profiles.base import Vehicle
 
 RTOL = 1e-14          # relative to the run's peak of |h| (or |dh|)
+# iso8608, rail: per step a phasor recurrence (sources.c, issue 16), against numpy's direct sum
+# whose own rounding of the argument s w is ~1e-13 of the peak (docs/native_sources.md)
+RANDOM, RTOL_RANDOM = ("iso8608", "rail"), 1e-12
 RESOURCES = str(example_csv_path().parent)
 
 # Kinds whose C code uses only + - * / (and comparisons): IEEE arithmetic in the same order
@@ -76,7 +79,8 @@ def assert_same(py, c, t, kind: str, label: str = "", scale_t=None) -> None:
         peak = np.abs(a).max()
         if scale_t is not None:
             peak = max(peak, np.abs(getattr(py, what)(scale_t)).max())
-        assert np.abs(a - b).max() <= RTOL * peak, (kind, label, what, np.abs(a - b).max() / peak)
+        rtol = RTOL_RANDOM if kind in RANDOM else RTOL
+        assert np.abs(a - b).max() <= rtol * peak, (kind, label, what, np.abs(a - b).max() / peak)
 
 
 @pytest.mark.parametrize("kind", list(SOURCES))

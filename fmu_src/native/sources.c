@@ -490,11 +490,24 @@ static int check_seed(int64_t seed, char *msg, size_t len) {
     return seed < 0 ? fail_int(msg, len, "seed", (long long)seed, "seed is an integer >= 0") : 0;
 }
 
-/* The arrays of K lines in one block: n, w, cr[2], ci[2], dcr[2], dci[2], and two scratch
- * arrays (amplitudes, phases) = 12 K doubles. */
+/* The clock of the phasor recurrence: P holds x = s0 + v t at time t; R turns it by one step
+ * dt; steps counts the rotations since P was last computed from cos/sin. */
+typedef struct SourceClock {
+    double t, dt;
+    unsigned steps;
+    int have_p, have_r;
+} SourceClock;
+
+#define CLOCK_DOUBLES ((sizeof(SourceClock) + sizeof(double) - 1) / sizeof(double))
+
+/* The arrays of K lines in one block: n, w, cr[2], ci[2], dcr[2], dci[2], two scratch arrays
+ * (amplitudes, phases) = 12 K doubles; then for the per-step sums, with K2 = K rounded up to
+ * even (a zero line K when K is odd: zero weight w2, zero D), w2, Dr, Di (4 K2 each), Pr, Pi,
+ * Rr, Ri = 13 K2 doubles; and the clock. */
 static int take_lines(Source *s, double n_min, double n_max, size_t K, double **A, double **phi,
                       char *msg, size_t len) {
-    if (take_block(s, 0, 12 * K, msg, len)) return 1;
+    const size_t K2 = K + (K & 1);
+    if (take_block(s, 0, 12 * K + 13 * K2 + CLOCK_DOUBLES, msg, len)) return 1;
     double *d = doubles(s, 0);
     s->K = K;
     s->n = d; s->w = d + K;
@@ -506,6 +519,11 @@ static int take_lines(Source *s, double n_min, double n_max, size_t K, double **
     }
     *A = d + 10 * K;
     *phi = d + 11 * K;
+    double *e = d + 12 * K;   /* zeroed by the allocator: line K of an odd K stays zero */
+    s->K2 = K2;
+    s->w2 = e; s->Dr = e + K2; s->Di = e + 5 * K2;
+    s->Pr = e + 9 * K2; s->Pi = e + 10 * K2; s->Rr = e + 11 * K2; s->Ri = e + 12 * K2;
+    s->clock = (SourceClock *)(e + 13 * K2);   /* no phasor yet */
     const double dn = (n_max - n_min) / (double)K;
     for (size_t k = 0; k < K; k++) {
         s->n[k] = n_min + ((double)k + 0.5) * dn;
@@ -514,13 +532,24 @@ static int take_lines(Source *s, double n_min, double n_max, size_t K, double **
     return 0;
 }
 
-/* RandomTrack._eval with derivative: i w (cr + i ci) = (0 cr - w ci) + i (0 ci + w cr) */
+/* RandomTrack._eval with derivative: i w (cr + i ci) = (0 cr - w ci) + i (0 ci + w cr);
+ * then each support's lines D = C e^{i w X_j} (the support's offset along its track folded into
+ * the coefficient, so that one phasor e^{i w x} per line serves all four supports) */
 static void derivative_lines(Source *s) {
     for (int side = 0; side < 2; side++)
         for (size_t k = 0; k < s->K; k++) {
             s->dcr[side][k] = 0.0 * s->cr[side][k] - s->w[k] * s->ci[side][k];
             s->dci[side][k] = 0.0 * s->ci[side][k] + s->w[k] * s->cr[side][k];
         }
+    for (size_t k = 0; k < s->K; k++)
+        for (int j = 0; j < 4; j++) {
+            const int side = SIDE_OF_SUPPORT[j];
+            const double a = s->w[k] * s->X[j], c = cos(a), sn = sin(a);
+            const double cr = s->cr[side][k], ci = s->ci[side][k];
+            s->Dr[j * s->K2 + k] = cr * c - ci * sn;
+            s->Di[j * s->K2 + k] = cr * sn + ci * c;
+        }
+    memcpy(s->w2, s->w, s->K * sizeof(double));
 }
 
 /* C e^{i a}: numpy's complex exp of (0 + i a) is (cos a, sin a), times the real amplitude */
@@ -921,31 +950,156 @@ int source_make(Source *s, SourceKind kind, const SourceValue *v, size_t n_value
     return 0;
 }
 
-/* Neumaier's compensated sum: the harmonic sums come out correctly rounded to a few ulps of
- * the largest partial sum, so what remains against numpy is numpy's own summation error. */
-typedef struct { double sum, comp; } Sum;
+/* Random tracks per step. Each support's track is z_j(x) = Re sum_k D_jk P_k with
+ * P_k = e^{i w_k x}, x = s0 + v t (RandomTrack._eval's sum with the support's offset in D),
+ * z_j' = -sum_k w_k Im(D_jk P_k). At a constant step the phasors turn by R_k = e^{i w_k v dt}:
+ * one complex product per line instead of a cos and a sin per line and support. A time that
+ * differs from t + dt in its last bits (t accumulated by the host) turns P by the difference
+ * too, to first order (exact to (w v dt 1e-9)^2). P is recomputed from cos/sin every
+ * REANCHOR_STEPS steps, so rounding in the products cannot build up beyond a few ulps, and at
+ * any other time (the first two calls, a new step size, a jump back after an FMU state was
+ * restored). What remains against the direct sum of RandomTrack._eval is that sum's own
+ * rounding of the argument s w (docs/native_sources.md). */
+#ifndef REANCHOR_STEPS
+#define REANCHOR_STEPS 64u
+#endif
 
-static void sum_add(Sum *a, double x) {
-    const double t = a->sum + x;
-    a->comp += (fabs(a->sum) >= fabs(x)) ? (a->sum - t) + x : (x - t) + a->sum;
-    a->sum = t;
+/* x = s0 + v t as hi + lo, exactly (Dekker's product and Knuth's sum; no fused multiply-add,
+ * -ffp-contract=off): the track's position at 3 km is otherwise off by up to half an ulp
+ * (2e-13 m), a shift common to every line that shows in dh at 1e-12 of its peak. */
+static void split(double a, double *hi, double *lo) {
+    const double c = 134217729.0 * a;   /* 2^27 + 1 */
+    *hi = c - (c - a);
+    *lo = a - *hi;
 }
 
-static double sum_value(const Sum *a) { return a->sum + a->comp; }
+/* the rounding error of p = a b: a b = p + product_error(a, b, p) exactly */
+static double product_error(double a, double b, double p) {
+    double ah, al, bh, bl;
+    split(a, &ah, &al);
+    split(b, &bh, &bl);
+    return ((ah * bh - p) + ah * bl + al * bh) + al * bl;
+}
 
-/* RandomTrack._eval: cos(arg) @ cr - sin(arg) @ ci, arg = s w */
-static void lines_eval(const Source *s, int side, double x, double *z, double *dz) {
-    const double *w = s->w, *cr = s->cr[side], *ci = s->ci[side], *dcr = s->dcr[side], *dci = s->dci[side];
-    Sum zc = {0, 0}, zs = {0, 0}, dc = {0, 0}, ds = {0, 0};
+static void position(double s0, double v, double t, double *hi, double *lo) {
+    const double p = v * t, pe = product_error(v, t, p);
+    const double x = s0 + p, bb = x - s0, se = (s0 - (x - bb)) + (p - bb);
+    *hi = x;
+    *lo = se + pe;
+}
+
+/* P = e^{i w (hi + lo)} = e^{i a} (1 + i e), a = fl(w hi), e = w lo + (w hi - a): exact to
+ * e^2 ~ 1e-23 (the argument's own rounding, up to 4e-12 rad at 3 km, taken out as well) */
+static void phasors_at(const Source *s, double t) {
+    double hi, lo;
+    position(s->vehicle.s0, s->vehicle.v, t, &hi, &lo);
     for (size_t k = 0; k < s->K; k++) {
-        const double a = x * w[k], c = cos(a), sn = sin(a);
-        sum_add(&zc, c * cr[k]);
-        sum_add(&zs, sn * ci[k]);
-        sum_add(&dc, c * dcr[k]);
-        sum_add(&ds, sn * dci[k]);
+        const double a = s->w[k] * hi, c = cos(a), sn = sin(a);
+        const double e = s->w[k] * lo + product_error(s->w[k], hi, a);
+        s->Pr[k] = c - e * sn;
+        s->Pi[k] = sn + e * c;
     }
-    *z = sum_value(&zc) - sum_value(&zs);
-    *dz = sum_value(&dc) - sum_value(&ds);
+}
+
+/* Two lines (k, k + 1) at a time, as lanes 0 and 1 of two-wide values: with GCC or Clang
+ * vector types (SSE2 on x86_64, NEON on aarch64), else plain C doing the same operations lane
+ * by lane. Each lane is the same IEEE operations in the same order either way, so every
+ * platform and compiler gives the same bits; the two lanes' sums are added at the end. */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(SOURCES_SCALAR)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V2 v2_load(const double *p) { V2 x; memcpy(&x, p, sizeof x); return x; }
+static inline void v2_store(double *p, V2 x) { memcpy(p, &x, sizeof x); }
+static inline V2 v2_splat(double a) { return (V2){a, a}; }
+static inline double v2_lane(V2 x, int l) { return x[l]; }
+#else
+typedef struct { double x[2]; } V2;
+static inline V2 v2_load(const double *p) { V2 r = {{p[0], p[1]}}; return r; }
+static inline void v2_store(double *p, V2 a) { p[0] = a.x[0]; p[1] = a.x[1]; }
+static inline V2 v2_splat(double a) { V2 r = {{a, a}}; return r; }
+static inline double v2_lane(V2 a, int l) { return a.x[l]; }
+#endif
+
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(SOURCES_SCALAR)
+#define V_ADD(a, b) ((a) + (b))
+#define V_SUB(a, b) ((a) - (b))
+#define V_MUL(a, b) ((a) * (b))
+#else
+static inline V2 V_ADD(V2 a, V2 b) { V2 r = {{a.x[0] + b.x[0], a.x[1] + b.x[1]}}; return r; }
+static inline V2 V_SUB(V2 a, V2 b) { V2 r = {{a.x[0] - b.x[0], a.x[1] - b.x[1]}}; return r; }
+static inline V2 V_MUL(V2 a, V2 b) { V2 r = {{a.x[0] * b.x[0], a.x[1] * b.x[1]}}; return r; }
+#endif
+
+/* The sums of every support, and first (turn) P turned by one step plus delta (P R, then
+ * P (1 + i w v delta) for the host's rounding of t), in one pass over the lines. An odd K is
+ * padded with a zero line (zero w2, D): it adds exact zeros. */
+static void tracks_sum(const Source *s, int turn, double delta, double z[4], double dz[4]) {
+    const size_t K2 = s->K2;   /* K rounded up to even; line K (if K is odd) is all zero */
+    const V2 e = v2_splat(s->vehicle.v * delta);
+    double *Pr = s->Pr, *Pi = s->Pi;
+    const double *Rr = s->Rr, *Ri = s->Ri, *w = s->w2, *Dr = s->Dr, *Di = s->Di;
+    V2 zs[4], ds[4];
+    for (int j = 0; j < 4; j++) zs[j] = ds[j] = v2_splat(0.0);
+    for (size_t k = 0; k < K2; k += 2) {
+        V2 pr = v2_load(Pr + k), pi = v2_load(Pi + k);
+        const V2 wk = v2_load(w + k);
+        if (turn) {
+            const V2 rr = v2_load(Rr + k), ri = v2_load(Ri + k);
+            const V2 tr = V_SUB(V_MUL(pr, rr), V_MUL(pi, ri)), ti = V_ADD(V_MUL(pr, ri), V_MUL(pi, rr));
+            const V2 ek = V_MUL(wk, e);
+            pr = V_SUB(tr, V_MUL(ek, ti));
+            pi = V_ADD(ti, V_MUL(ek, tr));
+            v2_store(Pr + k, pr);
+            v2_store(Pi + k, pi);
+        }
+        const V2 qr = V_MUL(wk, pr), qi = V_MUL(wk, pi);
+        for (int j = 0; j < 4; j++) {
+            const V2 dr = v2_load(Dr + j * K2 + k), di = v2_load(Di + j * K2 + k);
+            zs[j] = V_ADD(zs[j], V_SUB(V_MUL(dr, pr), V_MUL(di, pi)));
+            ds[j] = V_ADD(ds[j], V_ADD(V_MUL(dr, qi), V_MUL(di, qr)));
+        }
+    }
+    for (int j = 0; j < 4; j++) {
+        z[j] = v2_lane(zs[j], 0) + v2_lane(zs[j], 1);
+        dz[j] = -(v2_lane(ds[j], 0) + v2_lane(ds[j], 1));   /* d/dx Re(D e^{iwx}) = -w Im(..) */
+    }
+}
+
+static void tracks_eval(const Source *s, double t, double h[4], double dh[4]) {
+    SourceClock *c = s->clock;
+    const double v = s->vehicle.v, step = t - c->t;
+    int turn = 0;
+    if (c->have_p && step == 0.0) {
+        /* the same time again (outputs read twice): P holds it */
+    } else if (c->have_p && c->dt > 0 && fabs(step - c->dt) <= 1e-9 * c->dt
+               && c->steps < REANCHOR_STEPS) {
+        if (!c->have_r) {   /* the second step of this size: worth a rotation */
+            for (size_t k = 0; k < s->K; k++) {
+                const double a = s->w[k] * (v * c->dt);
+                s->Rr[k] = cos(a);
+                s->Ri[k] = sin(a);
+            }
+            c->have_r = 1;
+        }
+        turn = 1;
+        c->steps++;
+    } else {
+        const int same_step = c->have_p && c->dt > 0 && fabs(step - c->dt) <= 1e-9 * c->dt;
+        if (!same_step) {   /* a new step size (or none yet): its rotation when it recurs */
+            c->dt = (c->have_p && step > 0) ? step : 0.0;
+            c->have_r = 0;
+        }
+        phasors_at(s, t);
+        c->have_p = 1;
+        c->steps = 0;
+    }
+    const double delta = turn ? step - c->dt : 0.0;
+    c->t = t;
+    double z[4], dz[4];
+    tracks_sum(s, turn, delta, z, dz);
+    for (int j = 0; j < 4; j++) {
+        h[j] = z[j];
+        dh[j] = v * dz[j];   /* TrackProfile.dh */
+    }
 }
 
 void source_eval(const Source *s, double t, double h[4], double dh[4]) {
@@ -956,6 +1110,10 @@ void source_eval(const Source *s, double t, double h[4], double dh[4]) {
     }
     if (s->kind == SOURCE_NONE) {
         for (int j = 0; j < 4; j++) h[j] = dh[j] = NAN;
+        return;
+    }
+    if (s->kind == SOURCE_ISO8608 || s->kind == SOURCE_RAIL) {
+        tracks_eval(s, t, h, dh);
         return;
     }
     const double v = s->vehicle.v;
@@ -981,10 +1139,6 @@ void source_eval(const Source *s, double t, double h[4], double dh[4]) {
             dz = A * 2 * M_PI / L * cos(arg);
             break;
         }
-        case SOURCE_ISO8608:
-        case SOURCE_RAIL:
-            lines_eval(s, side, x, &z, &dz);
-            break;
         default:
             table_eval(s, side, x, &z, &dz);
             break;

@@ -70,6 +70,13 @@ typedef struct {
      * z' = sum cos(w s) dcr - sum sin(w s) dci with (dcr + i dci) = i w (cr + i ci) */
     size_t K;
     double *n, *w, *cr[2], *ci[2], *dcr[2], *dci[2];
+    /* ... evaluated per step by a phasor recurrence (sources.c, "random tracks per step"):
+     * D = C e^{i w X_j} per line and support ([K][4]), the phasor P = e^{i w x} of
+     * x = s0 + v t, the rotation R = e^{i w v dt} of one step; a cache, written also through
+     * a const Source (it changes how, never what, source_eval computes) */
+    size_t K2;                   /* K rounded up to even, the length of the arrays below */
+    double *w2, *Dr, *Di, *Pr, *Pi, *Rr, *Ri;
+    struct SourceClock *clock;
     /* csv: N samples, per track the PCHIP polynomial c0 u^3 + c1 u^2 + c2 u + c3 on
      * [x_i, x_i+1) and its derivative coefficients 3 c0, 2 c1, c2 */
     size_t N;
@@ -97,7 +104,10 @@ int source_make(Source *s, SourceKind kind, const SourceValue *values, size_t n_
 /* A zeroed source owns nothing; source_free releases what source_make took. */
 void source_free(Source *s);
 
-/* Outputs at time t: h[4] [m], dh[4] [m/s]. s must have been made successfully. */
+/* Outputs at time t: h[4] [m], dh[4] [m/s]. s must have been made successfully. A random
+ * track at a constant step (each t the previous one plus the same dt, to 1e-9 relative) costs
+ * one complex rotation per line, any other t one cos/sin per line: the source is not to be
+ * evaluated from two threads at once. */
 void source_eval(const Source *s, double t, double h[4], double dh[4]);
 
 /* source_eval at n times, h and dh row-major [n][4] (for tests and benchmarks). */
