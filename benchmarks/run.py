@@ -23,6 +23,9 @@
      wall time per simulated second.
   10. ride: the time-domain Monte Carlo reaching 1 % standard error / the spectral RMS (plate3dof.ride),
      the wagon on FRA 4 at 30 speeds (goal >= 100x).
+  11. the native wagon SSP (railway_wagon_native.ssp, plate3dof's SSP runner) on FRA 4 at 80 km/h
+     (a random-track source of 2048 harmonics) / on the wedge (an obstacle source), per step
+     (goal <= 2x: the random source's phasor recurrence, docs/native_sources.md).
 
     python benchmarks/run.py                 # full sizes
     python benchmarks/run.py --quick         # small sizes (CI: it must run, speed is not asserted)
@@ -609,6 +612,36 @@ def item9(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
                 {"pythonfmu_s_per_s": py, "native_s_per_s": nat, "variant": variant})
 
 
+# --- item 11: the native wagon SSP on FRA 4 / on the wedge ----------------------------------------------
+def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
+    """Both variants of the native wagon package, each run in a fresh process (WAGON_TIMER),
+    interleaved; the same stop time, so the ratio of the times is the ratio per step."""
+    import subprocess
+
+    from plate3dof.cosim.ssp_packages import build_ssps
+
+    ssps = {Path(p).stem: Path(p) for p in build_ssps(fmu_dir, tmp / "ssp11")}
+    title = "native wagon SSP per step, FRA 4 at 80 km/h / wedge at 5 km/h"
+    if "railway_wagon_native" not in ssps:
+        return Item(11, title, None, "<= 2x", "skipped: the native FMUs were not built")
+    stop = 0.2 if quick else 4.0
+    best = {"fra4_80kmh": float("inf"), "wedge_5kmh": float("inf")}
+    for _ in range(1 if quick else 5):
+        for variant in best:
+            r = subprocess.run([sys.executable, "-c", WAGON_TIMER, str(ssps["railway_wagon_native"]),
+                                variant, repr(stop)], capture_output=True, text=True, timeout=1800)
+            parts = r.stdout.split()
+            if len(parts) < 2:
+                return Item(11, title, None, "<= 2x", f"failed: {variant}: {r.stderr.strip()[-300:]}")
+            best[variant] = min(best[variant], float(parts[-2]))
+    steps = round(stop / 1e-3)
+    fra, wedge = (best[v] / steps * 1e6 for v in ("fra4_80kmh", "wedge_5kmh"))
+    return Item(11, title, fra / wedge, "<= 2x",
+                f"{fra:.1f} us vs {wedge:.1f} us per step of 1 ms ({steps} steps, whole SSP: "
+                "source, plate, master in plate3dof's runner on fmpy)",
+                {"fra4_us_per_step": fra, "wedge_us_per_step": wedge, "steps": steps})
+
+
 # --- README ------------------------------------------------------------------------------------------
 # --- item 10: ride, spectral RMS for 30 speeds vs the Monte Carlo reaching the same accuracy ---------
 RIDE_TARGET = 0.01   # relative standard error of every RMS the Monte Carlo must reach
@@ -696,12 +729,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for CI")
     ap.add_argument("--fmu-dir", help="built FMUs to use (default: build them into a temp folder)")
-    ap.add_argument("--only", type=int, action="append", choices=range(1, 11), help="run only item N")
+    ap.add_argument("--only", type=int, action="append", choices=range(1, 12), help="run only item N")
     ap.add_argument("--json", help="also write the results as JSON here")
     ap.add_argument("--write-readme", action="store_true",
                     help=f"write the results into {README.name}'s '{PERF_HEADING}' section")
     args = ap.parse_args(argv)
-    only = set(args.only or range(1, 11))
+    only = set(args.only or range(1, 12))
     where = machine()
     before = load()
     print(f"plate3dof benchmarks{' (quick)' if args.quick else ''} on {where} ({before})", flush=True)
@@ -709,7 +742,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="plate3dof_bench_") as tmpdir:
         tmp = Path(tmpdir)
         fmu_dir = Path(args.fmu_dir) if args.fmu_dir else None
-        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9}:
+        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9, 11}:
             from plate3dof.cosim.build import build_all
 
             fmu_dir = tmp / "fmu"
@@ -732,6 +765,8 @@ def main(argv: list[str] | None = None) -> int:
                 it = item4(fmu_dir, tmp, args.quick)
             elif n == 10:
                 it = item10(args.quick)
+            elif n == 11:
+                it = item11(fmu_dir, tmp, args.quick)
             else:
                 it = item9(fmu_dir, tmp, args.quick)
             items.append(it)
