@@ -125,3 +125,17 @@ def test_plain_c_path_gives_the_vector_path_bits(lib, tmp_path):
         a = NativeSource(lib, kind, values)._eval(t)
         b = NativeSource(plain, kind, values)._eval(t)
         assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), kind
+
+
+@pytest.mark.parametrize("kind", ["heaviside", "obstacles", "harmonic", "iso8608", "rail", "csv"])
+def test_python_h_dh_in_one_pass_is_h_and_dh(kind):
+    """Profile.h_dh, what the pythonfmu sources call per step (one cos and sin per harmonic
+    for both outputs of a random track): bit for bit h(t) and dh(t) evaluated apart, at a
+    scalar time (one step) and at an array of times (a 10 s drive)."""
+    from plate3dof.profiles import SOURCES
+
+    p = SOURCES[kind].build({})
+    for t in (0.0, 0.37, 7.125, np.linspace(0.0, 10.0, 257)):
+        h, dh = p.h_dh(t)
+        assert np.array_equal(h, p.h(t)) and np.array_equal(dh, p.dh(t)), (kind, t)
+        assert np.shape(h) == np.shape(t) + (4,)

@@ -116,7 +116,7 @@ class SourceSlave(Fmi2Slave):
             self._values = [math.nan] * len(self._outputs)
             return
         try:
-            h, dh = self._profile.h(self._time), self._profile.dh(self._time)
+            h, dh = self._profile.h_dh(self._time)   # one cos/sin pass for both (random tracks)
             self._values = [float(x) for x in (*h, *dh)]
         except Exception as e:
             self._fail(f"{self.SPEC.name} source failed at t = {self._time!r}: {e!r}")

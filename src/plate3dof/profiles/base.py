@@ -112,6 +112,12 @@ class Profile(ABC):
         """(h, dh) as the function pair plate3dof.simulate.simulate_ivp accepts."""
         return self.h, self.dh
 
+    def h_dh(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """(h(t), dh(t)) at once, the same numbers; a profile that can share work between the
+        two (the random tracks: one cos and sin per harmonic for both) overrides it. For
+        callers that need both per step (the pythonfmu source FMUs)."""
+        return self.h(t), self.dh(t)
+
 
 class TrackProfile(Profile):
     """A profile given by two tracks z_left(s), z_right(s) and a vehicle driving over them."""

@@ -24,7 +24,7 @@ from typing import Callable
 import numpy as np
 
 from ..params import ParameterError
-from .base import LEFT, TrackProfile, Vehicle, finite, positive
+from .base import LEFT, RIGHT, TrackProfile, Vehicle, finite, positive
 from .spectra import ISO_WAVINESS, exponential_coherence, iso8608_psd, rail_psd
 
 MAX_HARMONICS = 100_000
@@ -69,6 +69,30 @@ class RandomTrack(TrackProfile):
             arg = np.multiply.outer(flat[a:a + step], w)
             out[a:a + step] = np.cos(arg) @ c.real - np.sin(arg) @ c.imag
         return out.reshape(s.shape)
+
+    def _eval_both(self, side: int, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """_eval(side, s, False) and _eval(side, s, True) from one cos and sin of the same
+        arguments: the same operations on the same numbers, so the same bits, at half the cost."""
+        s = np.asarray(s, dtype=float)
+        flat = s.reshape(-1)
+        c = self.coeffs[0 if side == LEFT else 1]
+        w = 2 * np.pi * self.n
+        cd = 1j * w * c
+        z, dz = np.empty(flat.shape), np.empty(flat.shape)
+        step = max(1, _CHUNK // len(w))
+        for a in range(0, len(flat), step):
+            arg = np.multiply.outer(flat[a:a + step], w)
+            cos, sin = np.cos(arg), np.sin(arg)
+            z[a:a + step] = cos @ c.real - sin @ c.imag
+            dz[a:a + step] = cos @ cd.real - sin @ cd.imag
+        return z.reshape(s.shape), dz.reshape(s.shape)
+
+    def h_dh(self, t) -> tuple[np.ndarray, np.ndarray]:
+        pos = self.vehicle.positions(t)
+        h, dz = np.empty_like(pos), np.empty_like(pos)
+        for side, cols in ((LEFT, [0, 1]), (RIGHT, [2, 3])):   # as TrackProfile._per_support
+            h[..., cols], dz[..., cols] = self._eval_both(side, pos[..., cols])
+        return h, self.vehicle.v * dz
 
     def z(self, side: int, s: np.ndarray) -> np.ndarray:
         return self._eval(side, s, False)
