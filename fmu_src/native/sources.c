@@ -1032,7 +1032,8 @@ static inline V2 V_MUL(V2 a, V2 b) { V2 r = {{a.x[0] * b.x[0], a.x[1] * b.x[1]}}
 /* The sums of every support, and first (turn) P turned by one step plus delta (P R, then
  * P (1 + i w v delta) for the host's rounding of t), in one pass over the lines. An odd K is
  * padded with a zero line (zero w2, D): it adds exact zeros. */
-static void tracks_sum(const Source *s, int turn, double delta, double z[4], double dz[4]) {
+static inline void tracks_sum_of(const Source *s, const int turn, double delta, double z[4],
+                                 double dz[4]) {
     const size_t K2 = s->K2;   /* K rounded up to even; line K (if K is odd) is all zero */
     const V2 e = v2_splat(s->vehicle.v * delta);
     double *Pr = s->Pr, *Pi = s->Pi;
@@ -1062,6 +1063,12 @@ static void tracks_sum(const Source *s, int turn, double delta, double z[4], dou
         z[j] = v2_lane(zs[j], 0) + v2_lane(zs[j], 1);
         dz[j] = -(v2_lane(ds[j], 0) + v2_lane(ds[j], 1));   /* d/dx Re(D e^{iwx}) = -w Im(..) */
     }
+}
+
+/* one loop each way, without a test per line */
+static void tracks_sum(const Source *s, int turn, double delta, double z[4], double dz[4]) {
+    if (turn) tracks_sum_of(s, 1, delta, z, dz);
+    else tracks_sum_of(s, 0, delta, z, dz);
 }
 
 static void tracks_eval(const Source *s, double t, double h[4], double dh[4]) {
