@@ -615,7 +615,8 @@ def item9(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
 # --- item 11: the native wagon SSP on FRA 4 / on the wedge ----------------------------------------------
 def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
     """Both variants of the native wagon package, each run in a fresh process (WAGON_TIMER),
-    interleaved; the same stop time, so the ratio of the times is the ratio per step."""
+    interleaved, to two stop times: the difference of the two runs' times is the cost of the
+    extra steps alone (loading and instantiating the FMUs taken out)."""
     import subprocess
 
     from plate3dof.cosim.ssp_packages import build_ssps
@@ -624,21 +625,26 @@ def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
     title = "native wagon SSP per step, FRA 4 at 80 km/h / wedge at 5 km/h"
     if "railway_wagon_native" not in ssps:
         return Item(11, title, None, "<= 2x", "skipped: the native FMUs were not built")
-    stop = 0.2 if quick else 4.0
-    best = {"fra4_80kmh": float("inf"), "wedge_5kmh": float("inf")}
+    # quick (CI: it must run): one short stop time, the whole runs' times (setup included)
+    stops = (0.0, 0.3) if quick else (1.0, 4.0)
+    best = {(v, stop): float("inf") for v in ("fra4_80kmh", "wedge_5kmh") for stop in stops}
     for _ in range(1 if quick else 5):
-        for variant in best:
+        for variant, stop in best:
+            if stop == 0.0:
+                best[variant, stop] = 0.0
+                continue
             r = subprocess.run([sys.executable, "-c", WAGON_TIMER, str(ssps["railway_wagon_native"]),
                                 variant, repr(stop)], capture_output=True, text=True, timeout=1800)
             parts = r.stdout.split()
             if len(parts) < 2:
                 return Item(11, title, None, "<= 2x", f"failed: {variant}: {r.stderr.strip()[-300:]}")
-            best[variant] = min(best[variant], float(parts[-2]))
-    steps = round(stop / 1e-3)
-    fra, wedge = (best[v] / steps * 1e6 for v in ("fra4_80kmh", "wedge_5kmh"))
+            best[variant, stop] = min(best[variant, stop], float(parts[-2]))
+    steps = round((stops[1] - stops[0]) / 1e-3)
+    fra, wedge = ((best[v, stops[1]] - best[v, stops[0]]) / steps * 1e6
+                  for v in ("fra4_80kmh", "wedge_5kmh"))
     return Item(11, title, fra / wedge, "<= 2x",
-                f"{fra:.1f} us vs {wedge:.1f} us per step of 1 ms ({steps} steps, whole SSP: "
-                "source, plate, master in plate3dof's runner on fmpy)",
+                f"{fra:.1f} us vs {wedge:.1f} us per step of 1 ms (the {steps} steps between two "
+                "stop times; whole SSP: source, plate, master in plate3dof's runner on fmpy)",
                 {"fra4_us_per_step": fra, "wedge_us_per_step": wedge, "steps": steps})
 
 
