@@ -92,6 +92,7 @@ def test_native_source_in_the_c_host_on_linux_and_under_wine(native_sources, wor
     assert np.abs(ref[:, :4]).max() > 0, "the run must excite: a zero run would prove nothing"
     err = peak_errors(linux, ref)
     assert max(err.values()) <= rtol_source(kind), (kind, err)
-    # the same C for two ABIs; libm (glibc vs the UCRT) may differ in a last bit
+    # the same C for two ABIs; libm (glibc vs the UCRT) may differ in a last bit (a random
+    # track's 2048 phasors carry their cos/sin bits for up to 64 steps: a few 1e-16 more)
     err_win = peak_errors(windows, linux)
-    assert max(err_win.values()) <= 1e-15, (kind, err_win)
+    assert max(err_win.values()) <= (5e-15 if kind in ("iso8608", "rail") else 1e-15), (kind, err_win)
