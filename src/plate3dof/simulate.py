@@ -7,7 +7,7 @@ All start at rest in the h = 0 equilibrium unless s0 is given.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -17,7 +17,7 @@ from .closed_form import ClosedForm
 from .excitation import Excitation
 from .model import PlateModel
 from .outputs import OUTPUT_INDEX, OUTPUT_NAMES, OutputMap, lift_off
-from .params import PlateParams
+from .params import ParameterError, PlateParams
 from .stepper import ExactStepper, StepperState
 
 Inputs = Callable[[np.ndarray], np.ndarray]
@@ -32,8 +32,13 @@ class Result:
     h: np.ndarray   # (N, 4)
     dh: np.ndarray  # (N, 4)
     y: np.ndarray   # (N, n_outputs)
+    # unilateral runs (plate3dof.unilateral): contact1..4, F1..4, n_liftoff1..4, t_flight1..4
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    events: tuple = ()   # unilateral runs: the ContactEvents in time order
 
     def __getitem__(self, name: str) -> np.ndarray:
+        if name in self.extra:
+            return self.extra[name]
         return self.y[:, OUTPUT_INDEX[name]]
 
     @property
@@ -42,11 +47,13 @@ class Result:
 
     def as_structured(self) -> np.ndarray:
         """numpy structured array with 'time' and every output (fmpy's result layout)."""
-        dtype = [("time", float)] + [(n, float) for n in OUTPUT_NAMES]
+        dtype = [("time", float)] + [(n, float) for n in (*OUTPUT_NAMES, *self.extra)]
         out = np.empty(len(self.t), dtype=dtype)
         out["time"] = self.t
         for i, n in enumerate(OUTPUT_NAMES):
             out[n] = self.y[:, i]
+        for n, v in self.extra.items():
+            out[n] = v
         return out
 
 
@@ -66,11 +73,20 @@ def _result(mdl: PlateModel, t, s, h, dh, xA: float, yA: float) -> Result:
 
 def simulate_exact(params: PlateParams | PlateModel, h: np.ndarray, dh: np.ndarray, dt: float,
                    t0: float = 0.0, state: StepperState | None = None, xA: float = 0.0,
-                   yA: float = 0.0, jump_rule: bool = True) -> Result:
-    """Exact stepper over inputs sampled at the communication points t0 + k dt (rows of h, dh)."""
+                   yA: float = 0.0, jump_rule: bool = True, unilateral: bool = False,
+                   zeno_tol: float = 1e-9, max_events: int = 1000) -> Result:
+    """Exact stepper over inputs sampled at the communication points t0 + k dt (rows of h, dh).
+    unilateral=True: supports that lift off (plate3dof.unilateral, docs/liftoff.md), with
+    exact events inside the steps; the result then also has contact1..4, F1..4, n_liftoff1..4,
+    t_flight1..4 and its events. Default: the linear model."""
     mdl = _model(params)
     h = np.asarray(h, dtype=float)
     dh = np.asarray(dh, dtype=float)
+    if unilateral:
+        if not jump_rule:
+            raise ParameterError("jump_rule", jump_rule, "unilateral runs need the damper-jump rule")
+        from .unilateral import simulate_unilateral
+        return simulate_unilateral(mdl, h, dh, dt, t0, state, xA, yA, zeno_tol, max_events)
     st = ExactStepper(mdl, state)
     n = len(h)
     s = np.empty((n, 6))
