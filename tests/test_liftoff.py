@@ -315,3 +315,107 @@ def test_zeno_rule_event_budget():
     with pytest.raises(ZenoError, match="max_events = 2"):
         simulate_exact(p, h, np.zeros_like(h), 0.5, state=StepperState(np.zeros(6), h[0]),
                        unilateral=True, max_events=2)
+
+
+# --- the wagon's wheels on their rails -----------------------------------------------------------------
+def test_wagon_wheel_lifts_off_a_dipped_joint_like_the_reference():
+    """The wagon (7 DOF) at 160 km/h over a dipped joint of the left rail (3 mm over 1 m down,
+    1 m up): the front left wheel lifts off. Reference: solve_ivp step by step on the same
+    first-order-hold rails, M qdd = f_g + sum_springs F_e c_e + sum_wheels max(0, N_i) c_i with
+    the elements' static loads from the statics solved here."""
+    from plate3dof.profiles.base import Vehicle
+    from plate3dof.profiles.obstacles import ObstacleCourse
+    from plate3dof.vehicle_system import simulate_vehicle, wagon_system
+
+    vs = wagon_system()
+    p = vs.plate
+    v = 160 / 3.6
+    geom = dict(lx=tuple(getattr(p, f"lx{j}") for j in range(1, 5)),
+                ly=tuple(getattr(p, f"ly{j}") for j in range(1, 5)))
+    course = ObstacleCourse.parse(Vehicle(v=v, **geom), "ramp(x=10, height=-0.003, length=1, "
+                                  "side=left); ramp(x=11, height=0.003, length=1, side=left)")
+    dt = 5e-4
+    t = dt * np.arange(int(round(0.34 / dt)) + 1)        # the front wheelset's passage
+    r, dr = course.h(t), course.dh(t)
+    res = simulate_vehicle(vs, r, dr, dt, unilateral=True)
+    assert res["n_liftoff1"][-1] >= 1 and res["t_flight1"][-1] > 0
+
+    # the reference, from the law
+    n = vs.n
+    springs = [(vs.spring_rows[j], p.k[j], p.b[j], None) for j in range(4)]
+    kc, bc = vs.contact_kb
+    wheels = [(vs.contact_rows[i], kc[i], bc[i], i) for i in range(4)]
+    K = sum(k * np.outer(c, c) for c, k, _, _ in springs + wheels)
+    q_s = np.linalg.solve(K, vs.gravity)
+    F0 = [-k * (c @ q_s) for c, k, _, _ in springs + wheels]
+    Minv = np.linalg.inv(vs.M)
+
+    def forces(s, rr, drr):
+        f = vs.gravity.copy()
+        for (c, k, b, i), f0 in zip(springs + wheels, F0):
+            rel = 0.0 if i is None else rr[i]
+            drel = 0.0 if i is None else drr[i]
+            F = f0 - k * (c @ s[:n] - rel) - b * (c @ s[n:] - drel)
+            f = f + (F if i is None else max(0.0, F)) * c
+        return f
+
+    def N(s, rr, drr):
+        return np.array([f0 - k * (c @ s[:n] - rr[i]) - b * (c @ s[n:] - drr[i])
+                         for (c, k, b, i), f0 in zip(wheels, F0[4:])])
+
+    s = np.zeros(2 * n)
+    r_end = np.zeros(4)
+    ref = np.empty((len(t), 2 * n))
+    t_events = []
+    for k in range(len(t)):
+        J = r[k] - r_end
+        s = s.copy()
+        s[n:] += Minv @ sum(b * max(J[i], 0.0) * c for c, _, b, i in wheels)
+        ref[k] = s
+        if k == len(t) - 1:
+            break
+        rk, drk = r[k], dr[k]
+        closed = N(s, rk, drk) >= 0
+        tt = t[k]
+        while tt < t[k + 1]:
+            evs = []
+            for i in range(4):
+                def ev(x, y, i=i):
+                    return N(y, rk + drk * (x - t[k]), drk)[i]
+                ev.terminal, ev.direction = True, (-1.0 if closed[i] else 1.0)
+                evs.append(ev)
+            sol = solve_ivp(lambda x, y: np.concatenate([y[n:], Minv @ forces(
+                y, rk + drk * (x - t[k]), drk)]), (tt, t[k + 1]), s, method="DOP853",
+                rtol=1e-12, atol=1e-16, events=evs)
+            s, tt = sol.y[:, -1], sol.t[-1]
+            for i in range(4):
+                if len(sol.t_events[i]):
+                    closed[i] = not closed[i]
+                    t_events.append((float(sol.t_events[i][0]), i))
+        r_end = rk + drk * dt
+    for name, sl in (("q", slice(0, n)), ("qd", slice(n, 2 * n))):
+        peak = np.max(np.abs(ref[:, sl]), axis=0)
+        err = np.max(np.abs(res.s[:, sl] - ref[:, sl]), axis=0)
+        assert np.all(err <= 1e-9 * peak + 1e-300), (name, err / peak)
+    F_ref = np.array([np.maximum(N(si, ri, dri), 0.0) for si, ri, dri in zip(ref, r, dr)])
+    F_lib = np.column_stack([res[f"F{i}"] for i in range(1, 5)])
+    assert np.max(np.abs(F_lib - F_ref)) <= 1e-9 * np.max(F_ref)
+    lib_events = sorted((e.t, e.element) for e in res.events)
+    assert [i for _, i in lib_events] == [i for _, i in sorted(t_events)]
+    assert np.max(np.abs(np.array([x for x, _ in lib_events]) - [x for x, _ in sorted(t_events)])) <= 1e-9
+
+
+def test_wagon_without_lift_off_bit_identical():
+    """Steps up of the rails (pushing: their impulses act in both models) small enough that
+    every wheel keeps contact: the unilateral run is the linear one, bit for bit."""
+    from plate3dof.vehicle_system import simulate_vehicle, wagon_system
+
+    vs = wagon_system()
+    dt = 5e-4
+    r = np.zeros((801, 4))
+    r[100:, 0] += 2e-5
+    r[300:, 2] += 3e-5
+    lin = simulate_vehicle(vs, r, np.zeros_like(r), dt)
+    uni = simulate_vehicle(vs, r, np.zeros_like(r), dt, unilateral=True)
+    assert 0.1 < max(lin[f"unloadN{i}"].max() for i in range(1, 5)) < 1.0
+    assert not uni.events and np.array_equal(lin.y, uni.y) and np.array_equal(lin.s, uni.s)

@@ -468,3 +468,64 @@ def simulate_unilateral(model, h: np.ndarray, dh: np.ndarray, dt: float, t0: flo
         extra[f"t_flight{j + 1}"] = t_fl[:, j]
     t = t0 + dt * np.arange(len(h))
     return Result(t, s, h, dh, y, extra, tuple(st.events))
+
+
+# --- the vehicle's wheel-rail contacts -----------------------------------------------------------------
+def vehicle_contacts(vs) -> PiecewiseLinear:
+    """A VehicleSystem's wheel-rail contacts as unilateral elements (row: the contact point's
+    height, input: its rail, static load N0_i); the plate's springs stay bilateral."""
+    k, b = vs.contact_kb
+    N0 = vs.static_contact_loads
+    n, nu = vs.n, vs.n_contacts
+    K, B, Fu, Fdu = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, nu)), np.zeros((n, nu))
+    for j in range(4):          # the springs, summed as VehicleSystem.system sums them
+        c, kj, bj = vs.spring_rows[j], vs.plate.k[j], vs.plate.b[j]
+        K = K + kj * np.outer(c, c)
+        B = B + bj * np.outer(c, c)
+    contacts = [Contact(vs.contact_rows[i].copy(), i, float(k[i]), float(b[i]), float(N0[i]))
+                for i in range(nu)]
+    return PiecewiseLinear(vs.system, contacts, (K, B, Fu, Fdu))
+
+
+def simulate_vehicle_unilateral(vs, r: np.ndarray, dr: np.ndarray, dt: float, t0: float = 0.0,
+                                state=None, on_inputs: bool = False, zeno_tol: float = 1e-9,
+                                max_events: int = 1000):
+    """plate3dof.vehicle_system.simulate_vehicle(..., unilateral=True): wheels that lift off
+    their rails. The outputs of the vehicle's linear map (N_i the indicator), its accelerations
+    from the forces transmitted, and contact1.., F1.. (wheel-rail force transmitted),
+    n_liftoff1.., t_flight1.. per wheel."""
+    from .vehicle_system import VehicleResult
+
+    r = np.asarray(r, dtype=float)
+    dr = np.asarray(dr, dtype=float)
+    pw = vehicle_contacts(vs)
+    pw.tol = float(zeno_tol) * float(np.max(np.abs(pw.F0)))
+    pw.max_events = int(max_events)
+    fo = vs.stepper(state)
+    if on_inputs and state is None:
+        fo.set_state(fo.on_inputs(r[0], dr[0]))
+    st = UnilateralStepper(pw, fo.s, fo.h_end, t0)
+    s, closed, n_lift, t_fl = march_unilateral(st, r, dr, dt)
+    y = vs.output(s, r, dr)
+    n = vs.n
+    rows = np.flatnonzero(~np.all(closed, axis=1))
+    if rows.size:
+        # acceleration outputs are R qdd: R from their rows of C (C_q = R (-M^-1 K))
+        C = vs.output_matrices[0]
+        acc = [i for i, o in enumerate(vs.outputs) if o.unit.endswith("s2")]
+        R = np.linalg.solve(vs.system.A[n:, :n].T, C[acc, :n].T).T
+        for kk in rows:
+            sd_set = pw.contact_set(closed[kk]).derivative(s[kk], r[kk], dr[kk])
+            sd_lin = vs.system.derivative(s[kk], r[kk], dr[kk])
+            y[kk, acc] += R @ (sd_set[n:] - sd_lin[n:])
+    N = np.array([pw.Q(si, ri, dri) for si, ri, dri in zip(s, r, dr)])
+    extra = {}
+    for i in range(pw.m):
+        extra[f"contact{i + 1}"] = closed[:, i].astype(float)
+        extra[f"F{i + 1}"] = np.where(closed[:, i], N[:, i], 0.0)
+        extra[f"n_liftoff{i + 1}"] = n_lift[:, i]
+        extra[f"t_flight{i + 1}"] = t_fl[:, i]
+    t = t0 + dt * np.arange(len(r))
+    res = VehicleResult(t, s, r, dr, y, vs.output_names)
+    res.extra, res.events = extra, tuple(st.events)
+    return res

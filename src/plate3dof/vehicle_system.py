@@ -465,13 +465,19 @@ class VehicleResult:
     dr: np.ndarray
     y: np.ndarray
     names: tuple[str, ...]
+    # unilateral runs (plate3dof.unilateral): contact1.., F1.., n_liftoff1.., t_flight1..
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    events: tuple = ()
 
     def __getitem__(self, name: str) -> np.ndarray:
+        if name in self.extra:
+            return self.extra[name]
         return self.y[:, self.names.index(name)]
 
 
 def simulate_vehicle(vs: VehicleSystem, r: np.ndarray, dr: np.ndarray, dt: float, t0: float = 0.0,
-                     state: SystemState | None = None, on_inputs: bool = False) -> VehicleResult:
+                     state: SystemState | None = None, on_inputs: bool = False,
+                     unilateral: bool = False) -> VehicleResult:
     """The exact first-order-hold stepper over ground inputs sampled at t0 + k dt (rows of r,
     dr). Starts at rest in the r = 0 equilibrium (a first r(t0) != 0 acts as a step), or with
     on_inputs riding the ramp r(t0) + dr(t0) t (LinearSystem.on_ramp: the steady state of a
@@ -479,6 +485,9 @@ def simulate_vehicle(vs: VehicleSystem, r: np.ndarray, dr: np.ndarray, dt: float
     start the wheelsets with a velocity step), or in `state`."""
     r = np.asarray(r, dtype=float)
     dr = np.asarray(dr, dtype=float)
+    if unilateral:   # wheels that lift off their rails (plate3dof.unilateral, docs/liftoff.md)
+        from .unilateral import simulate_vehicle_unilateral
+        return simulate_vehicle_unilateral(vs, r, dr, dt, t0, state, on_inputs)
     st = vs.stepper(state)
     if on_inputs and state is None:
         st.set_state(st.on_inputs(r[0], dr[0]))
