@@ -22,7 +22,7 @@ PY = VENV / ("Scripts/python.exe" if sys.platform == "win32" else "bin/python")
 
 # The main job: build every FMU and SSP, then the paper's matrix (library, then through the
 # SSP), the travelling wedge and ISO road example, the railway wagon through its SSP, and the
-# ride-comfort analysis of the wagon and the lab plate (frequency domain).
+# ride-comfort analysis of the wagon and the lab plate (frequency domain), and lift-off.
 MAIN_JOB = (
     ["build_fmu.py"],
     ["examples/paper_matrix.py"],
@@ -30,6 +30,7 @@ MAIN_JOB = (
     ["examples/road_and_wedge.py"],
     ["examples/railway_wagon.py"],
     ["examples/ride_wagon.py"],
+    ["examples/liftoff.py"],
 )
 
 
