@@ -419,3 +419,34 @@ def test_wagon_without_lift_off_bit_identical():
     uni = simulate_vehicle(vs, r, np.zeros_like(r), dt, unilateral=True)
     assert 0.1 < max(lin[f"unloadN{i}"].max() for i in range(1, 5)) < 1.0
     assert not uni.events and np.array_equal(lin.y, uni.y) and np.array_equal(lin.s, uni.s)
+
+
+# --- the CLI -------------------------------------------------------------------------------------------
+def test_cli_run_unilateral(tmp_path):
+    """`plate3dof run --unilateral`: a 10 mm drop of support 1 at t0 (case E3, amplitude
+    -0.01) on M3; the CSV has the contact columns, the events are printed, and the numbers are
+    the library's unilateral run (and not the linear one)."""
+    import csv
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("plate3dof")
+    out = tmp_path / "run.csv"
+    args = [str(exe), "run", "--plate", "M3", "--source-set", "case=E3", "--source-set",
+            "amplitude=-0.01", "--stop", "0.3", "--unilateral", "--out", str(out)]
+    r = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "event: t = 0.000000000000 s: element 1 opens" in r.stdout
+    with out.open(newline="") as f:
+        rows = list(csv.reader(f))
+    cols = {h: np.array([float(x[i]) for x in rows[1:]]) for i, h in enumerate(rows[0])}
+    h = np.zeros((301, 4))
+    h[:, 0] = -0.01
+    lib = simulate_exact(lab_plate("M3"), h, np.zeros_like(h), 1e-3, unilateral=True)
+    lin = simulate_exact(lab_plate("M3"), h, np.zeros_like(h), 1e-3)
+    for name in ("w", "Q1", "F1", "contact1", "t_flight1", "n_liftoff3"):
+        assert np.allclose(cols[name], lib[name], rtol=1e-12, atol=1e-15), name
+    assert not np.allclose(cols["w"], lin["w"], rtol=1e-3, atol=0)
+    r = subprocess.run(args[:-2] + ["--method", "fmu"], capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "--unilateral" in r.stderr and "Traceback" not in r.stderr

@@ -137,7 +137,7 @@ def cmd_build(args) -> int:
 SCENARIO_OPTIONS = {"plate": "--plate", "undamped": "--undamped", "set": "--set", "xA": "--xA",
                     "yA": "--yA", "source": "--source", "source_set": "--source-set",
                     "start": "--start", "stop": "--stop", "dt": "--dt", "method": "--method",
-                    "fmu_dir": "--fmu-dir"}
+                    "fmu_dir": "--fmu-dir", "unilateral": "--unilateral"}
 SSP_OPTIONS = {"variant": "--variant", "stop_ssp": "--stop-ssp", "dt_ssp": "--dt-ssp"}
 
 
@@ -212,10 +212,14 @@ def _run_scenario(args) -> dict[str, np.ndarray]:
 
         h, dh = source_inputs(src, p.as_dict(), t)
         state = ExactStepper(p).on_inputs(h[0]) if on_inputs else None
-        res = simulate_exact(p, h, dh, dt, state=state, xA=xA, yA=yA)
+        res = simulate_exact(p, h, dh, dt, state=state, xA=xA, yA=yA, unilateral=args.unilateral)
+        for e in res.events:     # --unilateral: supports that lift off (docs/liftoff.md)
+            print(f"event: {e}")
         cols = {n: res.as_structured()[n] for n in res.as_structured().dtype.names}
         cols.update({f"h{j}": h[:, j - 1] for j in range(1, 5)})
         return cols
+    if args.unilateral:
+        raise UsageError("--unilateral needs --method library (the FMUs have no lift-off yet)")
     from .cosim.master import run_plate_with_source
     from .outputs import OUTPUT_NAMES
     from .sweep import find_plate_fmu, find_source_fmu
@@ -434,6 +438,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--method", choices=("library", "fmu"),
                    help="library (default): exact stepper in-process; fmu: plate and source FMUs")
     r.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmu)")
+    r.add_argument("--unilateral", action="store_true", help="supports that lift off "
+                   "(docs/liftoff.md): exact events, contact states and flight times in the CSV")
     r.add_argument("--ssp", help="run this .ssp package instead (its own parameters and "
                    "experiment: the scenario options above are refused with it)")
     r.add_argument("--variant", help="SSP variant (an .ssd beside SystemStructure.ssd)")
