@@ -482,7 +482,8 @@ def simulate_vehicle(vs: VehicleSystem, r: np.ndarray, dr: np.ndarray, dt: float
     dr). Starts at rest in the r = 0 equilibrium (a first r(t0) != 0 acts as a step), or with
     on_inputs riding the ramp r(t0) + dr(t0) t (LinearSystem.on_ramp: the steady state of a
     vehicle on rails that rise at dr(t0); at rest on moving rails the stiff contacts would
-    start the wheelsets with a velocity step), or in `state`."""
+    start the wheelsets with a velocity step), or in `state`. unilateral=True: wheels that
+    lift off their rails (plate3dof.unilateral, docs/liftoff.md)."""
     r = np.asarray(r, dtype=float)
     dr = np.asarray(dr, dtype=float)
     if unilateral:   # wheels that lift off their rails (plate3dof.unilateral, docs/liftoff.md)
