@@ -450,3 +450,24 @@ def test_cli_run_unilateral(tmp_path):
     assert not np.allclose(cols["w"], lin["w"], rtol=1e-3, atol=0)
     r = subprocess.run(args[:-2] + ["--method", "fmu"], capture_output=True, text=True, timeout=300)
     assert r.returncode != 0 and "--unilateral" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_events_do_not_depend_on_the_step():
+    """The drop of the lab plate at dt = 1e-4, 1e-3, 1e-2 s: the same events to 1e-12 s and the
+    same states at the common points (every 10 ms) to 1e-12 of their peak: the events are
+    located inside the steps, not at communication points."""
+    p = lab_plate("M3")
+    runs = {}
+    for dt in (1e-4, 1e-3, 1e-2):
+        n = int(round(0.4 / dt))
+        h = np.zeros((n + 1, 4))
+        h[int(round(0.1 / dt)):, 0] = -0.010
+        r = simulate_exact(p, h, np.zeros_like(h), dt, unilateral=True)
+        every = int(round(1e-2 / dt))
+        runs[dt] = (r.s[::every], [(e.element, e.closing, e.t) for e in r.events])
+    s_ref, ev_ref = runs[1e-4]
+    peak = np.max(np.abs(s_ref), axis=0)
+    for dt, (s, ev) in runs.items():
+        assert [e[:2] for e in ev] == [e[:2] for e in ev_ref], dt
+        assert max(abs(a[2] - b[2]) for a, b in zip(ev, ev_ref)) <= 1e-12, dt
+        assert np.all(np.abs(s - s_ref) <= 1e-12 * peak), (dt, np.max(np.abs(s - s_ref) / peak))
