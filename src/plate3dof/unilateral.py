@@ -23,9 +23,9 @@ The Zeno rule. Between communication points the code follows the exact in-set so
 first-order-hold step of plate3dof.linear_system, per contact set, cached). A crossing counts
 only once Q_e has passed zero by more than tol = zeno_tol * max_e |F0_e| on the far side
 (an excursion smaller than that is ignored: the force error is then below tol); its time is
-the zero of Q_e, bracketed on samples of the exact solution (sample spacing 1/2 over the set's
-largest |eigenvalue|, each interval also checked at its extremum of Q_e) and refined by brentq
-to 1e-14 s. Elements whose zeros lie within 1e-12 s of each other switch together. More than
+the zero of Q_e, bracketed on the exact solution (per sample interval of at most 1/2 over the
+set's largest |eigenvalue|, its Taylor series, exact to rounding there, scanned on a grid and
+at each grid interval's minimum of Q_e) and refined by brentq to 1e-14 s. Elements whose zeros lie within 1e-12 s of each other switch together. More than
 `max_events` events inside one communication step raise ZenoError.
 No FMI import.
 """
@@ -37,7 +37,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from .linear_system import DiscretisationCache, LinearSystem, augmented_exponential
+from .linear_system import DiscretisationCache, LinearSystem
 
 ROOT_XTOL = 1e-14       # s: brentq's tolerance on an event time
 SIMULTANEOUS = 1e-12    # s: zeros closer than this switch together
@@ -205,14 +205,6 @@ class PiecewiseLinear:
         n = self.closed.n
         sd = st.derivative(s, u, du)
         return -self.k * (self.C @ sd[:n] - du[self.idx]) - self.b * (self.C @ sd[n:])
-
-
-@dataclass
-class UnilateralState:
-    s: np.ndarray          # (2n,) before any jump at the current time
-    h_end: np.ndarray      # (n_u,) value the input held at the end of the last step
-    closed: np.ndarray     # (m,) bool
-    t: float
 
 
 class UnilateralStepper:
@@ -391,11 +383,6 @@ class UnilateralStepper:
 
 
 # --- the plate on unilateral supports ---------------------------------------------------------------
-PLATE_EXTRA_NAMES: tuple[str, ...] = tuple(
-    f"{stem}{j}" for stem in ("contact", "F", "n_liftoff", "t_flight") for j in range(1, 5))
-PLATE_EXTRA_UNITS = {"contact": "1", "F": "N", "n_liftoff": "1", "t_flight": "s"}
-
-
 def plate_contacts(model) -> PiecewiseLinear:
     """The plate's four supports as unilateral elements: row g_j, input h_j, static load Q0_j."""
     from .model import PlateModel
