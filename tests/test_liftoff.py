@@ -200,17 +200,22 @@ SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[Healt
 
 @SETTINGS
 @given(seed=st.integers(0, 2 ** 31 - 1), support=st.integers(0, 3),
-       depth_factor=st.floats(1.2, 4.0), k_drop=st.integers(1, 40))
-def test_random_asymmetric_plates_and_drops(seed, support, depth_factor, k_drop):
+       depth_factor=st.floats(1.2, 6.0), k_drop=st.integers(1, 40), damped=st.booleans(),
+       back_after=st.one_of(st.none(), st.integers(5, 60)))
+def test_random_asymmetric_plates_and_drops(seed, support, depth_factor, k_drop, damped,
+                                            back_after):
+    """Drops of 1.2-6 static deflections, damped or not, the rail coming back up or not."""
     rng = np.random.default_rng(seed)
     p = PlateParams.from_supports(m=rng.uniform(30, 70), Jx=rng.uniform(0.8, 2.0),
                                   Jy=rng.uniform(2.0, 5.0), Dxy=rng.uniform(-0.2, 0.2),
                                   ex=rng.uniform(-0.06, 0.06), ey=rng.uniform(-0.04, 0.04),
                                   lx=rng.uniform(0.35, 0.55, 4), ly=rng.uniform(0.2, 0.3, 4),
-                                  k=rng.uniform(1.5e4, 3e4, 4), b=rng.uniform(50, 250, 4))
+                                  k=rng.uniform(1.5e4, 3e4, 4),
+                                  b=rng.uniform(50, 250, 4) if damped else 0.0)
     law = Law(p)
     depth = depth_factor * law.Q0[support] / law.k[support]
-    h = drop(301, k_drop, support, depth)
+    h = drop(301, k_drop, support, depth,
+             k_back=None if back_after is None else k_drop + back_after)
     assert_matches_reference(p, h, 1e-3)
 
 
