@@ -476,3 +476,23 @@ def test_events_do_not_depend_on_the_step():
         assert [e[:2] for e in ev] == [e[:2] for e in ev_ref], dt
         assert max(abs(a[2] - b[2]) for a, b in zip(ev, ev_ref)) <= 1e-12, dt
         assert np.all(np.abs(s - s_ref) <= 1e-12 * peak), (dt, np.max(np.abs(s - s_ref) / peak))
+
+
+def test_undamped_release_conserves_energy():
+    """Undamped, the contact force max(0, Q0_j - k_j delta_j) derives from the potential
+    V_j = (Q0_j - k_j delta_j)^2 / (2 k_j) while compressed (0 beyond), so
+    E = qd.M.qd / 2 + sum_j V_j + m g w stays constant through landings and lift-offs of an
+    asymmetric plate released above its supports."""
+    p = lab_plate("M5", damped=False)
+    law = Law(p)
+    H = 0.015
+    h = np.full((1001, 4), -H)
+    r = simulate_exact(p, h, np.zeros_like(h), 1e-3, state=StepperState(np.zeros(6), h[0]),
+                       unilateral=True)
+    assert sum(not e.closing for e in r.events) >= 2   # it lands, lifts again, lands ...
+    q, qd = r.s[:, :3], r.s[:, 3:]
+    delta = q @ law.g_rows.T - h
+    comp = np.maximum(law.Q0 - law.k * delta, 0.0)
+    E = (0.5 * np.einsum("ti,ij,tj->t", qd, law.M, qd) + np.sum(comp ** 2 / (2 * law.k), axis=1)
+         + p.m * p.g * q[:, 0])
+    assert np.max(np.abs(E - E[0])) <= 1e-10 * p.m * p.g * H
