@@ -36,7 +36,8 @@ def _one_clear_line(r: subprocess.CompletedProcess, code: int, *words: str) -> s
 def _read(path: Path) -> dict[str, np.ndarray]:
     with path.open(newline="") as f:
         rows = list(csv.reader(f))
-    return {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(rows[0])}
+    return {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(rows[0])
+            if h != "warnings"}
 
 
 def test_help_on_every_command():
@@ -82,7 +83,9 @@ def test_run_writes_the_closed_form_solution_and_figures(tmp_path):
     printed = {k.strip(): v.strip() for k, v in
                (l.split(" = ") for l in r.stdout.splitlines() if " = " in l)}
     figs = key_figures(cols)
-    assert math.isclose(float(printed["peak_w"].split()[0]), figs["peak_w"], rel_tol=1e-5)
+    # printed in the tables' unit (mm), from the closed form's figures in m
+    assert printed["peak_w"].split()[1] == "mm"
+    assert math.isclose(float(printed["peak_w"].split()[0]), 1e3 * figs["peak_w"], rel_tol=1e-5)
     assert printed["liftoff"] == str(figs["liftoff"])
     for f in (tmp_path / "r.png", tmp_path / "r_loads.png"):
         assert f.read_bytes()[:8] == PNG
@@ -92,15 +95,16 @@ def test_run_writes_the_closed_form_solution_and_figures(tmp_path):
 
 
 def test_run_errors_are_one_clear_line(tmp_path):
-    _one_clear_line(cli("run", "--set", "Jx=-1", ok=False), 1, "plate3dof run: error:",
+    # one rule (docs/cli.md): whatever the user gave that is refused exits 2
+    _one_clear_line(cli("run", "--set", "Jx=-1", ok=False), 2, "plate3dof run: error:",
                     "parameter Jx = -1.0 breaks the rule")
     _one_clear_line(cli("run", "--plate", "M9", ok=False), 2, "M9", "M0, M1")
-    _one_clear_line(cli("run", "--source", "sine", ok=False), 1, "'sine' unknown")
+    _one_clear_line(cli("run", "--source", "sine", ok=False), 2, "'sine' unknown")
     _one_clear_line(cli("run", "--frobnicate", ok=False), 2, "unrecognized arguments: --frobnicate",
                     "plate3dof run --help")
     _one_clear_line(cli("run", "--set", "k1", ok=False), 2, "NAME=VALUE")
-    _one_clear_line(cli("run", "--ssp", tmp_path / "none.ssp", ok=False), 1, "not found")
-    _one_clear_line(cli("plot", tmp_path / "none.csv", ok=False), 1, "not found")
+    _one_clear_line(cli("run", "--ssp", tmp_path / "none.ssp", ok=False), 2, "not found")
+    _one_clear_line(cli("plot", tmp_path / "none.csv", ok=False), 2, "not found")
     _one_clear_line(cli(ok=False), 2, "plate3dof: error:")
 
 
@@ -132,8 +136,9 @@ def test_sweep_writes_the_table_and_plots_it(tmp_path):
     for row in rows[:4]:   # each against the closed form of its own scenario
         p = lab_plate("M2").replace(k3=float(row["k3"]))
         ref = key_figures(simulate_closed_form(p, excitation_case(row["source.case"], 0.006), t))
-        for k in ("peak_w", "min_Q", "max_Q", "rms_ddw"):
-            assert math.isclose(float(row[k]), ref[k], rel_tol=1e-9), k
+        for k, unit, scale in (("peak_w", "mm", 1e3), ("min_Q", "N", 1.0), ("max_Q", "N", 1.0),
+                               ("rms_ddw", "m/s2", 1.0)):   # the tables' units (mm, as plotted)
+            assert math.isclose(float(row[f"{k} [{unit}]"]), scale * ref[k], rel_tol=1e-9), k
     assert (tmp_path / "t.parquet").is_file()
     cli("plot", tmp_path / "t.csv")
     assert (tmp_path / "t.png").read_bytes()[:8] == PNG
@@ -141,11 +146,11 @@ def test_sweep_writes_the_table_and_plots_it(tmp_path):
 
 def test_bad_sweep_file_is_one_clear_line_and_non_zero(tmp_path):
     (tmp_path / "bad.toml").write_text(SWEEP.replace('k3 = [', 'k33 = ['))
-    line = _one_clear_line(cli("sweep", tmp_path / "bad.toml", ok=False), 1, "vary.k33")
+    line = _one_clear_line(cli("sweep", tmp_path / "bad.toml", ok=False), 2, "vary.k33")
     assert line.startswith("plate3dof sweep: error: ")
     (tmp_path / "broken.toml").write_text("method = \n")
-    _one_clear_line(cli("sweep", tmp_path / "broken.toml", ok=False), 1, "not valid TOML")
-    _one_clear_line(cli("sweep", tmp_path / "missing.toml", ok=False), 1, "not found")
+    _one_clear_line(cli("sweep", tmp_path / "broken.toml", ok=False), 2, "not valid TOML")
+    _one_clear_line(cli("sweep", tmp_path / "missing.toml", ok=False), 2, "not found")
 
 
 def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
@@ -161,7 +166,10 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     from plate3dof.profiles import SOURCES
     from plate3dof.variables import PLATE_VARIABLES
 
-    out = cli("build", "--out", tmp_path / "b", "--native", "host").stdout
+    from plate3dof.cosim.native import host_platform
+
+    # --native takes a platform list as build_native does (here the host's name)
+    out = cli("build", "--out", tmp_path / "b", "--native", host_platform()).stdout
     fmus = sorted((tmp_path / "b" / "fmu").glob("*.fmu"))
     ssps = sorted((tmp_path / "b" / "ssp").glob("*.ssp"))
     # the plate and each source: one pythonfmu FMU, one native FMI 2.0 and one FMI 3.0 FMU;
@@ -198,3 +206,51 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     ys = np.column_stack([s[f"{plate}.{n}"] for n in OUTPUT_NAMES])
     assert max(peak_relative_errors(ys, ref.y, 0.5).values()) <= 1e-12
     assert (tmp_path / "s.png").read_bytes()[:8] == PNG
+
+    # the SSP's plate set by name and overridden (--plate, --set): the library on that plate
+    cli("run", "--ssp", ssp, "--plate", "M5", "--set", "k1=25000", "--out", tmp_path / "s5.csv")
+    s5 = _read(tmp_path / "s5.csv")
+    ref5 = simulate_exact(lab_plate("M5").replace(k1=25000.0), prof.h(s5["time"]),
+                          prof.dh(s5["time"]), r.step_size)
+    ys5 = np.column_stack([s5[f"{plate}.{n}"] for n in OUTPUT_NAMES])
+    assert max(peak_relative_errors(ys5, ref5.y, 0.5).values()) <= 1e-12
+    _one_clear_line(cli("run", "--ssp", ssp, "--set", "k1=-1", ok=False), 2, "k1 = -1.0")
+
+
+def test_wagon_on_run_and_modes():
+    """--wagon as on `ride`: the modes are the wagon's, the run is the wagon's closed form."""
+    from plate3dof import modes
+    from plate3dof.vehicles import wagon
+
+    out = cli("modes", "--wagon").stdout
+    for f in modes(wagon()).natural_hz:
+        assert f"{f:.3f}" in out or f"{f:.2f}" in out, (f, out)
+    r = cli("run", "--wagon", "--source-set", "amplitude=0.01", "--stop", 1)
+    t = time_grid(1.0, 1e-3)
+    ref = key_figures(simulate_closed_form(wagon(), excitation_case("E0", 0.01), t))
+    printed = float(next(l for l in r.stdout.splitlines() if "peak_w" in l).split()[2])
+    assert math.isclose(printed, 1e3 * ref["peak_w"], rel_tol=1e-5)
+    _one_clear_line(cli("run", "--wagon", "--plate", "M5", ok=False), 2, "--wagon")
+
+
+def test_build_refuses_an_unknown_platform():
+    _one_clear_line(cli("build", "--native", "x86_64-linux,vax-vms", ok=False), 2,
+                    "--native 'x86_64-linux,vax-vms'", "aarch64-darwin")
+
+
+def test_plot_takes_the_main_jobs_own_tables(tmp_path):
+    """The paper matrix's results.csv and a ride table (headers with units) plot as they are."""
+    from plate3dof.report import matrix_row, write_table
+    from plate3dof.scenarios import paper_matrix
+
+    t = time_grid(0.5, 1e-3)
+    rows = [matrix_row(sc, key_figures(simulate_closed_form(sc.params, sc.excitation, t)), 0.0)
+            for sc in paper_matrix()[:6]]
+    write_table(rows, tmp_path / "results.csv")
+    cli("plot", tmp_path / "results.csv")
+    assert (tmp_path / "results.png").read_bytes()[:8] == PNG
+    cli("ride", "--plate", "M5", "--speed", "6:12:3", "--track-set", "road_class=A",
+        "--csv", tmp_path / "ride.csv")
+    r = cli("plot", tmp_path / "ride.csv")
+    assert f"wrote {tmp_path / 'ride.png'}" in r.stdout
+    assert (tmp_path / "ride.png").read_bytes()[:8] == PNG

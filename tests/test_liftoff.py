@@ -445,7 +445,8 @@ def test_cli_run_unilateral(tmp_path):
     assert "event: t = 0.000000000000 s: element 1 opens" in r.stdout
     with out.open(newline="") as f:
         rows = list(csv.reader(f))
-    cols = {h: np.array([float(x[i]) for x in rows[1:]]) for i, h in enumerate(rows[0])}
+    cols = {h: np.array([float(x[i]) for x in rows[1:]]) for i, h in enumerate(rows[0])
+            if h != "warnings"}
     h = np.zeros((301, 4))
     h[:, 0] = -0.01
     lib = simulate_exact(lab_plate("M3"), h, np.zeros_like(h), 1e-3, unilateral=True)

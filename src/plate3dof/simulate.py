@@ -21,6 +21,7 @@ from .params import ParameterError, PlateParams
 from .stepper import ExactStepper, StepperState
 
 Inputs = Callable[[np.ndarray], np.ndarray]
+PROGRESS_EVERY = 10_000   # points between two progress callbacks of simulate_exact
 
 
 @dataclass
@@ -73,9 +74,12 @@ def _result(mdl: PlateModel, t, s, h, dh, xA: float, yA: float) -> Result:
 
 def simulate_exact(params: PlateParams | PlateModel, h: np.ndarray, dh: np.ndarray, dt: float,
                    t0: float = 0.0, state: StepperState | None = None, xA: float = 0.0,
-                   yA: float = 0.0, jump_rule: bool = True, unilateral: bool = False,
+                   yA: float = 0.0, jump_rule: bool = True,
+                   progress: Callable[[int], object] | None = None, unilateral: bool = False,
                    zeno_tol: float = 1e-9, max_events: int = 1000) -> Result:
     """Exact stepper over inputs sampled at the communication points t0 + k dt (rows of h, dh).
+    progress(n): called with the number of points done since the last call (a tqdm bar's
+    update), every PROGRESS_EVERY points and at the end (unilateral runs: at the end).
     unilateral=True: supports that lift off (plate3dof.unilateral, docs/liftoff.md), with
     exact events inside the steps; the result then also has contact1..4, F1..4, n_liftoff1..4,
     t_flight1..4 and its events. Default: the linear model."""
@@ -86,7 +90,10 @@ def simulate_exact(params: PlateParams | PlateModel, h: np.ndarray, dh: np.ndarr
         if not jump_rule:
             raise ParameterError("jump_rule", jump_rule, "unilateral runs need the damper-jump rule")
         from .unilateral import simulate_unilateral
-        return simulate_unilateral(mdl, h, dh, dt, t0, state, xA, yA, zeno_tol, max_events)
+        res = simulate_unilateral(mdl, h, dh, dt, t0, state, xA, yA, zeno_tol, max_events)
+        if progress is not None:
+            progress(len(h))
+        return res
     st = ExactStepper(mdl, state)
     n = len(h)
     s = np.empty((n, 6))
@@ -94,6 +101,10 @@ def simulate_exact(params: PlateParams | PlateModel, h: np.ndarray, dh: np.ndarr
         s[k] = st.post_jump(h[k]) if jump_rule else st.s
         if k < n - 1:
             st.step(h[k], dh[k], dt, jump_rule=jump_rule)
+        if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
+            progress(PROGRESS_EVERY)
+    if progress is not None and n % PROGRESS_EVERY:
+        progress(n % PROGRESS_EVERY)
     t = t0 + dt * np.arange(n)
     return _result(mdl, t, s, h, dh, xA, yA)
 
