@@ -14,7 +14,7 @@ from . import (DEFAULT_BUILD, UsageError, _assignments, _base_plate, _overrides,
 # plate options (--plate, --wagon, --undamped, --set) apply to both: to an SSP's plate instance
 SCENARIO_OPTIONS = {"xA": "--xA", "yA": "--yA", "source": "--source", "source_set": "--source-set",
                     "start": "--start", "stop": "--stop", "dt": "--dt", "method": "--method",
-                    "fmu_dir": "--fmu-dir"}
+                    "fmu_dir": "--fmu-dir", "unilateral": "--unilateral"}
 SSP_OPTIONS = {"variant": "--variant", "stop_ssp": "--stop-ssp", "dt_ssp": "--dt-ssp"}
 
 
@@ -99,12 +99,17 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
         state = ExactStepper(p).on_inputs(h[0]) if on_inputs else None
         bar = progress(len(t), desc="run")
         try:
-            res = simulate_exact(p, h, dh, dt, state=state, xA=xA, yA=yA, progress=bar.update)
+            res = simulate_exact(p, h, dh, dt, state=state, xA=xA, yA=yA, progress=bar.update,
+                                 unilateral=args.unilateral)
         finally:
             bar.close()
+        for e in res.events:     # --unilateral: supports that lift off (docs/liftoff.md)
+            print(f"event: {e}")
         cols = {n: res.as_structured()[n] for n in res.as_structured().dtype.names}
         cols.update({f"h{j}": h[:, j - 1] for j in range(1, 5)})
         return cols, flags
+    if args.unilateral:
+        raise UsageError("--unilateral needs --method library (the FMUs have no lift-off yet)")
     from ..cosim.master import run_plate_with_source
     from ..outputs import OUTPUT_NAMES
     from ..sweep import find_plate_fmu, find_source_fmu
@@ -196,6 +201,8 @@ def add_parser(sub) -> None:
     r.add_argument("--method", choices=("library", "fmu"),
                    help="library (default): exact stepper in-process; fmu: plate and source FMUs")
     r.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmu)")
+    r.add_argument("--unilateral", action="store_true", help="supports that lift off "
+                   "(docs/liftoff.md): exact events, contact states and flight times in the CSV")
     r.add_argument("--ssp", help="run this .ssp package instead (its own source and "
                    "experiment: the scenario options above are refused with it; --plate, "
                    "--wagon, --undamped and --set set its plate instance)")
