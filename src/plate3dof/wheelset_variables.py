@@ -149,3 +149,130 @@ WHEELSET_VARIABLES: tuple[Variable, ...] = _wheelset_table()
 def wheelset_me_dependencies() -> dict[str, tuple[str, ...]]:
     """Model exchange: each output's direct dependencies on the states and inputs."""
     return dict(WHEELSET_ME_DEPENDS)
+
+
+# ---- the motion-coupled form: the wheelset carrying the plate's two axle-box springs ----------
+# (plate3dof.motion_coupling; docs/closed_loop.md says why a generic master needs it). A separate
+# FMU, Plate3dofWheelsetSpring2/3, from the same model.c (WHEELSET_MOTION 1): its inputs differ
+# (the plate's motion w, dw instead of the forces Q), so does its ModelStructure.
+SPRING_PARAMETERS: tuple[str, ...] = ("k_L", "k_R", "b_L", "b_R")
+SPRING_WHEELSET_PARAMETERS: tuple[str, ...] = WHEELSET_PARAMETER_NAMES + SPRING_PARAMETERS
+SPRING_WHEELSET_INPUTS: tuple[str, ...] = ("w_L", "w_R", "r_L", "r_R", "dw_L", "dw_R", "dr_L", "dr_R")
+_SPRING_META = {   # name: (unit, description)
+    "k_L": ("N/m", "stiffness of the left axle-box spring (the plate's k_j of that support)"),
+    "k_R": ("N/m", "stiffness of the right axle-box spring (the plate's k_j of that support)"),
+    "b_L": ("N.s/m", "damping of the left axle-box damper (the plate's b_j of that support)"),
+    "b_R": ("N.s/m", "damping of the right axle-box damper (the plate's b_j of that support)"),
+}
+_SPRING_OUTPUT_META = {
+    **{n: _OUTPUT_META[n] for n in ("z", "theta", "dz", "dtheta", "ddz", "ddtheta",
+                                     "h_L", "h_R", "dh_L", "dh_R")},
+    "S_L": ("N", "force of the left axle-box spring-damper on the plate's body, -k_L (w_L - h_L) "
+            "- b_L (dw_L - dh_L) (the plate's S_j of that support, up positive)"),
+    "S_R": ("N", "force of the right axle-box spring-damper on the plate's body, -k_R (w_R - h_R) "
+            "- b_R (dw_R - dh_R) (the plate's S_j of that support, up positive)"),
+    **{n: _OUTPUT_META[n] for n in ("N_L", "N_R", "unload_L", "unload_R")},
+}
+SPRING_WHEELSET_OUTPUTS: tuple[str, ...] = tuple(_SPRING_OUTPUT_META)
+
+
+def wagon_front_springs() -> dict[str, float]:
+    """The axle-box springs above the wagon's front wheelset: the plate's supports 1 (left)
+    and 4 (right) of plate3dof.vehicles.wagon()."""
+    from .vehicles import wagon
+
+    p = wagon()
+    return {"k_L": float(p.k1), "k_R": float(p.k4), "b_L": float(p.b1), "b_R": float(p.b4)}
+
+
+def spring_output_map() -> tuple:
+    """(C, D) of every output of the motion-coupled wheelset (SPRING_WHEELSET_OUTPUTS order) for
+    a wheelset and springs with every asymmetry present, from the library's matrices
+    (plate3dof.motion_coupling.spring_wheelset_system and WheelsetModel.output_matrices): C
+    (16, 4) on the state, D (16, 8) on the inputs (SPRING_WHEELSET_INPUTS order). The outputs
+    are those of the state before any jump, so co-simulation and model exchange share D."""
+    import numpy as np
+
+    from .motion_coupling import spring_wheelset_system
+    from .wheelset import WheelsetModel
+
+    ws = WheelsetParams(m_ws=1300.0, J_ws=700.0, e0=0.74, y_L=1.05, y_R=0.96, k_c=8e8, b_c=6e4,
+                        Q0_L=9e4, Q0_R=7e4, g=9.81)
+    k, b = np.array([1.1e6, 0.9e6]), np.array([2.1e4, 1.7e4])
+    sy = spring_wheelset_system(ws, k, b)
+    H = WheelsetModel(ws).H
+    Co, Du, Ddu, _ = WheelsetModel(ws).output_matrices      # h, dh, N, unload; u = (Q - Q0, r)
+    Z, Z4 = np.zeros((2, 2)), np.zeros((4, 2))
+    C = np.vstack([np.eye(4), sy.A[2:], Co[:4],
+                   np.hstack([k[:, None] * H, b[:, None] * H]),   # S = -k (w - h) - b (dw - dh)
+                   Co[4:]])
+    D = np.vstack([np.zeros((4, 8)), np.hstack([sy.Bu[2:], sy.Bdu[2:]]), np.zeros((4, 8)),
+                   np.hstack([-np.diag(k), Z, -np.diag(b), Z]),
+                   np.hstack([Z4, Du[4:, 2:], Z4, Ddu[4:, 2:]])])
+    return C, D
+
+
+def _spring_dependencies() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ...]]]:
+    C, D = spring_output_map()
+    cs, me = {}, {}
+    for i, n in enumerate(SPRING_WHEELSET_OUTPUTS):
+        cs[n] = tuple(u for j, u in enumerate(SPRING_WHEELSET_INPUTS) if D[i, j] != 0)
+        me[n] = tuple([s for k, s in enumerate(_STATE_NAMES) if C[i, k] != 0] + list(cs[n]))
+    for deps in (cs, me):
+        both = set(deps["N_L"]) | set(deps["N_R"])
+        deps["contact_lost"] = tuple(n for n in (*_STATE_NAMES, *SPRING_WHEELSET_INPUTS) if n in both)
+    return cs, me
+
+
+# Every output is computed from the state before any jump (in co-simulation: where the last
+# step ended; a rail step at t_k shows in the next step's result): the motions h, dh, z, theta
+# and their rates depend on no input, so a generic master that reads them right after doStep
+# reads them right. S depends on w, dw directly, N on its own wheel's r, dr, the accelerations
+# on every input.
+_SPRING_CS_DEPENDS, SPRING_WHEELSET_ME_DEPENDS = _spring_dependencies()
+
+
+def _spring_wheelset_table() -> tuple[Variable, ...]:
+    start = {**wagon_front_wheelset(), **wagon_front_springs()}
+    table = [Variable(n, "parameter", *_parameter_meta(n), start=start[n])
+             for n in WHEELSET_PARAMETERS]
+    table += [Variable(n, "parameter", *_SPRING_META[n], start=start[n]) for n in SPRING_PARAMETERS]
+    table.append(Variable(
+        "start_on_inputs", "parameter", "1",
+        "initial state: false = at rest in the static equilibrium on w = r = 0 (initial inputs "
+        "that differ act at t0: a rail height as a step with its damper impulse, w ramped in "
+        "over the first step); true = riding the initial inputs' ramps w + dw (t - t0), "
+        "r + dr (t - t0) (no jump, no transient; at rest in equilibrium when dw = dr = 0)",
+        type="Boolean", start=False, variability="fixed"))
+    table += [Variable(f"N0_{s}", "calculatedParameter", "N",
+                       f"static {'left' if s == 'L' else 'right'} wheel load: N0_L + N0_R = Q0_L + "
+                       "Q0_R + m_ws g, e0 (N0_L - N0_R) = y_L Q0_L - y_R Q0_R") for s in SIDES]
+    side = {"L": "left", "R": "right"}
+    table += [Variable(f"w_{s}", "input", "m",
+                       f"height of the plate's body above the {side[s]} axle-box spring (the "
+                       "plate's output w_j of that support); a continuous input: a mismatch with "
+                       "where the last step's ramp ended is ramped out over the step", start=0.0)
+              for s in SIDES]
+    table += [Variable(f"r_{s}", "input", "m", f"rail height under the {side[s]} wheel "
+                       "(positive up)", start=0.0) for s in SIDES]
+    table += [Variable(f"dw_{s}", "input", "m/s",
+                       f"rate of w_{s} (the plate's dw_j); the step's ramp of w_{s} ends at "
+                       f"w_{s} + dw_{s} dt", start=0.0) for s in SIDES]
+    table += [Variable(f"dr_{s}", "input", "m/s",
+                       f"rate of r_{s}; held over the step with r_{s} as r_{s} + dr_{s} (t - t_k)",
+                       start=0.0) for s in SIDES]
+    table += [Variable(n, "output", *_SPRING_OUTPUT_META[n], depends=_SPRING_CS_DEPENDS[n])
+              for n in SPRING_WHEELSET_OUTPUTS]
+    table.append(Variable("contact_lost", "output", "1",
+                          "true while a wheel-rail force N_L or N_R < 0 (the linear contact "
+                          "pulls on the rail; a real wheel would lift)", type="Boolean",
+                          variability="discrete", depends=_SPRING_CS_DEPENDS["contact_lost"]))
+    return tuple(table)
+
+
+SPRING_WHEELSET_VARIABLES: tuple[Variable, ...] = _spring_wheelset_table()
+
+
+def spring_wheelset_me_dependencies() -> dict[str, tuple[str, ...]]:
+    """Model exchange: each output's direct dependencies on the states and inputs."""
+    return dict(SPRING_WHEELSET_ME_DEPENDS)

@@ -14,7 +14,18 @@
  * is a step of r: the wheel damper passes the impulse b_c J, so qd jumps by M^-1 Wc b_c J (the
  * plate's damper-jump rule); a jump of Q gives no impulse. Outputs are right-continuous (just
  * after the inputs of the current time have acted). Model exchange: states (z, theta, dz,
- * dtheta), no jump. C11, no globals, no heap, libm only. */
+ * dtheta), no jump.
+ *
+ * WHEELSET_MOTION 1 (the FMU Plate3dofWheelsetSpring, plate3dof.motion_coupling): the wheelset
+ * carries the plate's two axle-box spring-dampers (k_L, k_R, b_L, b_R) and takes the plate's
+ * body motion w, dw above them instead of the forces Q: K += Hq diag(k) Hq^T,
+ * B += Hq diag(b) Hq^T, F = Wc (k_c r + b_c dr) + Hq (k w + b dw). w is another component's
+ * state, so a continuous input: over a step it ramps from where the last step's ramp ended,
+ * w_end, to w + dw dt (a mismatch is the master's sampling, not a step of the plate: no damper
+ * jump), the rails keep the exact jump rule. Every output is that of the state before any
+ * jump (co-simulation: where the last step ended), so the motions h, dh depend on no input and
+ * a generic master reads them right straight after doStep. C11, no globals, no heap, libm
+ * only. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -36,12 +47,21 @@ static const unsigned IN_VR[N_IN] = IN_VRS;
 #define D (&comp->st.data)
 #define V (comp->st.values)
 
+#if WHEELSET_MOTION
+typedef struct { double w[2], dw[2], r[2], dr[2]; } Inputs;
+#else
 typedef struct { double Q[2], r[2], dr[2]; } Inputs;
+#endif
 
 static Inputs inputs(const ModelInstance *comp) {
     Inputs u;
     for (int w = 0; w < 2; w++) {
+#if WHEELSET_MOTION
+        u.w[w] = comp->st.values[IN_VR[IN_w_L + w]];
+        u.dw[w] = comp->st.values[IN_VR[IN_dw_L + w]];
+#else
         u.Q[w] = comp->st.values[IN_VR[IN_Q_L + w]];
+#endif
         u.r[w] = comp->st.values[IN_VR[IN_r_L + w]];
         u.dr[w] = comp->st.values[IN_VR[IN_dr_L + w]];
     }
@@ -75,6 +95,18 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
             return fail_rule(msg, len, positive[k].i, p[positive[k].i], positive[k].rule);
     if (p[PAR_b_c] < 0) return fail_rule(msg, len, PAR_b_c, p[PAR_b_c], "b_c >= 0");
     if (p[PAR_g] < 0) return fail_rule(msg, len, PAR_g, p[PAR_g], "g >= 0");
+#if WHEELSET_MOTION
+    /* plate3dof.motion_coupling.spring_wheelset_system: k, b two finite values >= 0 */
+    static const struct { int i; const char *rule; } springs[] = {
+        {PAR_k_L, "k_L >= 0 (axle-box spring stiffness)"},
+        {PAR_k_R, "k_R >= 0 (axle-box spring stiffness)"},
+        {PAR_b_L, "b_L >= 0 (axle-box damping)"},
+        {PAR_b_R, "b_R >= 0 (axle-box damping)"}};
+    for (size_t k = 0; k < sizeof springs / sizeof springs[0]; k++)
+        if (p[springs[k].i] < 0)
+            return fail_rule(msg, len, springs[k].i, p[springs[k].i], springs[k].rule);
+    const double ks[2] = {p[PAR_k_L], p[PAR_k_R]}, bs[2] = {p[PAR_b_L], p[PAR_b_R]};
+#endif
     const double e0 = p[PAR_e0], kc = p[PAR_k_c], bc = p[PAR_b_c];
     const double yL = p[PAR_y_L], yR = p[PAR_y_R], Q0L = p[PAR_Q0_L], Q0R = p[PAR_Q0_R];
     /* statics: N0_L + N0_R = Q0_L + Q0_R + m_ws g, e0 (N0_L - N0_R) = y_L Q0_L - y_R Q0_R */
@@ -101,6 +133,16 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
                 sk += kc * (m->Wc[a][w] * m->Wc[b][w]);
                 sb += bc * (m->Wc[a][w] * m->Wc[b][w]);
             }
+#if WHEELSET_MOTION
+            /* the axle-box springs between the axle boxes and the plate's body */
+            double ssk = 0.0, ssb = 0.0;
+            for (int w = 0; w < 2; w++) {
+                ssk += ks[w] * (m->Hq[a][w] * m->Hq[b][w]);
+                ssb += bs[w] * (m->Hq[a][w] * m->Hq[b][w]);
+            }
+            sk += ssk;
+            sb += ssb;
+#endif
             m->K[a][b] = sk;
             m->B[a][b] = sb;
         }
@@ -119,7 +161,12 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
     memset(m->C, 0, sizeof m->C);
     memset(m->Dr, 0, sizeof m->Dr);
     memset(m->Ddr, 0, sizeof m->Ddr);
+#if WHEELSET_MOTION
+    memset(m->Dw, 0, sizeof m->Dw);
+    memset(m->Ddw, 0, sizeof m->Ddw);
+#else
     memset(m->DQ, 0, sizeof m->DQ);
+#endif
     for (int i = 0; i < 2; i++) {
         m->C[OUT_z + i][i] = 1.0;
         m->C[OUT_dz + i][2 + i] = 1.0;
@@ -127,7 +174,12 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
         for (int w = 0; w < 2; w++) {
             m->Dr[OUT_ddz + i][w] = m->Minv[i] * (m->Wc[i][w] * kc);
             m->Ddr[OUT_ddz + i][w] = m->Minv[i] * (m->Wc[i][w] * bc);
+#if WHEELSET_MOTION
+            m->Dw[OUT_ddz + i][w] = m->Minv[i] * (m->Hq[i][w] * ks[w]);
+            m->Ddw[OUT_ddz + i][w] = m->Minv[i] * (m->Hq[i][w] * bs[w]);
+#else
             m->DQ[OUT_ddz + i][w] = -m->Minv[i] * m->Hq[i][w];
+#endif
         }
     }
     for (int w = 0; w < 2; w++) {
@@ -136,7 +188,15 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
             m->C[OUT_dh_L + w][2 + a] = m->Hq[a][w];
             m->C[OUT_N_L + w][a] = -kc * m->Wc[a][w];
             m->C[OUT_N_L + w][2 + a] = -bc * m->Wc[a][w];
+#if WHEELSET_MOTION   /* S = -k (w - h) - b (dw - dh) */
+            m->C[OUT_S_L + w][a] = ks[w] * m->Hq[a][w];
+            m->C[OUT_S_L + w][2 + a] = bs[w] * m->Hq[a][w];
+#endif
         }
+#if WHEELSET_MOTION
+        m->Dw[OUT_S_L + w][w] = -ks[w];
+        m->Ddw[OUT_S_L + w][w] = -bs[w];
+#endif
         m->Dr[OUT_N_L + w][w] = kc;
         m->Ddr[OUT_N_L + w][w] = bc;
         const double gain = m->N0[w] != 0 ? -1.0 / m->N0[w] : 0.0;   /* -(N - N0) / N0 */
@@ -145,12 +205,14 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
         m->Dr[OUT_unload_L + w][w] = gain * kc;
         m->Ddr[OUT_unload_L + w][w] = gain * bc;
     }
+#if !WHEELSET_MOTION
     for (int i = 0; i < N_OUT; i++)
         for (int w = 0; w < 2; w++) {
             double s = m->Dr[i][w];
             for (int c = 0; c < 4; c++) s += m->C[i][c] * m->Bj[c][w];
             m->Jr[i][w] = s;
         }
+#endif
     /* magnitudes beyond the double range overflow a derived matrix: refuse rather than
      * compute inf/nan later */
     const double *all = (const double *)m;
@@ -163,6 +225,28 @@ static bool build(WheelsetModel *m, const double p[N_PAR], char *msg, size_t len
     return true;
 }
 
+#if WHEELSET_MOTION
+/* F = Wc (k_c r + b_c dr) + Hq (k w + b dw), F1 = Wc k_c dr + Hq k dw: the generalised force
+ * and its rate for the inputs held as r + dr tau, w + dw tau */
+static void forces_motion(const WheelsetModel *m, const double w[2], const double dw[2],
+                          const double r[2], const double dr[2], double F0[2], double F1[2]) {
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    const double ks[2] = {m->p[PAR_k_L], m->p[PAR_k_R]}, bs[2] = {m->p[PAR_b_L], m->p[PAR_b_R]};
+    for (int a = 0; a < 2; a++) {
+        double f = 0.0, f1 = 0.0;
+        for (int j = 0; j < 2; j++) {
+            f += m->Wc[a][j] * (kc * r[j] + bc * dr[j]) + m->Hq[a][j] * (ks[j] * w[j] + bs[j] * dw[j]);
+            f1 += m->Wc[a][j] * (kc * dr[j]) + m->Hq[a][j] * (ks[j] * dw[j]);
+        }
+        F0[a] = f;
+        F1[a] = f1;
+    }
+}
+
+static void forces(const WheelsetModel *m, const Inputs *u, double F0[2], double F1[2]) {
+    forces_motion(m, u->w, u->dw, u->r, u->dr, F0, F1);
+}
+#else
 /* F = Wc (k_c r + b_c dr) - Hq (Q - Q0), F1 = Wc k_c dr: the generalised force and its rate */
 static void forces(const WheelsetModel *m, const Inputs *u, double F0[2], double F1[2]) {
     const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
@@ -177,6 +261,7 @@ static void forces(const WheelsetModel *m, const Inputs *u, double F0[2], double
         F1[a] = f1;
     }
 }
+#endif
 
 /* the state just after the rail heights r act at the current time: qd jumps by Bj (r - r_end) */
 static void post_jump(const WheelsetModel *m, const double s[4], const double r_end[2],
@@ -219,6 +304,9 @@ static void outputs(ModelInstance *comp, const double s[4], const Inputs *u) {
         y[OUT_N_L + w] = m->N0[w] + dN;
         y[OUT_unload_L + w] = m->unload_gain[w] * dN;
         lost |= y[OUT_N_L + w] < 0;
+#if WHEELSET_MOTION
+        y[OUT_S_L + w] = -m->p[PAR_k_L + w] * (u->w[w] - hw) - m->p[PAR_b_L + w] * (u->dw[w] - dhw);
+#endif
     }
     for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = y[i];
     V[vr_contact_lost] = lost ? 1.0 : 0.0;
@@ -229,6 +317,9 @@ static void outputs(ModelInstance *comp, const double s[4], const Inputs *u) {
 void model_reset(ModelInstance *comp) {
     memset(D->s, 0, sizeof D->s);
     memset(D->r_end, 0, sizeof D->r_end);
+#if WHEELSET_MOTION
+    memset(D->w_end, 0, sizeof D->w_end);
+#endif
     D->nDisc = D->nextDisc = 0;
 }
 
@@ -249,6 +340,9 @@ void model_initialize(ModelInstance *comp) {
     const Inputs u = inputs(comp);
     memset(D->s, 0, sizeof D->s);
     memset(D->r_end, 0, sizeof D->r_end);
+#if WHEELSET_MOTION
+    memset(D->w_end, 0, sizeof D->w_end);
+#endif
     if (V[vr_start_on_inputs] == 0.0) return;   /* at rest in the static equilibrium */
     /* riding the initial ramp r + dr t under Q (plate3dof.linear_system.LinearSystem.on_ramp):
      * q = q0 + qd t with K qd = F1, K q0 + B qd = F0; at rest in equilibrium when dr = 0. At
@@ -270,13 +364,16 @@ void model_initialize(ModelInstance *comp) {
     D->s[2] = qd[0];
     D->s[3] = qd[1];
     memcpy(D->r_end, u.r, sizeof D->r_end);
+#if WHEELSET_MOTION
+    memcpy(D->w_end, u.w, sizeof D->w_end);
+#endif
 }
 
 void model_outputs(ModelInstance *comp) {
     const Inputs u = inputs(comp);
     double s[4];
-    if (comp->type == CoSimulation) post_jump(&D->m, D->s, D->r_end, u.r, s);
-    else memcpy(s, D->s, sizeof s);
+    if (comp->type == CoSimulation && !WHEELSET_MOTION) post_jump(&D->m, D->s, D->r_end, u.r, s);
+    else memcpy(s, D->s, sizeof s);   /* motion: the state before any jump */
     outputs(comp, s, &u);
 }
 
@@ -330,7 +427,17 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     const Inputs u = inputs(comp);
     double sp[4], F0[2], F1[2], s_new[4], r_new[2];
     post_jump(&D->m, D->s, D->r_end, u.r, sp);
+#if WHEELSET_MOTION
+    /* w ramps from where it ended to w + dw dt: no jump, the rate the secant's */
+    double w_new[2], rate[2];
+    for (int j = 0; j < 2; j++) {
+        w_new[j] = u.w[j] + u.dw[j] * dt;
+        rate[j] = (w_new[j] - D->w_end[j]) / dt;
+    }
+    forces_motion(&D->m, D->w_end, rate, u.r, u.dr, F0, F1);
+#else
     forces(&D->m, &u, F0, F1);
+#endif
     bool finite = true;
     for (int i = 0; i < 4; i++) {
         double a = 0.0, b = 0.0, c = 0.0;
@@ -344,6 +451,9 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     for (int w = 0; w < 2; w++) {
         r_new[w] = u.r[w] + u.dr[w] * dt;
         finite &= isfinite(r_new[w]) != 0;
+#if WHEELSET_MOTION
+        finite &= isfinite(w_new[w]) != 0;
+#endif
     }
     if (!finite) {   /* s, r_end untouched */
         snprintf(failure, len, "the new state would not be finite (overflow)");
@@ -351,6 +461,9 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     }
     memcpy(D->s, s_new, sizeof s_new);
     memcpy(D->r_end, r_new, sizeof r_new);
+#if WHEELSET_MOTION
+    memcpy(D->w_end, w_new, sizeof w_new);
+#endif
     return OK;
 }
 
@@ -380,10 +493,17 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
     if (i < 0) return false;
     const int j = index_of(IN_VR, N_IN, known);
     if (j >= 0) {
+#if WHEELSET_MOTION   /* no jump in the outputs: co-simulation and model exchange alike */
+        if (j >= IN_dr_L) *value = m->Ddr[i][j - IN_dr_L];
+        else if (j >= IN_dw_L) *value = m->Ddw[i][j - IN_dw_L];
+        else if (j >= IN_r_L) *value = m->Dr[i][j - IN_r_L];
+        else *value = m->Dw[i][j - IN_w_L];
+#else
         if (j >= IN_dr_L) *value = m->Ddr[i][j - IN_dr_L];
         else if (j >= IN_r_L)
             *value = comp->type == CoSimulation ? m->Jr[i][j - IN_r_L] : m->Dr[i][j - IN_r_L];
         else *value = m->DQ[i][j - IN_Q_L];
+#endif
         return true;
     }
     const int k = index_of(STATE_VR, N_STATES, known);

@@ -3,11 +3,21 @@
 #ifndef PLATE3DOF_MODEL_DATA_H
 #define PLATE3DOF_MODEL_DATA_H
 
+/* Two FMUs from this model.c: the force-coupled wheelset (Plate3dofWheelset: the axle-box
+ * spring forces Q in) and, with WHEELSET_MOTION 1 in config.h, the motion-coupled one
+ * (Plate3dofWheelsetSpring: it carries the two axle-box spring-dampers k, b itself and takes
+ * the plate's body motion w, dw above them; plate3dof.motion_coupling). */
+#ifndef WHEELSET_MOTION
+#define WHEELSET_MOTION 0
+#endif
+
 /* discretisations kept per instance, keyed by the step size (as the plate's) */
 #define N_DISCRETISATIONS 8
 
 /* The wheelset built from its parameters: q = (z, theta), s = (q, qd),
- * M qdd + B qd + K q = F, F = Wc (k_c r + b_c dr) - Hq (Q - Q0) (deviations from statics). */
+ * M qdd + B qd + K q = F, F = Wc (k_c r + b_c dr) - Hq (Q - Q0) (deviations from statics);
+ * motion: K, B also hold the springs' Hq diag(k) Hq^T, Hq diag(b) Hq^T and
+ * F = Wc (k_c r + b_c dr) + Hq (k w + b dw). */
 typedef struct {
     double p[N_PAR];          /* parameters, PAR_* order */
     double Wc[2][2];          /* column w = (1, -y_w) of wheel w at y = +e0 (L), -e0 (R) */
@@ -20,8 +30,13 @@ typedef struct {
     double Q0[2];             /* static spring loads Q0_L, Q0_R */
     double unload_gain[2];    /* -1/N0, 0 where N0 = 0 */
     /* the output map y = C s + Dr r + Ddr dr + DQ Q + y0 (directional derivatives) */
-    double C[N_OUT][4], Dr[N_OUT][2], Ddr[N_OUT][2], DQ[N_OUT][2];
+    double C[N_OUT][4], Dr[N_OUT][2], Ddr[N_OUT][2];
+#if WHEELSET_MOTION
+    double Dw[N_OUT][2], Ddw[N_OUT][2];   /* ... + Dw w + Ddw dw (no jump: CS = ME) */
+#else
+    double DQ[N_OUT][2];
     double Jr[N_OUT][2];      /* co-simulation d y / d r through the jump rule: C Bj + Dr */
+#endif
 } WheelsetModel;
 
 /* The exact step for one step size: s(dt) = Phi s + Gamma0 F0 + Gamma1 F1 with the generalised
@@ -36,6 +51,10 @@ typedef struct {
     double s[4];              /* state (z, theta, dz, dtheta) at the current time, before any
                                  jump of the rail heights */
     double r_end[2];          /* what r held at the end of the last step (the jump rule) */
+#if WHEELSET_MOTION
+    double w_end[2];          /* where the last step's ramp of w ended (a mismatch with the new
+                                 w is ramped out over the next step, no jump) */
+#endif
     WheelsetDiscretisation disc[N_DISCRETISATIONS];
     int nDisc, nextDisc;      /* valid entries; the slot the next new step size takes */
 } ModelData;

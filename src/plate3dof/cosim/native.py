@@ -149,10 +149,38 @@ def _wheelset_model() -> NativeModel:
 
 
 MODELS["wheelset"] = _wheelset_model()
-# what build_all builds: the plate, every source and the wheelset (the copy FMU only for the
+
+
+def _spring_wheelset_model() -> NativeModel:
+    """The motion-coupled wheelset (plate3dof.motion_coupling): the wheelset's model.c with
+    WHEELSET_MOTION, carrying the plate's two axle-box springs; for generic masters."""
+    from ..wheelset_variables import (SPRING_WHEELSET_INPUTS, SPRING_WHEELSET_OUTPUTS,
+                                      SPRING_WHEELSET_PARAMETERS, SPRING_WHEELSET_VARIABLES,
+                                      WHEELSET_STATES, spring_wheelset_me_dependencies)
+
+    return NativeModel(
+        name="wheelset", identifiers={2: "Plate3dofWheelsetSpring2", 3: "Plate3dofWheelsetSpring3"},
+        description="One rigid wheelset with its two axle boxes on the rail (bounce z, roll "
+        "theta), a Kelvin wheel-rail element per wheel, carrying the plate's two axle-box "
+        "spring-dampers; inputs the plate's body motion above the springs and the rail heights "
+        "and rates, outputs the axle-box heights and rates (no direct feedthrough: motion "
+        "coupling, stable in a generic master), the springs' and the wheel-rail forces; "
+        "co-simulation: exact first-order-hold step, the plate's motion a continuous input, "
+        "the damper-jump rule for the rails; model exchange: the continuous model (plate3dof, "
+        "native C)",
+        sources=("linalg.c", "pyrepr.c"), headers=("linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
+        table=SPRING_WHEELSET_VARIABLES, parameters=SPRING_WHEELSET_PARAMETERS,
+        outputs=SPRING_WHEELSET_OUTPUTS, inputs=SPRING_WHEELSET_INPUTS,
+        defines=(("WHEELSET_MOTION", "1  /* the motion-coupled form */"),), generated=(),
+        default_experiment=(0.0, 1.0, 1e-4), resources=(),
+        me_dependencies=spring_wheelset_me_dependencies)
+
+
+MODELS["wheelset_spring"] = _spring_wheelset_model()
+# what build_all builds: the plate, every source and both wheelsets (the copy FMU only for the
 # benchmarks)
 DEFAULT_MODELS: tuple[str, ...] = ("plate", *(m for m in MODELS if m.startswith("source_")),
-                                   "wheelset")
+                                   "wheelset", "wheelset_spring")
 
 
 def fmu_file(model: str, fmi_version: int = 2) -> str:
