@@ -199,25 +199,18 @@ def test_force_coupling_unstable_in_a_generic_master(fmu_dir):
     assert generic_end > 10 * first     # grown past ten times the bump's peak
 
 
-@pytest.fixture(scope="module")
-def spring_wheelset_fmu(tmp_path_factory):
-    from pathlib import Path
-
-    from plate3dof.cosim.build import build_fmu
-
-    script = Path(__file__).parent / "fmus" / "plate3dof_test_spring_wheelset.py"
-    return build_fmu(script, tmp_path_factory.mktemp("spring_ws"))
-
-
-def motion_loop(fmu_dir, ws_fmu):
-    """The plate as it ships and two wheelsets carrying the axle-box springs, exchanging only
-    motion: plate w_j, dw_j -> wheelset, wheelset h, dh -> plate (plate3dof.motion_coupling)."""
+def motion_loop(fmu_dir):
+    """Native FMUs only: the plate as it ships and two motion-coupled wheelsets
+    (Plate3dofWheelsetSpring2: the wheelset carrying the axle-box springs,
+    plate3dof.motion_coupling), exchanging only motion: plate w_j, dw_j -> wheelset, wheelset
+    h, dh -> plate."""
     p = wagon()
     comps, _ = vehicle_loop(fmu_dir)
     conns = []
     for (ws, (left, right)), wp in zip(AXLES, wagon_wheelsets(p)):
-        comps[ws] = (ws_fmu, {**wp.as_dict(), "k_L": p.k[left - 1], "k_R": p.k[right - 1],
-                              "b_L": p.b[left - 1], "b_R": p.b[right - 1], "start_on_inputs": True})
+        comps[ws] = (fmu_dir / "Plate3dofWheelsetSpring2.fmu",
+                     {**wp.as_dict(), "k_L": p.k[left - 1], "k_R": p.k[right - 1],
+                      "b_L": p.b[left - 1], "b_R": p.b[right - 1], "start_on_inputs": True})
         for side, j in (("L", left), ("R", right)):
             conns += [("track", f"h{j}", ws, f"r_{side}"), ("track", f"dh{j}", ws, f"dr_{side}"),
                       (ws, f"h_{side}", "plate", f"h{j}"), (ws, f"dh_{side}", "plate", f"dh{j}"),
@@ -225,20 +218,41 @@ def motion_loop(fmu_dir, ws_fmu):
     return comps, conns
 
 
-def test_motion_coupling_stable_and_accurate_in_a_generic_master(fmu_dir, spring_wheelset_fmu):
-    """Motion both ways: no output the generic master reads early depends on an input, so it
-    is stable at every dt from 0.1 ms to 10 ms, and at 1 ms within 1e-4 (displacements) and
-    0.2 % (forces) of the 7-DOF model on the same rail samples, second order."""
-    comps, conns = motion_loop(fmu_dir, spring_wheelset_fmu)
-    errs = {}
+@pytest.fixture(scope="module")
+def motion_runs(fmu_dir):
+    """The motion loop in the generic order: {dt: (first-half peak, last-tenth peak)} of S_j
+    over 1 s, {dt: (displacement error, force error)} against the 7-DOF model over 0.2 s, and
+    the messages."""
+    comps, conns = motion_loop(fmu_dir)
+    peaks, errs = {}, {}
     with Cosimulation(comps, conns) as sim:
-        assert "broken at front.h_L, front.dh_L, plate.w1" in sim.messages[0]
-        for dt in (1e-4, 1.5e-3, 1e-2):
-            first, end = s_peaks(sim.run(1.0, dt, outputs=OUTPUTS, exchange="generic"))
-            assert end < 0.1 * first, dt     # decayed to the static twist loads (3.3 kN)
+        for dt in (1e-4, 1e-3, 1.5e-3, 1e-2):
+            peaks[dt] = s_peaks(sim.run(1.0, dt, outputs=OUTPUTS, exchange="generic"))
         for dt in (1e-3, 5e-4):
             res = sim.run(STOP, dt, outputs=OUTPUTS, exchange="generic")
             errs[dt] = peak_errors(res, *monolithic(dt))
+        messages = list(sim.messages)
+    return peaks, errs, messages
+
+
+def test_native_motion_coupling_stable_in_a_generic_master(motion_runs):
+    """Motion both ways, native FMUs only: no output the generic master reads early depends on
+    an input, so the loop decays to the static twist loads (3.3 kN) at every dt from 0.1 ms
+    to 10 ms, 1.5 ms included (where force coupling grows, test above)."""
+    peaks, _, messages = motion_runs
+    assert messages[0] == ("feedback loop front <-> rear <-> plate: broken at front.h_L, "
+                           "front.dh_L, plate.w1, front.h_R, front.dh_R, plate.w4, rear.h_L, "
+                           "rear.dh_L, plate.w2, rear.h_R, rear.dh_R, plate.w3 (outputs without "
+                           "direct feedthrough)")
+    for dt, (first, end) in peaks.items():
+        assert first > 3e3 and end < 0.1 * first and end < 5e3, dt
+
+
+def test_native_motion_coupling_accurate_and_second_order(motion_runs):
+    """At 1 ms within 1e-4 (displacements) and 0.2 % (forces) of the 7-DOF model on the same
+    rail samples; second order in dt."""
+    _, errs, _ = motion_runs
     assert errs[1e-3][0] < 1e-4 and errs[1e-3][1] < 2e-3
     for which in (0, 1):
         assert 1.7 < np.log2(errs[1e-3][which] / errs[5e-4][which]) < 2.5
+
