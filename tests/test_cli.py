@@ -165,8 +165,8 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     fmus = sorted((tmp_path / "b" / "fmu").glob("*.fmu"))
     ssps = sorted((tmp_path / "b" / "ssp").glob("*.ssp"))
     # the plate and each source: one pythonfmu FMU, one native FMI 2.0 and one FMI 3.0 FMU;
-    # the wheelset: native FMI 2.0 and 3.0 only
-    assert len(fmus) == 3 * (1 + len(SOURCES)) + 2 and ssps
+    # the two wheelsets (force- and motion-coupled): native FMI 2.0 and 3.0 only
+    assert len(fmus) == 3 * (1 + len(SOURCES)) + 4 and ssps
     assert {s.stem for s in ssps} == {"paper_matrix", "railway_wagon", "paper_matrix_native",
                                       "railway_wagon_native"}
     assert all(f"FMU  {f.stem}" in out for f in fmus) and all(f"SSP  {s.stem}" in out for s in ssps)
