@@ -44,12 +44,12 @@ def vehicle_loop(fmu_dir):
 OUTPUTS = [f"plate.w{j}" for j in range(1, 5)] + [f"plate.S{j}" for j in range(1, 5)]
 
 
-def monolithic(dt: float):
+def monolithic(dt: float, obstacles: str = OBSTACLES, stop: float = STOP):
     """w_j and S_j of the 7-DOF model on the same rail samples (starting riding the ramp)."""
     vs = wagon_system()
     p = wagon()
-    course = ObstacleCourse.parse(Vehicle(v=SPEED, lx=tuple(p.lx), ly=tuple(p.ly)), OBSTACLES)
-    t = dt * np.arange(int(round(STOP / dt)) + 1)
+    course = ObstacleCourse.parse(Vehicle(v=SPEED, lx=tuple(p.lx), ly=tuple(p.ly)), obstacles)
+    t = dt * np.arange(int(round(stop / dt)) + 1)
     res = simulate_vehicle(vs, course.h(t), course.dh(t), dt, on_inputs=True)
     names = list(vs.output_names)
     cols = lambda stem: np.column_stack([res.y[:, names.index(f"{stem}{j}")] for j in range(1, 5)])
@@ -256,3 +256,99 @@ def test_native_motion_coupling_accurate_and_second_order(motion_runs):
     for which in (0, 1):
         assert 1.7 < np.log2(errs[1e-3][which] / errs[5e-4][which]) < 2.5
 
+
+# --- libcosim itself (libcosimpy): the generic Jacobi master the motion FMU is for -----------------
+LIBCOSIM_CHILD = r"""
+import json, os, sys
+import numpy as np
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
+
+comps, conns, outputs, dt, steps, out = json.loads(sys.argv[1])
+log_output_level(CosimLogLevel.ERROR)
+ex = CosimExecution.from_step_size(step_size=round(dt * 1e9))
+idx, vrs = {}, {}
+for name, (path, params) in comps.items():
+    idx[name] = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name=name))
+    vrs[name] = {v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(idx[name])}
+    for var, value in params.items():
+        ref, kind = vrs[name][var]
+        if isinstance(value, bool):
+            ex.boolean_initial_value(idx[name], ref, value)
+        elif isinstance(value, str):
+            ex.string_initial_value(idx[name], ref, value)
+        else:
+            ex.real_initial_value(idx[name], ref, float(value))
+for a, av, b, bv in conns:
+    ex.connect_real_variables(idx[a], vrs[a][av][0], idx[b], vrs[b][bv][0])
+obs = CosimObserver.create_last_value()
+ex.add_observer(obs)
+rows = []
+for k in range(steps):
+    assert ex.step(), ex.status()
+    row = []
+    for col in outputs:
+        inst, var = col.split(".")
+        row += obs.last_real_values(idx[inst], [vrs[inst][var][0]])
+    rows.append(row)
+np.save(out, np.array(rows))
+sys.stdout.flush()
+os._exit(0)   # no teardown (see plate3dof.cosim.ssp.run_ssp_libcosim)
+"""
+BUMP = "bump(x=6, height=0.01, length=2, side=right)"   # a flat start: every component at rest
+
+
+def run_libcosim(comps, conns, outputs, dt: float, stop: float, tmp_path) -> np.ndarray:
+    """Rows at t0 + dt .. stop (libcosim's observer samples after each step)."""
+    import json
+    import subprocess
+    import sys
+
+    comps = {n: (str(path), {k: (v if isinstance(v, (bool, str)) else float(v))
+                             for k, v in params.items()}) for n, (path, params) in comps.items()}
+    out = tmp_path / f"libcosim_{dt}.npy"
+    args = json.dumps([comps, conns, outputs, dt, int(round(stop / dt)), str(out)])
+    proc = subprocess.run([sys.executable, "-c", LIBCOSIM_CHILD, args], capture_output=True,
+                          text=True, env={**__import__("os").environ, "TMPDIR": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return np.load(out)
+
+
+def test_native_motion_coupling_in_libcosim(fmu_dir, tmp_path):
+    """libcosim (C++, a generic Jacobi master: all step, then all outputs are passed on) runs
+    the native plate on two native motion wheelsets over the bump: stable at 1.5 ms (where
+    force coupling grows) and at 10 ms (the motion after the bump decays below 1 % of its
+    peak), at 1 ms within 1.5e-4 (displacements) and 0.5 % (the springs' forces from the
+    motions libcosim reports) of the 7-DOF model, and its displacements are the project's
+    master's in the generic order."""
+    comps, conns = motion_loop(fmu_dir)
+    comps["track"] = (comps["track"][0], {**comps["track"][1], "obstacles": BUMP})
+    for dt in (1.5e-3, 1e-2):   # the rear wheel meets the bump near 0.8 s; 3 s: decayed
+        y = run_libcosim(comps, conns, OUTPUTS, dt, 3.0, tmp_path)
+        S = np.abs(y[:, 4:])
+        n = len(S)
+        assert S[:n // 2].max() > 1e4 and S[-(n // 10):].max() < 1e-2 * S[:n // 2].max(), dt
+    motions = OUTPUTS[:4] + [f"plate.dw{j}" for j in range(1, 5)] + [
+        f"{ws}.{v}_{side}" for ws, _ in AXLES for v in ("h", "dh") for side in ("L", "R")]
+    y = run_libcosim(comps, conns, motions, 1e-3, STOP, tmp_path)
+    col = {n: y[:, i] for i, n in enumerate(motions)}
+    p = wagon()
+    # the springs' forces from the motions on both sides at the same instant (libcosim's
+    # observer reads the plate's own S_j before the new h, dh reach it: one step stale)
+    S = np.column_stack([
+        -p.k[j - 1] * (col[f"plate.w{j}"] - col[f"{ws}.h_{side}"])
+        - p.b[j - 1] * (col[f"plate.dw{j}"] - col[f"{ws}.dh_{side}"])
+        for j in range(1, 5) for ws, (left, right) in AXLES for side, jj in (("L", left), ("R", right))
+        if jj == j])
+    w = np.column_stack([col[f"plate.w{j}"] for j in range(1, 5)])
+    ref_w, ref_S = monolithic(1e-3, BUMP)
+    ew = np.abs(w - ref_w[1:]).max() / np.abs(ref_w).max()
+    eS = np.abs(S - ref_S[1:]).max() / np.abs(ref_S).max()
+    assert ew < 1.5e-4 and eS < 5e-3, (ew, eS)
+    # and the project's master in the generic order gives the same numbers
+    with Cosimulation(comps, conns) as sim:
+        res = sim.run(STOP, 1e-3, outputs=OUTPUTS, exchange="generic")
+    ours = np.column_stack([res[f"plate.w{j}"] for j in range(1, 5)])[1:]
+    assert np.abs(ours - w).max() <= 1e-12 * np.abs(ref_w).max()
