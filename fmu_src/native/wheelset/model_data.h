@@ -13,6 +13,9 @@
 
 /* discretisations kept per instance, keyed by the step size (as the plate's) */
 #define N_DISCRETISATIONS 8
+/* the cache counters index disc[]: a restored FMU state is checked (model_check_data, for the
+ * glue that calls it) */
+#define MODEL_CHECKS_DATA 1
 
 /* The wheelset built from its parameters: q = (z, theta), s = (q, qd),
  * M qdd + B qd + K q = F, F = Wc (k_c r + b_c dr) - Hq (Q - Q0) (deviations from statics);
