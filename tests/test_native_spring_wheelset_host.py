@@ -1,7 +1,8 @@
 """The native motion-coupled wheelset FMU outside Python: the C test host (tests/c_host) runs
 its x86_64 Linux binary in an empty environment against the library's motion_coupling
-(plate3dof.motion_coupling under FOHStepper: another code), the host's checks of refused calls
-and FMU state, and a gcc ASan/UBSan build of the FMU's shipped sources through all of it."""
+(plate3dof.motion_coupling under FOHStepper: another code), its win64 DLL under wine, the
+host's checks of refused calls and FMU state, and a gcc ASan/UBSan build of the FMU's shipped
+sources through all of it."""
 from __future__ import annotations
 
 import os
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from host_support import HostFmu, build_host, read_csv, run_host, write_inputs
+from host_support import HostFmu, build_host, read_csv, run_host, wine_command, write_inputs
 from plate3dof.cosim.native import build_native
 from plate3dof.wheelset_variables import SPRING_WHEELSET_INPUTS as INPUTS
 from plate3dof.wheelset_variables import SPRING_WHEELSET_OUTPUTS as OUTPUTS
@@ -65,6 +66,31 @@ def test_host_in_empty_environment_mirrors_the_library(native, host, work, versi
     header, y = read_csv(csv)
     assert header[1:] == [str(fmu.vr[n]) for n in (*OUTPUTS, "contact_lost")]
     check_reference(y, ref)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_windows_binary_under_wine_gives_the_linux_numbers(host, work, version, tmp_path):
+    """The win64 DLL in the host compiled for Windows, under wine: the Linux binary's numbers
+    to <= 1e-15 of the peak (libm's exp may differ in the last bit between glibc and UCRT)."""
+    wine_command()
+    built = build_native(tmp_path, "wheelset_spring", (version,),
+                         platforms=["x86_64-linux", "x86_64-windows"])
+    fmu = HostFmu.read(built[f"Plate3dofWheelsetSpring{version}"], tmp_path / "unzipped")
+    wine_host = build_host(work / f"win{version}", target="windows")
+    u, _ = reference()
+    ys = {}
+    for plat, exe, wine in (("linux", host, False), ("windows", wine_host, True)):
+        infile = write_inputs(tmp_path / f"in_{plat}.txt", u)
+        csv = tmp_path / f"{plat}.csv"
+        args = fmu.args(dt=DT, steps=STEPS, inputs=INPUTS, outputs=OUTPUTS,
+                        bool_outputs=["contact_lost"], input_file=infile, csv=csv, platform=plat)
+        r = run_host(exe, args, wine=wine)
+        assert r.returncode == 0, (plat, r.stderr[-3000:])
+        ys[plat] = read_csv(csv)[1]
+    for i, n in enumerate(OUTPUTS):
+        peak = np.max(np.abs(ys["linux"][:, 1 + i]))
+        assert peak > 0 and np.max(np.abs(ys["windows"][:, 1 + i] - ys["linux"][:, 1 + i])) \
+            <= 1e-15 * peak, n
 
 
 @pytest.mark.parametrize("version", VERSIONS)
