@@ -44,12 +44,12 @@ def vehicle_loop(fmu_dir):
 OUTPUTS = [f"plate.w{j}" for j in range(1, 5)] + [f"plate.S{j}" for j in range(1, 5)]
 
 
-def monolithic(dt: float):
+def monolithic(dt: float, obstacles: str = OBSTACLES, stop: float = STOP):
     """w_j and S_j of the 7-DOF model on the same rail samples (starting riding the ramp)."""
     vs = wagon_system()
     p = wagon()
-    course = ObstacleCourse.parse(Vehicle(v=SPEED, lx=tuple(p.lx), ly=tuple(p.ly)), OBSTACLES)
-    t = dt * np.arange(int(round(STOP / dt)) + 1)
+    course = ObstacleCourse.parse(Vehicle(v=SPEED, lx=tuple(p.lx), ly=tuple(p.ly)), obstacles)
+    t = dt * np.arange(int(round(stop / dt)) + 1)
     res = simulate_vehicle(vs, course.h(t), course.dh(t), dt, on_inputs=True)
     names = list(vs.output_names)
     cols = lambda stem: np.column_stack([res.y[:, names.index(f"{stem}{j}")] for j in range(1, 5)])
@@ -199,25 +199,18 @@ def test_force_coupling_unstable_in_a_generic_master(fmu_dir):
     assert generic_end > 10 * first     # grown past ten times the bump's peak
 
 
-@pytest.fixture(scope="module")
-def spring_wheelset_fmu(tmp_path_factory):
-    from pathlib import Path
-
-    from plate3dof.cosim.build import build_fmu
-
-    script = Path(__file__).parent / "fmus" / "plate3dof_test_spring_wheelset.py"
-    return build_fmu(script, tmp_path_factory.mktemp("spring_ws"))
-
-
-def motion_loop(fmu_dir, ws_fmu):
-    """The plate as it ships and two wheelsets carrying the axle-box springs, exchanging only
-    motion: plate w_j, dw_j -> wheelset, wheelset h, dh -> plate (plate3dof.motion_coupling)."""
+def motion_loop(fmu_dir):
+    """Native FMUs only: the plate as it ships and two motion-coupled wheelsets
+    (Plate3dofWheelsetSpring2: the wheelset carrying the axle-box springs,
+    plate3dof.motion_coupling), exchanging only motion: plate w_j, dw_j -> wheelset, wheelset
+    h, dh -> plate."""
     p = wagon()
     comps, _ = vehicle_loop(fmu_dir)
     conns = []
     for (ws, (left, right)), wp in zip(AXLES, wagon_wheelsets(p)):
-        comps[ws] = (ws_fmu, {**wp.as_dict(), "k_L": p.k[left - 1], "k_R": p.k[right - 1],
-                              "b_L": p.b[left - 1], "b_R": p.b[right - 1], "start_on_inputs": True})
+        comps[ws] = (fmu_dir / "Plate3dofWheelsetSpring2.fmu",
+                     {**wp.as_dict(), "k_L": p.k[left - 1], "k_R": p.k[right - 1],
+                      "b_L": p.b[left - 1], "b_R": p.b[right - 1], "start_on_inputs": True})
         for side, j in (("L", left), ("R", right)):
             conns += [("track", f"h{j}", ws, f"r_{side}"), ("track", f"dh{j}", ws, f"dr_{side}"),
                       (ws, f"h_{side}", "plate", f"h{j}"), (ws, f"dh_{side}", "plate", f"dh{j}"),
@@ -225,20 +218,137 @@ def motion_loop(fmu_dir, ws_fmu):
     return comps, conns
 
 
-def test_motion_coupling_stable_and_accurate_in_a_generic_master(fmu_dir, spring_wheelset_fmu):
-    """Motion both ways: no output the generic master reads early depends on an input, so it
-    is stable at every dt from 0.1 ms to 10 ms, and at 1 ms within 1e-4 (displacements) and
-    0.2 % (forces) of the 7-DOF model on the same rail samples, second order."""
-    comps, conns = motion_loop(fmu_dir, spring_wheelset_fmu)
-    errs = {}
+@pytest.fixture(scope="module")
+def motion_runs(fmu_dir):
+    """The motion loop in the generic order: {dt: (first-half peak, last-tenth peak)} of S_j
+    over 1 s, {dt: (displacement error, force error)} against the 7-DOF model over 0.2 s, and
+    the messages."""
+    comps, conns = motion_loop(fmu_dir)
+    peaks, errs = {}, {}
     with Cosimulation(comps, conns) as sim:
-        assert "broken at front.h_L, front.dh_L, plate.w1" in sim.messages[0]
-        for dt in (1e-4, 1.5e-3, 1e-2):
-            first, end = s_peaks(sim.run(1.0, dt, outputs=OUTPUTS, exchange="generic"))
-            assert end < 0.1 * first, dt     # decayed to the static twist loads (3.3 kN)
+        for dt in (1e-4, 1e-3, 1.5e-3, 1e-2):
+            peaks[dt] = s_peaks(sim.run(1.0, dt, outputs=OUTPUTS, exchange="generic"))
         for dt in (1e-3, 5e-4):
             res = sim.run(STOP, dt, outputs=OUTPUTS, exchange="generic")
             errs[dt] = peak_errors(res, *monolithic(dt))
+        messages = list(sim.messages)
+    return peaks, errs, messages
+
+
+def test_native_motion_coupling_stable_in_a_generic_master(motion_runs):
+    """Motion both ways, native FMUs only: no output the generic master reads early depends on
+    an input, so the loop decays to the static twist loads (3.3 kN) at every dt from 0.1 ms
+    to 10 ms, 1.5 ms included (where force coupling grows, test above)."""
+    peaks, _, messages = motion_runs
+    assert messages[0] == ("feedback loop front <-> rear <-> plate: broken at front.h_L, "
+                           "front.dh_L, plate.w1, front.h_R, front.dh_R, plate.w4, rear.h_L, "
+                           "rear.dh_L, plate.w2, rear.h_R, rear.dh_R, plate.w3 (outputs without "
+                           "direct feedthrough)")
+    for dt, (first, end) in peaks.items():
+        assert first > 3e3 and end < 0.1 * first and end < 5e3, dt
+
+
+def test_native_motion_coupling_accurate_and_second_order(motion_runs):
+    """At 1 ms within 1e-4 (displacements) and 0.2 % (forces) of the 7-DOF model on the same
+    rail samples; second order in dt."""
+    _, errs, _ = motion_runs
     assert errs[1e-3][0] < 1e-4 and errs[1e-3][1] < 2e-3
     for which in (0, 1):
         assert 1.7 < np.log2(errs[1e-3][which] / errs[5e-4][which]) < 2.5
+
+
+# --- libcosim itself (libcosimpy): the generic Jacobi master the motion FMU is for -----------------
+LIBCOSIM_CHILD = r"""
+import json, os, sys
+import numpy as np
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
+
+comps, conns, outputs, dt, steps, out = json.loads(sys.argv[1])
+log_output_level(CosimLogLevel.ERROR)
+ex = CosimExecution.from_step_size(step_size=round(dt * 1e9))
+idx, vrs = {}, {}
+for name, (path, params) in comps.items():
+    idx[name] = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name=name))
+    vrs[name] = {v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(idx[name])}
+    for var, value in params.items():
+        ref, kind = vrs[name][var]
+        if isinstance(value, bool):
+            ex.boolean_initial_value(idx[name], ref, value)
+        elif isinstance(value, str):
+            ex.string_initial_value(idx[name], ref, value)
+        else:
+            ex.real_initial_value(idx[name], ref, float(value))
+for a, av, b, bv in conns:
+    ex.connect_real_variables(idx[a], vrs[a][av][0], idx[b], vrs[b][bv][0])
+obs = CosimObserver.create_last_value()
+ex.add_observer(obs)
+rows = []
+for k in range(steps):
+    assert ex.step(), ex.status()
+    row = []
+    for col in outputs:
+        inst, var = col.split(".")
+        row += obs.last_real_values(idx[inst], [vrs[inst][var][0]])
+    rows.append(row)
+np.save(out, np.array(rows))
+sys.stdout.flush()
+os._exit(0)   # no teardown (see plate3dof.cosim.ssp.run_ssp_libcosim)
+"""
+BUMP = "bump(x=6, height=0.01, length=2, side=right)"   # a flat start: every component at rest
+
+
+def run_libcosim(comps, conns, outputs, dt: float, stop: float, tmp_path) -> np.ndarray:
+    """Rows at t0 + dt .. stop (libcosim's observer samples after each step)."""
+    import json
+    import subprocess
+    import sys
+
+    comps = {n: (str(path), {k: (v if isinstance(v, (bool, str)) else float(v))
+                             for k, v in params.items()}) for n, (path, params) in comps.items()}
+    out = tmp_path / f"libcosim_{dt}.npy"
+    args = json.dumps([comps, conns, outputs, dt, int(round(stop / dt)), str(out)])
+    proc = subprocess.run([sys.executable, "-c", LIBCOSIM_CHILD, args], capture_output=True,
+                          text=True, env={**__import__("os").environ, "TMPDIR": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return np.load(out)
+
+
+def test_native_motion_coupling_in_libcosim(fmu_dir, tmp_path):
+    """libcosim (C++, a generic Jacobi master: all step, then all outputs are passed on) runs
+    the native plate on two native motion wheelsets over the bump: stable at 1.5 ms (where
+    force coupling grows) and at 10 ms (the motion after the bump decays below 1 % of its
+    peak), at 1 ms within 1.5e-4 (displacements) and 0.5 % (the springs' forces from the
+    motions libcosim reports) of the 7-DOF model, and its displacements are the project's
+    master's in the generic order."""
+    comps, conns = motion_loop(fmu_dir)
+    comps["track"] = (comps["track"][0], {**comps["track"][1], "obstacles": BUMP})
+    for dt in (1.5e-3, 1e-2):   # the rear wheel meets the bump near 0.8 s; 3 s: decayed
+        y = run_libcosim(comps, conns, OUTPUTS, dt, 3.0, tmp_path)
+        S = np.abs(y[:, 4:])
+        n = len(S)
+        assert S[:n // 2].max() > 1e4 and S[-(n // 10):].max() < 1e-2 * S[:n // 2].max(), dt
+    motions = OUTPUTS[:4] + [f"plate.dw{j}" for j in range(1, 5)] + [
+        f"{ws}.{v}_{side}" for ws, _ in AXLES for v in ("h", "dh") for side in ("L", "R")]
+    y = run_libcosim(comps, conns, motions, 1e-3, STOP, tmp_path)
+    col = {n: y[:, i] for i, n in enumerate(motions)}
+    p = wagon()
+    # the springs' forces from the motions on both sides at the same instant (libcosim's
+    # observer reads the plate's own S_j before the new h, dh reach it: one step stale)
+    S = np.column_stack([
+        -p.k[j - 1] * (col[f"plate.w{j}"] - col[f"{ws}.h_{side}"])
+        - p.b[j - 1] * (col[f"plate.dw{j}"] - col[f"{ws}.dh_{side}"])
+        for j in range(1, 5) for ws, (left, right) in AXLES for side, jj in (("L", left), ("R", right))
+        if jj == j])
+    w = np.column_stack([col[f"plate.w{j}"] for j in range(1, 5)])
+    ref_w, ref_S = monolithic(1e-3, BUMP)
+    ew = np.abs(w - ref_w[1:]).max() / np.abs(ref_w).max()
+    eS = np.abs(S - ref_S[1:]).max() / np.abs(ref_S).max()
+    assert ew < 1.5e-4 and eS < 5e-3, (ew, eS)
+    # and the project's master in the generic order gives the same numbers
+    with Cosimulation(comps, conns) as sim:
+        res = sim.run(STOP, 1e-3, outputs=OUTPUTS, exchange="generic")
+    ours = np.column_stack([res[f"plate.w{j}"] for j in range(1, 5)])[1:]
+    assert np.abs(ours - w).max() <= 1e-12 * np.abs(ref_w).max()
