@@ -21,8 +21,9 @@ and .ssv files under resources/.
 Runner (`run_ssp`): reads the SSD with fmpy's reader (validating), applies the ParameterBindings
 of the system and of each component (.ssv files and inline values), the DefaultExperiment and
 its step size, and runs the components with plate3dof.cosim.master in dependency order (the
-master's Gauss-Seidel order). Any SSP whose component graph has no cycle runs; one with a cycle
-is refused with the cycle named. `SSPRunner` reuses the FMU instances across the variants.
+master's Gauss-Seidel order). A cycle in the component graph runs when the master can break
+it at outputs without direct feedthrough (a feedback loop, e.g. the vehicle system's plate and
+wheelsets); an algebraic loop is refused with its connections named. `SSPRunner` reuses the FMU instances across the variants.
 """
 from __future__ import annotations
 
@@ -564,10 +565,11 @@ class SSPRunner:
 
     def run(self, variant: str | None = None, *, stop_time: float | None = None,
             step_size: float | None = None, outputs: Sequence[str] | None = None,
-            start_values: Mapping[str, Mapping[str, Value]] | None = None):
+            start_values: Mapping[str, Mapping[str, Value]] | None = None, **options):
         """One run. Bindings and DefaultExperiment come from the SSD; `stop_time`, `step_size`
-        override them, `start_values` ({instance: {var: value}}) override bound values.
-        Returns the master's structured array ('time' and 'instance.variable')."""
+        override them, `start_values` ({instance: {var: value}}) override bound values;
+        `options` (scheme, tolerance, ...) go to Cosimulation.run. Returns the master's
+        structured array ('time' and 'instance.variable')."""
         from .master import Cosimulation, dependency_order
 
         r = resolve(self.ssp, variant)
@@ -583,15 +585,16 @@ class SSPRunner:
             raise SSPError(f"start_values for unknown component(s) {sorted(unknown)}")
         try:
             order = dependency_order(r.components, r.connections)
-        except ValueError as e:
-            raise SSPError(f"{self.ssp}: {e}") from None
+        except ValueError:   # a feedback loop: the master breaks it or names its algebraic loop
+            order = list(r.components)
         key = (tuple((n, r.components[n][0]) for n in order), tuple(r.connections))
         sim = self._sims.get(key)
         if sim is None:
             sim = self._sims[key] = Cosimulation(
                 {n: (self._fmu(r.components[n][0]), {}) for n in order}, r.connections)
         values = {n: {**r.components[n][1], **((start_values or {}).get(n, {}))} for n in order}
-        return sim.run(stop, step, r.start_time, start_values=values, outputs=outputs)
+        self.last = sim   # its messages (loop breaks) and iterations
+        return sim.run(stop, step, r.start_time, start_values=values, outputs=outputs, **options)
 
     def close(self) -> None:
         try:
