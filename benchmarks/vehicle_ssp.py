@@ -1,0 +1,219 @@
+"""The vehicle-system SSP (vehicle_system_native.ssp) in two masters against the monolithic
+7-DOF wagon (plate3dof.vehicle_system): errors of each output relative to its peak at
+dt = 4, 2, 1, 0.5, 0.25 ms, the observed order and the largest stable dt (bisection).
+
+    PYTHONPATH=src python benchmarks/vehicle_ssp.py [SSP] [--stop S] [--plot PNG]
+
+The reference runs on the same rail samples from the co-simulation's own initial state (read
+at t0 from the project's master: the plate at rest in equilibrium on its initial axle-box
+heights, the wheelsets riding the initial rail ramp under its spring loads), so the errors are
+the coupling's alone. libcosim's rows start at t0 + dt. Errors: displacements w_j relative to
+their peak, forces S_j (the springs' dynamic force) and N_j - N0_j relative to their peaks.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from plate3dof.cosim.ssp import SSPRunner, run_ssp_libcosim
+from plate3dof.cosim.ssp_packages import VEHICLE_RUNS, wagon_set
+from plate3dof.linear_system import SystemState
+from plate3dof.profiles.tables import SOURCES
+from plate3dof.vehicle_system import simulate_vehicle, wagon_system
+
+STATE = ["plate.w", "plate.phi_x", "plate.phi_y", "front.z", "front.theta", "rear.z", "rear.theta",
+         "plate.dw", "plate.dphi_x", "plate.dphi_y", "front.dz", "front.dtheta", "rear.dz",
+         "rear.dtheta"]
+WHEELS = {"front.N_L": "N1", "front.N_R": "N4", "rear.N_L": "N2", "rear.N_R": "N3"}
+GROUPS = {"w": {f"plate.w{j}": f"w{j}" for j in range(1, 5)},
+          "S": {f"plate.S{j}": f"S{j}" for j in range(1, 5)},
+          "N": WHEELS}
+OUTPUTS = [c for g in GROUPS.values() for c in g]
+DTS = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4)
+MASTERS = ("jacobi", "gauss-seidel", "iterative", "libcosim")
+"""The project's master with each scheme (runner.run(scheme=...)) and libcosim."""
+RATES = {f"plate.h{j}": f"plate.dh{j}" for j in range(1, 5)}   # the iterative scheme's secant rates
+SCAN = (1e-4, 2e-4, 5e-4, 1e-3, 1.4e-3, 2e-3, 3e-3, 5e-3, 1e-2)
+
+
+def profile(run):
+    spec = SOURCES[run.source]
+    names = {v.name for v in spec.parameters}
+    return spec.build({k: v for k, v in wagon_set(run).values.items() if k in names})
+
+
+def reference(run, dt: float, stop: float, s0: np.ndarray):
+    """The 7-DOF wagon on the rail samples of the co-simulation's grid, from state s0."""
+    prof = profile(run)
+    t = dt * np.arange(int(round(stop / dt)) + 1)
+    r = prof.h(t)
+    return simulate_vehicle(wagon_system(), r, prof.dh(t), dt, state=SystemState(s0, r[0].copy()))
+
+
+def errors(res, ref, first_row: int = 0) -> dict[str, float]:
+    """{group: max over its outputs of max|co-sim - reference| / peak of the reference}."""
+    out = {}
+    n = len(res)
+    for g, cols in GROUPS.items():
+        e = 0.0
+        for c, name in cols.items():
+            r = ref[name][first_row:first_row + n]
+            if g == "N":
+                r0 = ref[name][0]
+                scale = np.abs(r - r0).max()
+            else:
+                scale = np.abs(r).max()
+            d = np.abs(np.asarray(res[c], float) - r).max() / scale
+            e = max(e, float(d) if np.isfinite(d) else math.inf)
+        out[g] = e
+    return out
+
+
+class Study:
+    def __init__(self, ssp: Path):
+        self.ssp = Path(ssp)
+        self.runner = SSPRunner(self.ssp)
+
+    def close(self) -> None:
+        self.runner.close()
+
+    def project(self, run, dt: float, stop: float, scheme: str = "jacobi"):
+        options = {"rates": RATES} if scheme == "iterative" else {}
+        res = self.runner.run(run.name, stop_time=stop, step_size=dt, outputs=OUTPUTS + STATE,
+                              scheme=scheme, **options)
+        self.passes = float(self.runner.last.iterations.mean()) if scheme == "iterative" else 1.0
+        return res
+
+    def case(self, run, dt: float, stop: float, masters=MASTERS) -> dict:
+        """{master: {group: error}} ('passes' too for the iterative scheme)."""
+        own = self.project(run, dt, stop)
+        s0 = np.array([own[c][0] for c in STATE])
+        ref = reference(run, dt, stop, s0)
+        out = {}
+        for master in masters:
+            if master == "libcosim":
+                try:
+                    lc = run_ssp_libcosim(self.ssp, run.name, outputs=OUTPUTS, stop_time=stop,
+                                          step_size=dt)
+                    out[master] = errors(lc, ref, first_row=1)
+                except Exception:   # a blown-up run may fail inside an FMU
+                    out[master] = {g: math.inf for g in GROUPS}
+            else:
+                try:
+                    res = own if master == "jacobi" else self.project(run, dt, stop, master)
+                    out[master] = {**errors(res, ref), "passes": self.passes}
+                except Exception:
+                    out[master] = {g: math.inf for g in GROUPS}
+        return out
+
+    def stable(self, run, dt: float, stop: float, master: str) -> bool:
+        try:
+            return self._stable(run, dt, stop, master)
+        except Exception:   # a blown-up run fails inside an FMU or the master
+            return False
+
+    def _stable(self, run, dt: float, stop: float, master: str) -> bool:
+        """Stable: the displacement error of the last third of the run is below 1 (of the
+        peak) and under 4 times that of the first third (a growing mode shows as growth; the
+        bounds are found to within how fast the mode grows near them)."""
+        own = self.project(run, dt, stop)
+        ref = reference(run, dt, stop, np.array([own[c][0] for c in STATE]))
+        if master != "libcosim":
+            res, first = (own if master == "jacobi" else self.project(run, dt, stop, master)), 0
+        else:
+            try:
+                res, first = run_ssp_libcosim(self.ssp, run.name, outputs=OUTPUTS, stop_time=stop,
+                                              step_size=dt), 1
+            except Exception:
+                return False
+        e = np.zeros(len(res))
+        for c, name in GROUPS["w"].items():
+            r = ref[name][first:first + len(res)]
+            e = np.maximum(e, np.abs(np.asarray(res[c], float) - r) / np.abs(r).max())
+        if not np.all(np.isfinite(e)):
+            return False
+        third = len(e) // 3
+        early, late = e[:third].max(), e[-third:].max()
+        return bool(late < 1.0 and late < 4.0 * max(early, 1e-12))
+
+    def stability(self, run, stop: float, master: str, grid=SCAN, steps: int = 3):
+        """Stable or not at each dt of `grid`; every change between neighbours bisected on a
+        log scale (whole microseconds) `steps` times: [(dt, stable)], [(stable, unstable) edges]."""
+        marks = [(dt, self.stable(run, dt, stop, master)) for dt in grid]
+        edges = []
+        for (a, sa), (b, sb) in zip(marks, marks[1:]):
+            if sa == sb:
+                continue
+            for _ in range(steps):
+                mid = round(math.sqrt(a * b) * 1e6) * 1e-6
+                if mid in (a, b):
+                    break
+                if self.stable(run, mid, stop, master) == sa:
+                    a = mid
+                else:
+                    b = mid
+            edges.append((a, b) if sa else (b, a))   # (stable side, unstable side)
+        return marks, edges
+
+
+def order(e1: float, e2: float) -> float:
+    return math.log2(e1 / e2) if e1 > 0 and e2 > 0 and math.isfinite(e1 / e2) else math.nan
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("ssp", nargs="?", default="build/ssp/vehicle_system_native.ssp")
+    ap.add_argument("--stop", type=float, default=1.0, help="simulated time per run [s]")
+    ap.add_argument("--variants", default=",".join(r.name for r in VEHICLE_RUNS))
+    ap.add_argument("--bisect", default="fra4_120kmh", help="variant for the stability bisection")
+    ap.add_argument("--stability-stop", type=float, default=2.0,
+                    help="simulated time of each stability run [s]")
+    ap.add_argument("--stability-masters", default="jacobi,libcosim")
+    ap.add_argument("--no-table", action="store_true", help="only the stability scan")
+    ap.add_argument("--out", default=None, help="write the table here too")
+    args = ap.parse_args(argv)
+    study = Study(Path(args.ssp))
+    lines = []
+
+    def emit(s: str) -> None:
+        print(s, flush=True)
+        lines.append(s)
+
+    try:
+        runs = {r.name: r for r in VEHICLE_RUNS}
+        emit(f"{'variant':22s} {'master':12s} {'dt ms':>6s} {'w':>9s} {'S':>9s} {'N':>9s} passes")
+        table = {}
+        for name in ([] if args.no_table else args.variants.split(",")):
+            run = runs[name]
+            stop = min(args.stop, run.stop_time)
+            for dt in DTS:
+                for master, e in study.case(run, dt, stop).items():
+                    table[(name, master, dt)] = e
+                    emit(f"{name:22s} {master:12s} {dt * 1e3:6.2f} {e['w']:9.2e} {e['S']:9.2e} "
+                         f"{e['N']:9.2e}" + (f" {e['passes']:6.2f}" if master == "iterative" else ""))
+            for master in MASTERS:
+                a, b = table[(name, master, 1e-3)], table[(name, master, 5e-4)]
+                emit(f"{name:22s} {master:12s} order 1->0.5 ms: w {order(a['w'], b['w']):.2f} "
+                     f"S {order(a['S'], b['S']):.2f} N {order(a['N'], b['N']):.2f}")
+        if args.bisect:
+            run = runs[args.bisect]
+            for master in args.stability_masters.split(","):
+                marks, edges = study.stability(run, args.stability_stop, master)
+                emit(f"{args.bisect:22s} {master:9s} stable at dt [ms]: "
+                     + " ".join(f"{dt * 1e3:g}{'' if ok else '(UNSTABLE)'}" for dt, ok in marks))
+                for ok, bad in edges:
+                    emit(f"{args.bisect:22s} {master:9s} edge: stable at {ok * 1e3:.3f} ms, "
+                         f"unstable at {bad * 1e3:.3f} ms")
+    finally:
+        study.close()
+    if args.out:
+        Path(args.out).write_text("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,169 @@
+"""vehicle_system_native.ssp (issue 18, item 4): the wagon as a closed loop of native FMUs (track
+source, two wheelsets, the plate), against independent values:
+- every SSD and SSV of the archive against the SSP 1.0 XSDs (fmpy's and pyssp-standard's);
+- the wheelsets' Q0_L, Q0_R against the rigid plate's statics solved here by force and moment
+  balance with planar support deflections, their y_L, y_R against the plate's ly;
+- a flat start: every component at rest in the one equilibrium of the whole vehicle (wheel
+  loads of the 7-DOF model's statics, summing to the total weight written here);
+- runs in the project's master and in libcosim against the monolithic 7-DOF model of
+  plate3dof.vehicle_system (one exact stepper over all seven DOF, no coupling), on the same rail
+  samples and from the co-simulation's initial state (the plate at rest on its initial inputs:
+  its start_on_inputs has no ramp), so that the difference is the coupling's.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plate3dof.cosim.ssp import SSPRunner, list_variants, pack_ssp, resolve, run_ssp_libcosim
+from plate3dof.cosim.ssp_packages import AXLES, VEHICLE_RUNS, packages, vehicle_run
+from plate3dof.vehicle_system import wagon_system
+
+from test_ssp_writer import schemas_ok
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from vehicle_ssp import STATE, Study, errors, reference  # noqa: E402
+
+NATIVE_MODELS = ("plate", "source_rail", "source_obstacles", "wheelset")
+
+
+@pytest.fixture(scope="module")
+def ssp(tmp_path_factory) -> Path:
+    """The package packed with the host's native FMUs only (built here: no pythonfmu needed)."""
+    from plate3dof.cosim.native import build_native
+
+    fmu_dir = tmp_path_factory.mktemp("vehicle_fmu")
+    fmus = {}
+    for model in NATIVE_MODELS:
+        fmus.update({p.name: p for p in build_native(fmu_dir, model=model, platforms="host").values()})
+    (pkg,) = [p for p in packages() if p.name == "vehicle_system_native"]
+    return pack_ssp(tmp_path_factory.mktemp("vehicle_ssp") / pkg.file_name, pkg.default, fmus,
+                    dict(pkg.variants))
+
+
+@pytest.fixture(scope="module")
+def study(ssp):
+    s = Study(ssp)
+    yield s
+    s.close()
+
+
+def test_archive_validates_and_holds_the_variants_the_issue_asks_for(ssp):
+    with zipfile.ZipFile(ssp) as zf:
+        names = zf.namelist()
+        xml = [n for n in names if n.endswith((".ssd", ".ssv"))]
+        for n in xml:
+            schemas_ok(n[-3:], zf.read(n))
+    assert len(xml) == 1 + 5 + 5 + 2   # SystemStructure, 5 variants, 5 track sets, 2 wheelsets
+    assert list_variants(ssp) == sorted(["wedge_5kmh", "fra4_80kmh", "fra4_120kmh",
+                                         "german_low_160kmh", "dipped_joint_100kmh"])
+    assert sorted(n for n in names if n.endswith(".fmu")) == sorted(
+        ["resources/Plate3dofNative2.fmu", "resources/Plate3dofWheelset2.fmu",
+         "resources/SourceRailNative2.fmu", "resources/SourceObstaclesNative2.fmu"])
+
+
+@pytest.mark.parametrize("variant", [r.name for r in VEHICLE_RUNS])
+def test_wheelsets_carry_the_plates_static_loads_at_its_supports(ssp, variant):
+    comps = {n: values for n, (_, values) in resolve(ssp, variant).components.items()}
+    p = comps["plate"]
+    X = np.array([p["lx1"], -p["lx2"], -p["lx3"], p["lx4"]])
+    Y = np.array([p["ly1"], p["ly2"], -p["ly3"], -p["ly4"]])
+    k = np.array([p[f"k{j}"] for j in range(1, 5)])
+    # rigid plate: deflections planar, Q_j = k_j (a + b X_j + c Y_j); force and moments balance
+    A = np.array([[np.sum(k), np.sum(k * X), np.sum(k * Y)],
+                  [np.sum(k * X), np.sum(k * X * X), np.sum(k * X * Y)],
+                  [np.sum(k * Y), np.sum(k * X * Y), np.sum(k * Y * Y)]])
+    mg = p["m"] * p["g"]
+    abc = np.linalg.solve(A, [mg, mg * p["ex"], mg * p["ey"]])
+    Q0 = k * (abc[0] + abc[1] * X + abc[2] * Y)
+    for ws, _, (left, right) in AXLES:
+        w = comps[ws]
+        assert w["start_on_inputs"] is True
+        assert (w["y_L"], w["y_R"]) == (p[f"ly{left}"], p[f"ly{right}"])
+        np.testing.assert_allclose([w["Q0_L"], w["Q0_R"]], [Q0[left - 1], Q0[right - 1]], rtol=1e-12)
+        assert w["g"] == p["g"]
+    assert p["start_on_inputs"] is True
+    for n in ("lx1", "lx2", "lx3", "lx4", "ly1", "ly2", "ly3", "ly4"):   # wheel j under support j
+        assert comps["track"][n] == p[n]
+
+
+def test_flat_start_is_the_whole_vehicles_equilibrium(ssp):
+    """The dipped joint lies 2 m ahead of the front wheels (72 ms at 100 km/h): until then the
+    vehicle stands in its static equilibrium. Each wheelset's N equals the 7-DOF statics (which
+    carry the wheelsets' weight, unlike the plate's Q0), the plate's spring forces are zero."""
+    with SSPRunner(ssp) as runner:
+        res = runner.run("dipped_joint_100kmh", stop_time=0.05, step_size=1e-3,
+                         outputs=["plate.w", "plate.phi_x", "plate.S1", "plate.S3", "front.N_L",
+                                  "front.N_R", "rear.N_L", "rear.N_R", "front.z", "rear.theta"])
+    vs = wagon_system()
+    N0 = vs.static_contact_loads[[0, 3, 1, 2]]   # contacts by wheel j = support j: 1, 4 front; 2, 3 rear
+    m_ws = [resolve(ssp, "dipped_joint_100kmh").components[w][1]["m_ws"] for w in ("front", "rear")]
+    comps = resolve(ssp, "dipped_joint_100kmh").components
+    total = (comps["plate"][1]["m"] + sum(m_ws)) * comps["plate"][1]["g"]
+    N = np.column_stack([res[c] for c in ("front.N_L", "front.N_R", "rear.N_L", "rear.N_R")])
+    np.testing.assert_allclose(N.sum(axis=1), total, rtol=1e-12)
+    np.testing.assert_allclose(N, np.broadcast_to(N0, N.shape), rtol=1e-12)
+    for c in ("plate.w", "plate.phi_x", "front.z", "rear.theta"):
+        assert np.abs(res[c]).max() < 1e-14, c
+    for c in ("plate.S1", "plate.S3"):
+        assert np.abs(res[c]).max() < 1e-8 * total, c
+
+
+def test_random_track_start_plate_at_rest_wheelsets_on_the_ramp(ssp):
+    """On FRA 4 the rails move at t0. The wheelsets start riding the ramp (their velocity the
+    rails' rate seen through their kinematics), the plate at rest in equilibrium on the axle-box
+    heights (its start_on_inputs); the loop's start values agree: the plate's S_j at t0 are the
+    springs' forces k_j (h_j - w_j) + b_j dh_j of those heights, rates and plate position."""
+    with SSPRunner(ssp) as runner:
+        res = runner.run("fra4_120kmh", stop_time=0.002, step_size=1e-3,
+                         outputs=STATE + [f"plate.{n}{j}" for n in ("S", "w", "h", "dh")
+                                          for j in range(1, 5)] + ["track.dh1", "track.dh4"])
+    p = resolve(ssp, "fra4_120kmh").components["plate"][1]
+    for c in ("plate.dw", "plate.dphi_x", "plate.dphi_y"):
+        assert abs(res[c][0]) < 1e-15   # at rest (up to the rounding of its equilibrium solve)
+    for j in range(1, 5):
+        S = p[f"k{j}"] * (res[f"plate.h{j}"][0] - res[f"plate.w{j}"][0]) + p[f"b{j}"] * res[f"plate.dh{j}"][0]
+        assert abs(res[f"plate.S{j}"][0] - S) <= 1e-9 * abs(S)
+    # front wheelset's rates from its two rails: dz = (dr_L + dr_R)/2 (contacts at +-e0)
+    assert math.isclose(res["front.dz"][0], (res["track.dh1"][0] + res["track.dh4"][0]) / 2,
+                        rel_tol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def fra4(study):
+    run = vehicle_run("fra4_120kmh")
+    return {dt: study.case(run, dt, 0.5) for dt in (1e-3, 5e-4)}
+
+
+def test_project_master_against_the_monolithic_model_at_1ms(fra4):
+    """Jacobi (inputs set before the outputs that depend on them are read) within the issue's
+    displacement goal; the iterative scheme within both goals (2e-4 of peak, forces 0.2 %)."""
+    e = fra4[1e-3]
+    assert e["jacobi"]["w"] < 2e-4 and e["jacobi"]["S"] < 5e-3
+    assert e["iterative"]["w"] < 2e-4 and e["iterative"]["S"] < 2e-3
+    # first order in dt for the held spring forces (Jacobi)
+    assert math.log2(e["jacobi"]["S"] / fra4[5e-4]["jacobi"]["S"]) > 0.8
+
+
+def test_libcosim_runs_it_and_converges(fra4):
+    """libcosim (a generic Jacobi master: every output read right after doStep, then every input
+    set) runs the package. With the plate as it ships its displacements converge at second
+    order; the support forces it reads belong to the previous step's inputs (S depends on dh
+    directly), so they are off by O(dt) (several per cent at 1 ms)."""
+    a, b = fra4[1e-3]["libcosim"], fra4[5e-4]["libcosim"]
+    assert b["w"] < 2e-4
+    assert math.log2(a["w"] / b["w"]) > 1.7
+    assert 0.8 < math.log2(a["S"] / b["S"]) < 1.2
+
+
+def test_libcosim_with_the_plate_as_it_ships_goes_unstable_at_1_5ms(study):
+    """The issue's instability of a generic Jacobi master: at 1.5 ms the error grows (the project's
+    master, which reads the support forces after setting the axle-box motion, stays stable)."""
+    run = vehicle_run("fra4_120kmh")
+    assert not study.stable(run, 1.5e-3, 3.0, "libcosim")
+    assert study.stable(run, 1.5e-3, 3.0, "jacobi")
