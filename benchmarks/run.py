@@ -23,6 +23,10 @@
      wall time per simulated second.
   10. ride: the time-domain Monte Carlo reaching 1 % standard error / the spectral RMS (plate3dof.ride),
      the wagon on FRA 4 at 30 speeds (goal >= 100x).
+  11. the vehicle-system SSP (vehicle_system_native.ssp, FRA 4 at 120 km/h, 1 ms) per simulated
+     second: in the project's master (each scheme), in libcosim, and the monolithic 7-DOF model
+     (plate3dof.vehicle_system's exact stepper on the same rail samples), side by side; the
+     ratio is the project's master (Jacobi) / libcosim.
 
     python benchmarks/run.py                 # full sizes
     python benchmarks/run.py --quick         # small sizes (CI: it must run, speed is not asserted)
@@ -609,6 +613,59 @@ def item9(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
                 {"pythonfmu_s_per_s": py, "native_s_per_s": nat, "variant": variant})
 
 
+# --- item 11: the vehicle SSP in two masters and the monolithic model -------------------------------
+def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
+    """Wall time per simulated second. libcosim runs in a child process (run_ssp_libcosim):
+    its start-up (process, FMU loading) is taken out by timing a run of 1 % of the length too
+    and dividing the difference by the difference of simulated time. The project's master
+    reuses its instances (SSPRunner); the monolithic model's time includes sampling the rails."""
+    from plate3dof.cosim.ssp import SSPRunner, run_ssp_libcosim
+    from plate3dof.cosim.ssp_packages import build_ssps, vehicle_run, wagon_set
+    from plate3dof.profiles.tables import SOURCES
+    from plate3dof.vehicle_system import simulate_vehicle, wagon_system
+
+    title = "vehicle SSP per simulated second, project master (Jacobi) / libcosim"
+    ssps = {Path(p).stem: Path(p) for p in build_ssps(fmu_dir, tmp / "ssp11")}
+    ssp = ssps.get("vehicle_system_native")
+    if ssp is None:
+        return Item(11, title, None, "report", "skipped: the native FMUs were not built")
+    variant, dt = "fra4_120kmh", 1e-3
+    stop = 0.2 if quick else 2.0
+    short = round(stop / 100, 3) or dt
+    repeat = 1 if quick else 3
+    outs = [f"plate.w{j}" for j in range(1, 5)] + [f"plate.S{j}" for j in range(1, 5)]
+    run = vehicle_run(variant)
+    spec = SOURCES[run.source]
+    names = {v.name for v in spec.parameters}
+    vals = {k: v for k, v in wagon_set(run).values.items() if k in names}
+    vs = wagon_system()
+
+    def monolithic() -> None:
+        t = dt * np.arange(round(stop / dt) + 1)
+        prof = spec.build(vals)
+        simulate_vehicle(vs, prof.h(t), prof.dh(t), dt, on_inputs=True)
+
+    per_s = {}
+    with SSPRunner(ssp) as runner:
+        for scheme in ("jacobi", "gauss-seidel", "iterative"):
+            rates = {"rates": {f"plate.h{j}": f"plate.dh{j}" for j in range(1, 5)}} \
+                if scheme == "iterative" else {}
+            per_s[scheme] = best_of(lambda: runner.run(variant, stop_time=stop, step_size=dt,
+                                                       outputs=outs, scheme=scheme, **rates),
+                                    repeat) / stop
+    t_long = best_of(lambda: run_ssp_libcosim(ssp, variant, outputs=outs, stop_time=stop,
+                                              step_size=dt), repeat)
+    t_short = best_of(lambda: run_ssp_libcosim(ssp, variant, outputs=outs, stop_time=short,
+                                               step_size=dt), repeat)
+    per_s["libcosim"] = max(t_long - t_short, 1e-9) / (stop - short)
+    per_s["monolithic"] = best_of(monolithic, repeat) / stop
+    return Item(11, title, per_s["jacobi"] / per_s["libcosim"], "report (< 1: ours faster)",
+                ", ".join(f"{k} {v:.3f} s" for k, v in per_s.items())
+                + f" wall per simulated second ({variant}, steps of {dt * 1e3:g} ms, "
+                f"{stop:g} s runs; libcosim's start-up of {t_short:.2f} s taken out)",
+                {"s_per_simulated_s": per_s, "variant": variant, "libcosim_startup_s": t_short})
+
+
 # --- README ------------------------------------------------------------------------------------------
 # --- item 10: ride, spectral RMS for 30 speeds vs the Monte Carlo reaching the same accuracy ---------
 RIDE_TARGET = 0.01   # relative standard error of every RMS the Monte Carlo must reach
@@ -696,12 +753,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for CI")
     ap.add_argument("--fmu-dir", help="built FMUs to use (default: build them into a temp folder)")
-    ap.add_argument("--only", type=int, action="append", choices=range(1, 11), help="run only item N")
+    ap.add_argument("--only", type=int, action="append", choices=range(1, 12), help="run only item N")
     ap.add_argument("--json", help="also write the results as JSON here")
     ap.add_argument("--write-readme", action="store_true",
                     help=f"write the results into {README.name}'s '{PERF_HEADING}' section")
     args = ap.parse_args(argv)
-    only = set(args.only or range(1, 11))
+    only = set(args.only or range(1, 12))
     where = machine()
     before = load()
     print(f"plate3dof benchmarks{' (quick)' if args.quick else ''} on {where} ({before})", flush=True)
@@ -709,7 +766,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="plate3dof_bench_") as tmpdir:
         tmp = Path(tmpdir)
         fmu_dir = Path(args.fmu_dir) if args.fmu_dir else None
-        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9}:
+        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9, 11}:
             from plate3dof.cosim.build import build_all
 
             fmu_dir = tmp / "fmu"
@@ -732,6 +789,8 @@ def main(argv: list[str] | None = None) -> int:
                 it = item4(fmu_dir, tmp, args.quick)
             elif n == 10:
                 it = item10(args.quick)
+            elif n == 11:
+                it = item11(fmu_dir, tmp, args.quick)
             else:
                 it = item9(fmu_dir, tmp, args.quick)
             items.append(it)

@@ -111,34 +111,32 @@ class Study:
         return out
 
     def stable(self, run, dt: float, stop: float, master: str) -> bool:
+        stop = dt * round(stop / dt)   # whole steps (the master refuses a partial last step)
         try:
             return self._stable(run, dt, stop, master)
         except Exception:   # a blown-up run fails inside an FMU or the master
             return False
 
     def _stable(self, run, dt: float, stop: float, master: str) -> bool:
-        """Stable: the displacement error of the last third of the run is below 1 (of the
-        peak) and under 4 times that of the first third (a growing mode shows as growth; the
-        bounds are found to within how fast the mode grows near them)."""
+        """Stable: after a transient excitation (the dipped joint) the co-simulation's deviation
+        from the monolithic model decays: max over w_j of |w_j - w_j ref| over the last fifth of
+        the run below its max over the first half. A growing mode makes it grow; near a bound
+        it grows slowly, so the bounds are found to within how fast the mode grows there."""
         own = self.project(run, dt, stop)
         ref = reference(run, dt, stop, np.array([own[c][0] for c in STATE]))
-        if master != "libcosim":
-            res, first = (own if master == "jacobi" else self.project(run, dt, stop, master)), 0
+        if master == "libcosim":
+            res, first = run_ssp_libcosim(self.ssp, run.name, outputs=list(GROUPS["w"]),
+                                          stop_time=stop, step_size=dt), 1
         else:
-            try:
-                res, first = run_ssp_libcosim(self.ssp, run.name, outputs=OUTPUTS, stop_time=stop,
-                                              step_size=dt), 1
-            except Exception:
-                return False
+            res, first = (own if master == "jacobi" else self.project(run, dt, stop, master)), 0
         e = np.zeros(len(res))
         for c, name in GROUPS["w"].items():
             r = ref[name][first:first + len(res)]
-            e = np.maximum(e, np.abs(np.asarray(res[c], float) - r) / np.abs(r).max())
+            e = np.maximum(e, np.abs(np.asarray(res[c], float) - r))
         if not np.all(np.isfinite(e)):
             return False
-        third = len(e) // 3
-        early, late = e[:third].max(), e[-third:].max()
-        return bool(late < 1.0 and late < 4.0 * max(early, 1e-12))
+        n = len(e)
+        return bool(e[-n // 5:].max() < e[:n // 2].max())
 
     def stability(self, run, stop: float, master: str, grid=SCAN, steps: int = 3):
         """Stable or not at each dt of `grid`; every change between neighbours bisected on a
@@ -164,18 +162,70 @@ def order(e1: float, e2: float) -> float:
     return math.log2(e1 / e2) if e1 > 0 and e2 > 0 and math.isfinite(e1 / e2) else math.nan
 
 
+def parse_table(text: str) -> dict[tuple[str, str, float], dict[str, float]]:
+    """The error rows of a table this script wrote: {(variant, master, dt): {w, S, N}}."""
+    out = {}
+    for line in text.splitlines():
+        f = line.split()
+        if len(f) >= 6 and f[1] in MASTERS:
+            try:
+                out[(f[0], f[1], float(f[2]) * 1e-3)] = dict(zip("wSN", map(float, f[3:6])))
+            except ValueError:
+                continue
+    return out
+
+
+def plot(table: dict, png: Path, variants=("fra4_120kmh", "german_low_160kmh")) -> None:
+    """Displacement and spring-force error against dt, one panel per variant and quantity."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    fig, axes = plt.subplots(2, len(variants), figsize=(5 * len(variants), 7), sharex=True)
+    style = {"jacobi": "o-", "gauss-seidel": "s--", "iterative": "^-", "libcosim": "x:"}
+    for col, v in enumerate(variants):
+        for row, (g, label) in enumerate((("w", "displacements w_j"), ("S", "spring forces S_j"))):
+            ax = axes[row][col]
+            for m in MASTERS:
+                pts = sorted((dt, e[g]) for (vv, mm, dt), e in table.items() if vv == v and mm == m)
+                if pts:
+                    ax.loglog([d * 1e3 for d, _ in pts], [e for _, e in pts], style[m],
+                              label=m if m == "libcosim" else f"project master, {m}")
+            ax.axhline(2e-4 if g == "w" else 2e-3, color="grey", lw=0.8)
+            ax.set_xticks([0.25, 0.5, 1, 2, 4])
+            ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.set_title(f"{v}: {label}")
+            ax.set_ylabel("max error / peak")
+            ax.grid(True, which="both", alpha=0.3)
+            if row == 1:
+                ax.set_xlabel("communication step dt [ms]")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("vehicle_system_native.ssp against the monolithic 7-DOF wagon "
+                 "(grey: the issue's goals at 1 ms)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("ssp", nargs="?", default="build/ssp/vehicle_system_native.ssp")
     ap.add_argument("--stop", type=float, default=1.0, help="simulated time per run [s]")
     ap.add_argument("--variants", default=",".join(r.name for r in VEHICLE_RUNS))
-    ap.add_argument("--bisect", default="fra4_120kmh", help="variant for the stability bisection")
-    ap.add_argument("--stability-stop", type=float, default=2.0,
+    ap.add_argument("--bisect", default="dipped_joint_100kmh", help="variant for the stability bisection")
+    ap.add_argument("--stability-stop", type=float, default=3.0,
                     help="simulated time of each stability run [s]")
     ap.add_argument("--stability-masters", default="jacobi,libcosim")
     ap.add_argument("--no-table", action="store_true", help="only the stability scan")
     ap.add_argument("--out", default=None, help="write the table here too")
+    ap.add_argument("--plot", default=None, help="plot the table (or --from-table) into this PNG")
+    ap.add_argument("--from-table", default=None, help="plot a table written before; no runs")
     args = ap.parse_args(argv)
+    if args.from_table:
+        plot(parse_table(Path(args.from_table).read_text()), Path(args.plot or "vehicle_ssp.png"))
+        return 0
     study = Study(Path(args.ssp))
     lines = []
 
@@ -212,6 +262,8 @@ def main(argv=None) -> int:
         study.close()
     if args.out:
         Path(args.out).write_text("\n".join(lines) + "\n")
+    if args.plot:
+        plot(parse_table("\n".join(lines)), Path(args.plot))
     return 0
 
 

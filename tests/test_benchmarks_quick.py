@@ -18,7 +18,7 @@ def test_benchmark_quick_mode_runs(tmp_path, fmu_dir):
     res = json.loads(out.read_text())
     assert res["quick"] is True and res["machine"]
     items = {i["number"]: i for i in res["items"]}
-    assert sorted(items) == list(range(1, 11))
+    assert sorted(items) == list(range(1, 12))
     for n, it in items.items():
         assert f"{n}. " in r.stdout
         assert it["ratio"] is not None and math.isfinite(it["ratio"]) and it["ratio"] > 0, it

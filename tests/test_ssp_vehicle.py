@@ -162,8 +162,24 @@ def test_libcosim_runs_it_and_converges(fra4):
 
 
 def test_libcosim_with_the_plate_as_it_ships_goes_unstable_at_1_5ms(study):
-    """The issue's instability of a generic Jacobi master: at 1.5 ms the error grows (the project's
-    master, which reads the support forces after setting the axle-box motion, stays stable)."""
-    run = vehicle_run("fra4_120kmh")
+    """The issue's instability of a generic Jacobi master: after the dipped joint the springs'
+    force decays at 1 ms and grows at 1.5 ms (the project's master, which reads the support
+    forces after setting the axle-box motion, decays)."""
+    run = vehicle_run("dipped_joint_100kmh")
     assert not study.stable(run, 1.5e-3, 3.0, "libcosim")
     assert study.stable(run, 1.5e-3, 3.0, "jacobi")
+    assert study.stable(run, 1e-3, 3.0, "libcosim")
+
+
+def test_libcosim_is_the_generic_jacobi_order(ssp, study):
+    """libcosim (C++) and the project's master in the generic order (exchange='generic': every
+    output read right after doStep, then every input set) step the same FMUs to the same
+    states: the displacements agree to rounding. libcosim's observer records the outputs before
+    the new inputs are set, so its S_j (direct feedthrough from dh_j) are the old inputs'."""
+    cols = [f"plate.w{j}" for j in range(1, 5)] + ["plate.phi_x"]
+    gen = study.runner.run("fra4_120kmh", stop_time=0.3, step_size=1e-3, outputs=cols,
+                           scheme="jacobi", exchange="generic")
+    lc = run_ssp_libcosim(ssp, "fra4_120kmh", outputs=cols, stop_time=0.3, step_size=1e-3)
+    np.testing.assert_array_equal(lc["time"], gen["time"][1:])
+    for c in cols:
+        assert np.abs(lc[c] - gen[c][1:]).max() <= 1e-12 * np.abs(gen[c]).max(), c
