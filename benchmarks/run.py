@@ -614,21 +614,39 @@ def item9(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
 
 
 # --- item 11: the vehicle SSP in two masters and the monolithic model -------------------------------
+LIBCOSIM_TIMER = """
+import json, os, sys, time
+from pathlib import Path
+from plate3dof.cosim.ssp import _run_libcosim_here
+ssp, variant, short, stop, dt, outs = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), json.loads(sys.argv[6])
+keep = []
+times = []
+for T in (short, short, stop):   # the first pays libcosim's import and set-up
+    t = time.perf_counter()
+    keep.append(_run_libcosim_here(Path(ssp), variant, outs, T, dt))
+    times.append(time.perf_counter() - t)
+print(times[1], times[2], flush=True)
+os._exit(0)   # no teardown (see plate3dof.cosim.ssp.run_ssp_libcosim)
+"""
+
+
 def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
     """Wall time per simulated second. libcosim runs in a child process (run_ssp_libcosim):
     its start-up (process, FMU loading) is taken out by timing a run of 1 % of the length too
     and dividing the difference by the difference of simulated time. The project's master
-    reuses its instances (SSPRunner); the monolithic model's time includes sampling the rails."""
-    from plate3dof.cosim.ssp import SSPRunner, run_ssp_libcosim
-    from plate3dof.cosim.ssp_packages import build_ssps, vehicle_run, wagon_set
+    reuses its instances (SSPRunner); the monolithic model's time includes sampling the rails
+    (numpy, vectorised) and its Python loop over the steps (plate3dof.linear_system.march)."""
+    from plate3dof.cosim.ssp import SSPRunner, pack_ssp, run_ssp_libcosim
+    from plate3dof.cosim.ssp_packages import NATIVE, packages, vehicle_run, wagon_set
     from plate3dof.profiles.tables import SOURCES
     from plate3dof.vehicle_system import simulate_vehicle, wagon_system
 
     title = "vehicle SSP per simulated second, project master (Jacobi) / libcosim"
-    ssps = {Path(p).stem: Path(p) for p in build_ssps(fmu_dir, tmp / "ssp11")}
-    ssp = ssps.get("vehicle_system_native")
-    if ssp is None:
+    (pkg,) = [p for p in packages((NATIVE,)) if p.name == "vehicle_system_native"]
+    fmus = {p.name: p for p in Path(fmu_dir).glob("*.fmu")}
+    if not {c.fmu for c in pkg.default.components} <= set(fmus):
         return Item(11, title, None, "report", "skipped: the native FMUs were not built")
+    ssp = pack_ssp(tmp / "ssp11" / pkg.file_name, pkg.default, fmus, dict(pkg.variants))
     variant, dt = "fra4_120kmh", 1e-3
     stop = 0.2 if quick else 2.0
     short = round(stop / 100, 3) or dt
@@ -640,9 +658,10 @@ def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
     vals = {k: v for k, v in wagon_set(run).values.items() if k in names}
     vs = wagon_system()
 
+    prof = spec.build(vals)   # the native source builds its harmonics at initialization too
+
     def monolithic() -> None:
         t = dt * np.arange(round(stop / dt) + 1)
-        prof = spec.build(vals)
         simulate_vehicle(vs, prof.h(t), prof.dh(t), dt, on_inputs=True)
 
     per_s = {}
@@ -653,16 +672,26 @@ def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
             per_s[scheme] = best_of(lambda: runner.run(variant, stop_time=stop, step_size=dt,
                                                        outputs=outs, scheme=scheme, **rates),
                                     repeat) / stop
-    t_long = best_of(lambda: run_ssp_libcosim(ssp, variant, outputs=outs, stop_time=stop,
-                                              step_size=dt), repeat)
-    t_short = best_of(lambda: run_ssp_libcosim(ssp, variant, outputs=outs, stop_time=short,
-                                               step_size=dt), repeat)
-    per_s["libcosim"] = max(t_long - t_short, 1e-9) / (stop - short)
+    import subprocess
+
+    best_lc, t_short = float("inf"), float("nan")
+    for _ in range(repeat):   # a fresh process each time: a short run, then the long one
+        r = subprocess.run([sys.executable, "-c", LIBCOSIM_TIMER, str(ssp), variant, repr(short),
+                            repr(stop), repr(dt), json.dumps(outs)],
+                           capture_output=True, text=True, timeout=1800)
+        parts = r.stdout.split()
+        if len(parts) < 2:
+            return Item(11, title, None, "report", f"failed: libcosim: {r.stderr.strip()[-300:]}")
+        t_short, t_long = float(parts[-2]), float(parts[-1])
+        best_lc = min(best_lc, (t_long - t_short) / (stop - short))
+    per_s["libcosim"] = best_lc
     per_s["monolithic"] = best_of(monolithic, repeat) / stop
     return Item(11, title, per_s["jacobi"] / per_s["libcosim"], "report (< 1: ours faster)",
                 ", ".join(f"{k} {v:.3f} s" for k, v in per_s.items())
                 + f" wall per simulated second ({variant}, steps of {dt * 1e3:g} ms, "
-                f"{stop:g} s runs; libcosim's start-up of {t_short:.2f} s taken out)",
+                f"{stop:g} s runs; libcosim: the time of a {short:g} s run in the same process "
+                f"({t_short:.2f} s: loading, initialization) taken out; the monolithic model's "
+                "includes sampling the 2048-harmonic track)",
                 {"s_per_simulated_s": per_s, "variant": variant, "libcosim_startup_s": t_short})
 
 
