@@ -175,6 +175,20 @@ def parse_table(text: str) -> dict[tuple[str, str, float], dict[str, float]]:
     return out
 
 
+def markdown_rows(table: dict, dt: float = 1e-3, half: float = 5e-4) -> str:
+    """One row per variant and master at dt: errors and the observed order from dt to half."""
+    rows = []
+    for v in dict.fromkeys(k[0] for k in table):
+        for m in MASTERS:
+            a, b = table.get((v, m, dt)), table.get((v, m, half))
+            if a is None:
+                continue
+            o = f"{order(a['w'], b['w']):.1f} / {order(a['S'], b['S']):.1f}" if b else ""
+            rows.append(f"| {v} | {m} | {a['w']:.1e} | {a['S'] * 100:.2g} % | "
+                        f"{a['N'] * 100:.2g} % | {o} |")
+    return "\n".join(rows)
+
+
 def plot(table: dict, png: Path, variants=("fra4_120kmh", "german_low_160kmh")) -> None:
     """Displacement and spring-force error against dt, one panel per variant and quantity."""
     import matplotlib
@@ -224,7 +238,10 @@ def main(argv=None) -> int:
     ap.add_argument("--from-table", default=None, help="plot a table written before; no runs")
     args = ap.parse_args(argv)
     if args.from_table:
-        plot(parse_table(Path(args.from_table).read_text()), Path(args.plot or "vehicle_ssp.png"))
+        table = parse_table(Path(args.from_table).read_text())
+        if args.plot:
+            plot(table, Path(args.plot))
+        print(markdown_rows(table))
         return 0
     study = Study(Path(args.ssp))
     lines = []

@@ -180,6 +180,6 @@ def test_libcosim_is_the_generic_jacobi_order(ssp, study):
     gen = study.runner.run("fra4_120kmh", stop_time=0.3, step_size=1e-3, outputs=cols,
                            scheme="jacobi", exchange="generic")
     lc = run_ssp_libcosim(ssp, "fra4_120kmh", outputs=cols, stop_time=0.3, step_size=1e-3)
-    np.testing.assert_array_equal(lc["time"], gen["time"][1:])
+    np.testing.assert_allclose(lc["time"], gen["time"][1:], rtol=0, atol=1e-12)   # integer ns there
     for c in cols:
         assert np.abs(lc[c] - gen[c][1:]).max() <= 1e-12 * np.abs(gen[c]).max(), c
