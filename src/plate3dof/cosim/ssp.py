@@ -553,6 +553,7 @@ class SSPRunner:
         self._tmp = tempfile.TemporaryDirectory(prefix="plate3dof_ssp_")
         self._files: dict[str, Path] = {}
         self._sims: dict[tuple, object] = {}
+        self.last = None   # the Cosimulation of the last run (its messages, iterations)
 
     def _fmu(self, source: str) -> Path:
         if source not in self._files:
@@ -593,7 +594,7 @@ class SSPRunner:
             sim = self._sims[key] = Cosimulation(
                 {n: (self._fmu(r.components[n][0]), {}) for n in order}, r.connections)
         values = {n: {**r.components[n][1], **((start_values or {}).get(n, {}))} for n in order}
-        self.last = sim   # its messages (loop breaks) and iterations
+        self.last = sim
         return sim.run(stop, step, r.start_time, start_values=values, outputs=outputs, **options)
 
     def close(self) -> None:
