@@ -183,3 +183,36 @@ def test_libcosim_is_the_generic_jacobi_order(ssp, study):
     np.testing.assert_allclose(lc["time"], gen["time"][1:], rtol=0, atol=1e-12)   # integer ns there
     for c in cols:
         assert np.abs(lc[c] - gen[c][1:]).max() <= 1e-12 * np.abs(gen[c]).max(), c
+
+
+def test_motion_coupled_variant_is_stable_in_libcosim(ssp, tmp_path):
+    """The remedy of docs/closed_loop.md in libcosim: the same track, plate and wheelset sets
+    coupled by motion both ways, with the test-only pythonfmu wheelset that carries the axle-box
+    springs (the native one is not built yet). Inside the force-coupled package's unstable
+    window (1.5 ms) and at 10 ms the springs' force decays after the dipped joint to the static
+    level; the displacements converge to the 7-DOF model's at second order."""
+    from plate3dof.cosim.build import build_fmu
+
+    from vehicle_ssp import GROUPS
+    from vehicle_ssp_motion import motion_system
+
+    root = Path(__file__).resolve().parents[1]
+    run = vehicle_run("dipped_joint_100kmh")
+    fmu = build_fmu(root / "tests" / "fmus" / "plate3dof_test_spring_wheelset.py", tmp_path)
+    with zipfile.ZipFile(ssp) as zf:   # the native FMUs of the package
+        zf.extractall(tmp_path / "pkg")
+    fmus = {q.name: q for q in (tmp_path / "pkg" / "resources").glob("*.fmu")} | {fmu.name: fmu}
+    motion = pack_ssp(tmp_path / "motion.ssp", motion_system(run, fmu.name), fmus)
+    cols = list(GROUPS["w"]) + list(GROUPS["S"])
+    for dt in (1.5e-3, 1e-2):
+        lc = run_ssp_libcosim(motion, outputs=cols, stop_time=dt * round(3.0 / dt), step_size=dt)
+        S = np.abs(np.column_stack([lc[c] for c in GROUPS["S"]])).max(axis=1)
+        assert S[-len(S) // 5:].max() < 0.01 * S[:len(S) // 2].max(), dt
+    e = {}
+    for dt in (1e-3, 5e-4):
+        lc = run_ssp_libcosim(motion, outputs=cols, stop_time=1.5, step_size=dt)
+        ref = reference(run, dt, 1.5, np.zeros(14))   # the flat start: the 7-DOF model at rest
+        e[dt] = max(np.abs(lc[c] - ref[n][1:1 + len(lc)]).max() / np.abs(ref[n]).max()
+                    for c, n in GROUPS["w"].items())
+    assert e[1e-3] < 3e-4
+    assert 1.7 < math.log2(e[1e-3] / e[5e-4]) < 2.5
