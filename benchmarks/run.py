@@ -26,6 +26,10 @@
   11. the native wagon SSP (railway_wagon_native.ssp, plate3dof's SSP runner) on FRA 4 at 80 km/h
      (a random-track source of 2048 harmonics) / on the wedge (an obstacle source), per step
      (goal <= 2x: the random source's phasor recurrence, docs/native_sources.md).
+  12. the vehicle-system SSP (vehicle_system_native.ssp, FRA 4 at 120 km/h, 1 ms) per simulated
+     second: in the project's master (each scheme), in libcosim, and the monolithic 7-DOF model
+     (plate3dof.vehicle_system's exact stepper on the same rail samples), side by side; the
+     ratio is the project's master (Jacobi) / libcosim.
 
     python benchmarks/run.py                 # full sizes
     python benchmarks/run.py --quick         # small sizes (CI: it must run, speed is not asserted)
@@ -646,6 +650,86 @@ def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
                 f"{fra:.1f} us vs {wedge:.1f} us per step of 1 ms (the {steps} steps between two "
                 "stop times; whole SSP: source, plate, master in plate3dof's runner on fmpy)",
                 {"fra4_us_per_step": fra, "wedge_us_per_step": wedge, "steps": steps})
+# --- item 12: the vehicle SSP in two masters and the monolithic model -------------------------------
+LIBCOSIM_TIMER = """
+import json, os, sys, time
+from pathlib import Path
+from plate3dof.cosim.ssp import _run_libcosim_here
+ssp, variant, short, stop, dt, outs = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), json.loads(sys.argv[6])
+keep = []
+times = []
+for T in (short, short, stop):   # the first pays libcosim's import and set-up
+    t = time.perf_counter()
+    keep.append(_run_libcosim_here(Path(ssp), variant, outs, T, dt))
+    times.append(time.perf_counter() - t)
+print(times[1], times[2], flush=True)
+os._exit(0)   # no teardown (see plate3dof.cosim.ssp.run_ssp_libcosim)
+"""
+
+
+def item12(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
+    """Wall time per simulated second. libcosim runs in a child process (run_ssp_libcosim):
+    its start-up (process, FMU loading) is taken out by timing a run of 1 % of the length too
+    and dividing the difference by the difference of simulated time. The project's master
+    reuses its instances (SSPRunner); the monolithic model's time includes sampling the rails
+    (numpy, vectorised) and its Python loop over the steps (plate3dof.linear_system.march)."""
+    from plate3dof.cosim.ssp import SSPRunner, pack_ssp, run_ssp_libcosim
+    from plate3dof.cosim.ssp_packages import NATIVE, packages, vehicle_run, wagon_set
+    from plate3dof.profiles.tables import SOURCES
+    from plate3dof.vehicle_system import simulate_vehicle, wagon_system
+
+    title = "vehicle SSP per simulated second, project master (Jacobi) / libcosim"
+    (pkg,) = [p for p in packages((NATIVE,)) if p.name == "vehicle_system_native"]
+    fmus = {p.name: p for p in Path(fmu_dir).glob("*.fmu")}
+    if not {c.fmu for c in pkg.default.components} <= set(fmus):
+        return Item(12, title, None, "report", "skipped: the native FMUs were not built")
+    ssp = pack_ssp(tmp / "ssp12" / pkg.file_name, pkg.default, fmus, dict(pkg.variants))
+    variant, dt = "fra4_120kmh", 1e-3
+    stop = 0.2 if quick else 2.0
+    short = round(stop / 100, 3) or dt
+    repeat = 1 if quick else 3
+    outs = [f"plate.w{j}" for j in range(1, 5)] + [f"plate.S{j}" for j in range(1, 5)]
+    run = vehicle_run(variant)
+    spec = SOURCES[run.source]
+    names = {v.name for v in spec.parameters}
+    vals = {k: v for k, v in wagon_set(run).values.items() if k in names}
+    vs = wagon_system()
+
+    prof = spec.build(vals)   # the native source builds its harmonics at initialization too
+
+    def monolithic() -> None:
+        t = dt * np.arange(round(stop / dt) + 1)
+        simulate_vehicle(vs, prof.h(t), prof.dh(t), dt, on_inputs=True)
+
+    per_s = {}
+    with SSPRunner(ssp) as runner:
+        for scheme in ("jacobi", "gauss-seidel", "iterative"):
+            rates = {"rates": {f"plate.h{j}": f"plate.dh{j}" for j in range(1, 5)}} \
+                if scheme == "iterative" else {}
+            per_s[scheme] = best_of(lambda: runner.run(variant, stop_time=stop, step_size=dt,
+                                                       outputs=outs, scheme=scheme, **rates),
+                                    repeat) / stop
+    import subprocess
+
+    best_lc, t_short = float("inf"), float("nan")
+    for _ in range(repeat):   # a fresh process each time: a short run, then the long one
+        r = subprocess.run([sys.executable, "-c", LIBCOSIM_TIMER, str(ssp), variant, repr(short),
+                            repr(stop), repr(dt), json.dumps(outs)],
+                           capture_output=True, text=True, timeout=1800)
+        parts = r.stdout.split()
+        if len(parts) < 2:
+            return Item(12, title, None, "report", f"failed: libcosim: {r.stderr.strip()[-300:]}")
+        t_short, t_long = float(parts[-2]), float(parts[-1])
+        best_lc = min(best_lc, (t_long - t_short) / (stop - short))
+    per_s["libcosim"] = best_lc
+    per_s["monolithic"] = best_of(monolithic, repeat) / stop
+    return Item(12, title, per_s["jacobi"] / per_s["libcosim"], "report (< 1: ours faster)",
+                ", ".join(f"{k} {v:.3f} s" for k, v in per_s.items())
+                + f" wall per simulated second ({variant}, steps of {dt * 1e3:g} ms, "
+                f"{stop:g} s runs; libcosim: the time of a {short:g} s run in the same process "
+                f"({t_short:.2f} s: loading, initialization) taken out; the monolithic model's "
+                "includes sampling the 2048-harmonic track)",
+                {"s_per_simulated_s": per_s, "variant": variant, "libcosim_startup_s": t_short})
 
 
 # --- README ------------------------------------------------------------------------------------------
@@ -735,12 +819,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for CI")
     ap.add_argument("--fmu-dir", help="built FMUs to use (default: build them into a temp folder)")
-    ap.add_argument("--only", type=int, action="append", choices=range(1, 12), help="run only item N")
+    ap.add_argument("--only", type=int, action="append", choices=range(1, 13), help="run only item N")
     ap.add_argument("--json", help="also write the results as JSON here")
     ap.add_argument("--write-readme", action="store_true",
                     help=f"write the results into {README.name}'s '{PERF_HEADING}' section")
     args = ap.parse_args(argv)
-    only = set(args.only or range(1, 12))
+    only = set(args.only or range(1, 13))
     where = machine()
     before = load()
     print(f"plate3dof benchmarks{' (quick)' if args.quick else ''} on {where} ({before})", flush=True)
@@ -748,7 +832,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="plate3dof_bench_") as tmpdir:
         tmp = Path(tmpdir)
         fmu_dir = Path(args.fmu_dir) if args.fmu_dir else None
-        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9, 11}:
+        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9, 11, 12}:
             from plate3dof.cosim.build import build_all
 
             fmu_dir = tmp / "fmu"
@@ -773,6 +857,8 @@ def main(argv: list[str] | None = None) -> int:
                 it = item10(args.quick)
             elif n == 11:
                 it = item11(fmu_dir, tmp, args.quick)
+            elif n == 12:
+                it = item12(fmu_dir, tmp, args.quick)
             else:
                 it = item9(fmu_dir, tmp, args.quick)
             items.append(it)
