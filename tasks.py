@@ -2,22 +2,107 @@
 """The two quick-start commands, on a fresh machine with only Python and the package registries.
 
     python3 tasks.py main   # build the FMUs and SSPs, run the paper's scenarios, plots + table
-    python3 tasks.py test   # the test suite (what CI runs)
+    python3 tasks.py test   # the test suite (what CI runs); further arguments go to pytest
 
 Each first makes .venv/ and installs the project with all extras into it (again only when
-pyproject.toml changed), then runs inside it. Standard library only.
+pyproject.toml changed), then runs inside it. `test` also gets the system tools the suite uses
+(SYSTEM_TOOLS): on Debian/Ubuntu as root it installs the missing ones with apt-get, elsewhere
+it says which are missing and pytest skips the tests that need them (a one-line reason each;
+with CI=true or PLATE3DOF_REQUIRE_TOOLS=1, as .ci/run sets, those tests fail instead).
+Standard library only: tests/support/tools.py reads SYSTEM_TOOLS from here.
 """
 from __future__ import annotations
 
 import hashlib
+import os
+import shutil
 import subprocess
 import sys
 import venv
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 PY = VENV / ("Scripts/python.exe" if sys.platform == "win32" else "bin/python")
+
+
+@dataclass(frozen=True)
+class SystemTool:
+    """A program some tests run. Found when one of `commands` is on PATH (or is an existing
+    absolute path) and every file of `files` exists; `debian` installs it."""
+
+    commands: tuple[str, ...]
+    debian: tuple[str, ...]
+    files: tuple[str, ...] = ()
+    why: str = ""
+
+
+#: every system tool the test suite uses: name (as in @pytest.mark.needs_tool("...")) -> tool
+SYSTEM_TOOLS: dict[str, SystemTool] = {
+    # Debian's wine64 installs /usr/lib/wine/wine64; the `wine` package adds the commands
+    "wine": SystemTool(("wine64", "wine", "/usr/lib/wine/wine64",
+                        "/usr/lib/x86_64-linux-gnu/wine/wine64"), ("wine64",),
+                       why="runs the win64 FMU binaries in the C test host"),
+    "gcc": SystemTool(("gcc",), ("gcc", "libc6-dev"), files=("/usr/include/stdio.h",),
+                      why="sanitizer builds (ASan, UBSan) and the system-compiler checks"),
+    "qemu-aarch64": SystemTool(("qemu-aarch64", "qemu-aarch64-static"),
+                               ("qemu-user", "libc6-arm64-cross"),
+                               files=("/usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1",),
+                               why="runs the aarch64 Linux FMU binaries"),
+    "valgrind": SystemTool(("valgrind",), ("valgrind",), why="memory and instruction checks"),
+}
+
+#: a comma-separated list of tool names treated as missing (to try the suite without them)
+HIDE_ENV = "PLATE3DOF_HIDE_TOOLS"
+
+
+def find_tool(name: str) -> str | None:
+    """The program of a system tool (a path), or None when it is missing (or hidden)."""
+    tool = SYSTEM_TOOLS[name]
+    if name in {n.strip() for n in os.environ.get(HIDE_ENV, "").split(",")}:
+        return None
+    if not all(Path(f).exists() for f in tool.files):
+        return None
+    for cmd in tool.commands:
+        if os.path.isabs(cmd):
+            if os.access(cmd, os.X_OK):
+                return cmd
+        elif shutil.which(cmd):
+            return shutil.which(cmd)
+    return None
+
+
+def missing_tools() -> list[str]:
+    return [name for name in SYSTEM_TOOLS if find_tool(name) is None]
+
+
+def ensure_tools() -> list[str]:
+    """Install the missing system tools where this command can (Debian/Ubuntu as root, with
+    apt-get); returns the names still missing."""
+    missing = missing_tools()
+    if not missing:
+        return []
+    hidden = set(os.environ.get(HIDE_ENV, "").split(","))
+    wanted = [n for n in missing if n not in hidden]
+    can_apt = (sys.platform.startswith("linux") and shutil.which("apt-get") is not None
+               and hasattr(os, "geteuid") and os.geteuid() == 0)
+    if wanted and can_apt:
+        pkgs = [p for n in wanted for p in SYSTEM_TOOLS[n].debian]
+        print(f"tasks: installing system tools {', '.join(wanted)}: apt-get install "
+              f"{' '.join(pkgs)}", flush=True)
+        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+        ok = subprocess.run(["apt-get", "update", "-qq"], env=env).returncode == 0
+        ok = ok and subprocess.run(["apt-get", "install", "-y", "-qq", *pkgs], env=env,
+                                   stdout=subprocess.DEVNULL).returncode == 0
+        if not ok:
+            print("tasks: apt-get failed; running the tests anyway", flush=True)
+        missing = missing_tools()
+    for name in missing:
+        t = SYSTEM_TOOLS[name]
+        print(f"tasks: system tool {name} missing (Debian/Ubuntu: apt-get install "
+              f"{' '.join(t.debian)}): the tests that need it will be skipped", flush=True)
+    return missing
 
 
 # The main job: build every FMU and SSP, then the paper's matrix (library, then through the
@@ -51,13 +136,21 @@ def run(*args: str) -> int:
     return subprocess.run([str(PY), *args], cwd=ROOT).returncode
 
 
+def test(args: list[str]) -> int:
+    ensure_tools()
+    rc = run("-m", "pytest", *args)
+    if rc == 5:   # pytest: no test was collected; never a pass
+        print("tasks: pytest collected no tests", flush=True)
+    return rc
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] not in ("main", "test"):
         print(__doc__)
         return 2
     ensure_env()
     if argv[0] == "test":
-        return run("-m", "pytest", *argv[1:])
+        return test(argv[1:])
     for step in MAIN_JOB:
         print(f"tasks: {' '.join(step)}", flush=True)
         rc = run(*step)

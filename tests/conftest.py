@@ -1,11 +1,45 @@
-"""Shared fixtures. `fmu_dir`: every FMU of the project (fmu_src/plate3dof_*.py and the native
-plate FMUs, these for the host platform only: the all-platform build has its own test), built
-once per test session into a temporary folder; returns that folder (files <model name>.fmu)."""
+"""Shared fixtures and the system-tool marker.
+
+`fmu_dir`: every FMU of the project (fmu_src/plate3dof_*.py and the native plate FMUs, these for
+the host platform only: the all-platform build has its own test), built once per test session
+into a temporary folder; returns that folder (files <model name>.fmu).
+
+`@pytest.mark.needs_tool("wine", ...)`: the test runs a system tool (tasks.py SYSTEM_TOOLS); when
+it is missing the test is skipped with a one-line reason, or fails under CI=true /
+PLATE3DOF_REQUIRE_TOOLS=1 (tests/support/tools.py).
+"""
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
+
+from support.tools import (SYSTEM_TOOLS, check_names, find_tool, missing_reason, require_tool,
+                           tools_required)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "needs_tool(*names): the test runs these system tools ("
+                            + ", ".join(SYSTEM_TOOLS) + "); skipped when one is missing, "
+                            "failed instead with CI=true or PLATE3DOF_REQUIRE_TOOLS=1")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        for mark in item.iter_markers("needs_tool"):
+            check_names(tuple(mark.args), item.nodeid)
+            missing = [n for n in mark.args if find_tool(n) is None]
+            if missing and not tools_required():   # a skip marker: the summary names the test
+                item.add_marker(pytest.mark.skip(reason=missing_reason(missing[0])))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if not tools_required():
+        return
+    for mark in item.iter_markers("needs_tool"):   # fail before the fixtures build anything
+        for name in mark.args:
+            require_tool(name)
 
 
 @pytest.fixture(scope="session")

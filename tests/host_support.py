@@ -195,11 +195,8 @@ def run_host(exe: Path, args: Sequence[str], *, env: Mapping[str, str] | None = 
 
 
 def wine_command() -> str:
-    """Debian's wine64 package installs /usr/lib/wine/wine64 and, with `wine`, a wrapper."""
-    for name in ("wine64", "wine"):
-        if shutil.which(name):
-            return shutil.which(name)
-    for p in ("/usr/lib/wine/wine64", "/usr/lib/x86_64-linux-gnu/wine/wine64"):
-        if Path(p).exists():
-            return p
-    raise FileNotFoundError("wine is not installed (Debian: apt-get install wine64)")
+    """The wine program (tasks.py SYSTEM_TOOLS["wine"]); a missing one skips the test (fails it
+    in CI), as @pytest.mark.needs_tool("wine") does."""
+    from support.tools import require_tool
+
+    return require_tool("wine")

@@ -26,6 +26,7 @@ from fmpy.validation import validate_fmu
 
 from plate3dof import lab_plate
 from native_support import FMULogs
+from support.tools import require_tool
 from plate3dof.model import PlateModel
 from plate3dof.outputs import OUTPUT_NAMES, OutputMap
 from plate3dof.scenarios import excitation_case
@@ -688,11 +689,11 @@ def test_copy_fmu(tmp_path):
         s.close()
 
 
+@pytest.mark.needs_tool("gcc")
 @VERSIONS
 def test_rebuild_from_shipped_sources(fmu_dir, tmp_path, version):
     """The files the FMU lists (FMI 2 SourceFiles, FMI 3 buildDescription.xml), compiled with
     the system compiler and nothing but the sources folder, give an FMU that runs as the library."""
-    import shutil
     from plate3dof.cosim.native import host_platform
     src = tmp_path / "src"
     with zipfile.ZipFile(fmu_path(fmu_dir, version)) as z:
@@ -708,9 +709,7 @@ def test_rebuild_from_shipped_sources(fmu_dir, tmp_path, version):
     else:
         bd = ET.fromstring(files["sources/buildDescription.xml"])
         listed = [f.get("name") for f in bd.iter("SourceFile")]
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.fail("this test needs a system C compiler (gcc or cc)")
+    cc = require_tool("gcc")
     out = tmp_path / "lib.so"
     import subprocess
     subprocess.run([cc, "-O2", "-std=c11", "-shared", "-fPIC", "-fvisibility=hidden", "-I.",

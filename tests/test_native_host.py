@@ -19,8 +19,7 @@ import lief
 import numpy as np
 import pytest
 
-from host_support import (HostFmu, build_host, fmi_headers, read_csv, run_host, wine_command,
-                          write_inputs)
+from host_support import HostFmu, build_host, fmi_headers, read_csv, run_host, write_inputs
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.cosim.native import build_native
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
@@ -147,13 +146,13 @@ def wine_host(work) -> Path:
     return build_host(work / "win", target="windows")
 
 
+@pytest.mark.needs_tool("wine")
 @pytest.mark.parametrize("version", FMI_VERSIONS)
 def test_windows_binary_under_wine_gives_the_linux_numbers(native, host, wine_host, work, version):
-    """The host compiled for x86_64 Windows runs the FMU's win64 DLL under wine (.ci/run installs
-    Debian's wine64 when it is missing, so this always runs): the same numbers as the Linux
-    binary in the Linux host, to <= 1e-15 of the peak (the same C compiled for two ABIs; libm's
+    """The host compiled for x86_64 Windows runs the FMU's win64 DLL under wine (tasks.py test
+    installs Debian's wine64 when it is missing; .ci/run fails if this test is skipped): the same
+    numbers as the Linux binary in the Linux host, to <= 1e-15 of the peak (the same C compiled for two ABIs; libm's
     exp may differ in the last bit between glibc and the UCRT)."""
-    wine_command()   # a clear error if wine is missing
     fmu = HostFmu.read(native[version], work / f"unzipped{version}")
     y_linux, _ = host_run(host, fmu, work, f"linux{version}")
     y_win, _ = host_run(wine_host, fmu, work, f"wine{version}", platform="windows", wine=True)
@@ -265,6 +264,7 @@ def sanitized_fmu(fmu: Path, out: Path, ident: str) -> Path:
     return lib
 
 
+@pytest.mark.needs_tool("gcc")
 @pytest.mark.parametrize("version", FMI_VERSIONS)
 def test_sanitizer_build_runs_every_host_case_clean(native, work, version):
     """FMU sources (from the FMU's sources/ folder) and host built with gcc

@@ -1,6 +1,6 @@
 """The native source FMUs in the project's C test host (tests/c_host/fmi2_host.c): the Linux
-binaries, and the win64 DLLs in the host compiled for Windows under wine (.ci/run installs
-Debian's wine64 when it is missing).
+binaries, and the win64 DLLs in the host compiled for Windows under wine (marked needs_tool("wine"):
+tasks.py test installs Debian's wine64 when it is missing, .ci/run fails if these are skipped).
 
 Each source kind, FMI 2.0 and 3.0, runs on the parameter sets of tests/test_native_sources.py
 (the defaults, and sets that change Reals, Integers and Strings: road class, seed, obstacle
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from host_support import HostFmu, build_host, read_csv, run_host, wine_command
+from host_support import HostFmu, build_host, read_csv, run_host
 from plate3dof.cosim.native import build_native, fmu_file
 from plate3dof.profiles import SOURCES
 from test_native_source_fmus import OUTS, RTOL_SOURCE, peak_errors
@@ -52,7 +52,6 @@ def linux_host(work) -> Path:
 
 @pytest.fixture(scope="module")
 def wine_host(work) -> Path:
-    wine_command()   # a clear error if wine is missing
     return build_host(work / "win", target="windows")
 
 
@@ -71,6 +70,7 @@ def host_outputs(exe: Path, fmu: HostFmu, work: Path, tag: str, dt: float, steps
 CASES = [(kind, i) for kind in SOURCES for i in range(len(PARAMETER_SETS[kind]))]
 
 
+@pytest.mark.needs_tool("wine")
 @pytest.mark.parametrize("version", (2, 3))
 @pytest.mark.parametrize("kind,case", CASES, ids=[f"{k}-{i}" for k, i in CASES])
 def test_native_source_in_the_c_host_on_linux_and_under_wine(native_sources, work, linux_host,

@@ -19,6 +19,7 @@ from plate3dof.params import ParameterError
 from plate3dof.profiles import SOURCES, example_csv_path
 from plate3dof.profiles.measured import MeasuredTrack
 from plate3dof.profiles.base import Vehicle
+from support.tools import require_tool
 
 RTOL = 1e-14          # relative to the run's peak of |h| (or |dh|)
 RESOURCES = str(example_csv_path().parent)
@@ -308,6 +309,7 @@ print("ran", n)
 '''
 
 
+@pytest.mark.needs_tool("gcc")
 def test_sanitizer_build_runs_every_case_clean(tmp_path):
     """sources.c built with AddressSanitizer and UndefinedBehaviorSanitizer (system gcc) through
     every parameter set, every refusal and odd tables: no report (a report aborts the process)."""
@@ -317,9 +319,7 @@ def test_sanitizer_build_runs_every_case_clean(tmp_path):
 
     from plate3dof.cosim.native_sources import NATIVE_DIR, SOURCES_C, write_tables
 
-    gcc = shutil.which("gcc")
-    if not gcc:
-        pytest.skip("no system gcc for the sanitizer build")
+    gcc = require_tool("gcc")
     write_tables(tmp_path)
     lib = tmp_path / "libsan.so"
     subprocess.run([gcc, "-std=c11", "-O1", "-g", "-ffp-contract=off", "-fno-omit-frame-pointer",
