@@ -8,10 +8,11 @@ import argparse
 from pathlib import Path
 
 from plate3dof.cosim.build import build_all
+from plate3dof.paths import build_dir
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "build" / "fmu",
+    ap.add_argument("--out", type=Path, default=build_dir() / "fmu",
                     help="output folder (default: build/fmu)")
     ap.add_argument("--native", default="all", choices=["all", "host", "none"],
                     help="native plate FMUs for all platforms (default), the host only, or none")

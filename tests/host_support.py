@@ -32,9 +32,12 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def zig_cc() -> list[str]:
-    """The ziglang package's C compiler (the one that builds the native FMUs)."""
-    return [sys.executable, "-m", "ziglang", "cc"]
+def target_cc(platform_name: str) -> list[str]:
+    """The FMUs' compiler for one platform (plate3dof.cosim.native.compiler_command): the host is
+    built by the command the FMUs are built by."""
+    from plate3dof.cosim.native import compiler_command
+
+    return compiler_command(platform_name)
 
 
 def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
@@ -49,11 +52,11 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
     common = ["-std=c11", "-O2", "-g", "-Wall", *inc]
     if target == "linux":
         exe = out_dir / ("fmi2_host_asan" if sanitize else "fmi2_host")
-        cmd = [*zig_cc(), "-target", "x86_64-linux-gnu.2.17", *common, str(HOST_C),
+        cmd = [*target_cc("x86_64-linux"), *common, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "windows":
         exe = out_dir / "fmi2_host.exe"
-        cmd = [*zig_cc(), "-target", "x86_64-windows-gnu", *common, str(HOST_C),
+        cmd = [*target_cc("x86_64-windows"), *common, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe)]
     elif target == "gcc":
         exe = out_dir / ("fmi2_host_gcc_asan" if sanitize else "fmi2_host_gcc")

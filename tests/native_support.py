@@ -27,8 +27,9 @@ from plate3dof.cosim.native_config import config_header
 from plate3dof.model import PlateModel
 from plate3dof.outputs import OUTPUT_NAMES, OutputMap
 from plate3dof.params import PARAMETER_NAMES, PlateParams
+from plate3dof.paths import native_dir
 
-NATIVE_DIR = Path(__file__).resolve().parents[1] / "fmu_src" / "native"
+NATIVE_DIR = native_dir()   # plate3dof.paths: the one home of fmu_src
 N_PAR, N_OUT = len(PARAMETER_NAMES), len(OUTPUT_NAMES)
 MSG_LEN = 512
 _D = C.c_double

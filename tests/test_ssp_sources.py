@@ -7,10 +7,13 @@ import zipfile
 import pytest
 from fmpy.ssp.ssd import read_ssv
 
-from plate3dof.cosim.ssp_packages import ROOT, WAGON_RUNS, sources
+from plate3dof.cosim.ssp_packages import WAGON_RUNS, sources
+from plate3dof.paths import project_root
 from plate3dof.scenarios import LAB_SUPPORTS, MASS_CASES, PLATE, WEIGHT_MASS
 
 from test_ssp_writer import schemas_ok
+
+ROOT = project_root()
 
 SOURCES = sources()
 

@@ -402,6 +402,9 @@ def _plot_table(header: list[str], data: list[list[str]], out: Path, x: str | No
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog=PROG, description="3-DOF rigid plate on four spring-damper supports: build "
                  "the FMUs and SSPs, run a scenario, sweep many, show modes, plot results.")
+    from . import __version__
+
+    ap.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 

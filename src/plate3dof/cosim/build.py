@@ -18,11 +18,10 @@ from pathlib import Path
 
 import plate3dof
 
+from ..paths import SCRIPT_GLOB, fmu_src as default_fmu_src
 from .model_description import fix_fmu
 
-ROOT = Path(__file__).resolve().parents[3]
 PACKAGE = Path(plate3dof.__file__).resolve().parent
-SCRIPT_GLOB = "plate3dof_*.py"
 
 
 def _slave_class(script: Path):
@@ -85,7 +84,7 @@ def build_all(out_dir: Path = Path("build/fmu"), fmu_src: Path | None = None,
     """Build every fmu_src/plate3dof_*.py script and the native plate and source FMUs (FMI 2.0
     and 3.0, plate3dof.cosim.native) for `native` = "all" platforms, "host" only, or None (not at all);
     returns {model name: FMU path}."""
-    fmu_src = Path(fmu_src) if fmu_src is not None else ROOT / "fmu_src"
+    fmu_src = Path(fmu_src) if fmu_src is not None else default_fmu_src()
     scripts = sorted(fmu_src.glob(SCRIPT_GLOB))
     if not scripts:
         raise FileNotFoundError(f"no FMU scripts {SCRIPT_GLOB} in {fmu_src}")

@@ -36,9 +36,9 @@ from ..profiles.tables import OUTPUT_VARIABLES, SOURCES
 from ..variables import INPUT_NAMES, PLATE_VARIABLES, Variable, generic_output_map
 from .model_description import _start_text, _xml_bytes, content_guid, unit_definitions, write_zip
 from .native_config import config_header, variability
+from ..paths import native_dir
 
-ROOT = Path(__file__).resolve().parents[3]
-NATIVE_DIR = ROOT / "fmu_src" / "native"
+NATIVE_DIR = native_dir()   # fmu_src/native of the checkout, or the wheel's copy (plate3dof.paths)
 GLUE_SOURCES = ("instance.c",)
 GLUE_HEADERS = ("model.h", "instance.h")
 DEFAULT_EXPERIMENT = (0.0, 2.0, 1e-3)

@@ -27,14 +27,14 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ..paths import native_dir
 from ..profiles import base, obstacles, random_track, spectra
 from ..profiles.heaviside import CASES
 from ..profiles.measured import EXAMPLE_CSV
 from ..profiles.tables import SOURCES, SourceSpec
 from ..scenarios import EXCITATION_CASES
 
-ROOT = Path(__file__).resolve().parents[3]
-NATIVE_DIR = ROOT / "fmu_src" / "native"
+NATIVE_DIR = native_dir()   # fmu_src/native of the checkout, or the wheel's copy (plate3dof.paths)
 SOURCES_C = NATIVE_DIR / "sources.c"
 TABLES_H = "source_tables.h"
 

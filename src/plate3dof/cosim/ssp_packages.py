@@ -31,13 +31,13 @@ from ..profiles.heaviside import CASES
 from ..profiles.tables import HEAVISIDE, OBSTACLES, RAIL, SourceSpec
 from ..scenarios import (EXCITATION_CASES, MASS_CASES, MASS_DESCRIPTIONS, PAPER_AMPLITUDE, Scenario,
                          lab_plate, paper_matrix)
+from ..paths import build_dir, fmu_src, project_root
 from ..variables import INPUT_NAMES, PLATE_VARIABLES
 from ..vehicles import KMH, WHEELBASE, wagon
 from .ssp import (DEFAULT_SSD, Component, ParameterSet, System, connect_by_name, pack_ssp,
                   system_files)
 
-ROOT = Path(__file__).resolve().parents[3]
-PLATE_SCRIPT = ROOT / "fmu_src" / "plate3dof_plate.py"
+PLATE_SCRIPT = fmu_src() / "plate3dof_plate.py"
 
 # the paper's experiment: 2 s of the response to a PAPER_AMPLITUDE Heaviside at 1 ms (docs/model.md, examples)
 LAB_STOP, LAB_STEP = 2.0, 1e-3
@@ -212,8 +212,13 @@ def sources() -> dict[str, bytes]:
     return dict(sorted(out.items()))
 
 
-def write_sources(out_dir: Path = ROOT / "ssp") -> list[Path]:
-    """Write `sources()` under out_dir (the committed ssp/ folder); returns the paths written."""
+def write_sources(out_dir: Path | None = None) -> list[Path]:
+    """Write `sources()` under out_dir (default: the checkout's committed ssp/ folder); returns
+    the paths written."""
+    if out_dir is None:
+        if project_root() is None:
+            raise ValueError("out_dir = None breaks the rule: give a folder outside a checkout")
+        out_dir = project_root() / "ssp"
     written = []
     for rel, data in sources().items():
         p = Path(out_dir) / rel
@@ -246,7 +251,7 @@ def ensure_ssp(ssp: Path) -> Path:
     if not ssp.exists():
         from .build import build_all
 
-        fmu_dir = ROOT / "build" / "fmu"
+        fmu_dir = build_dir() / "fmu"
         build_all(fmu_dir)
         build_ssps(fmu_dir, ssp.parent)
     return ssp
@@ -255,5 +260,5 @@ def ensure_ssp(ssp: Path) -> Path:
 if __name__ == "__main__":   # python -m plate3dof.cosim.ssp_packages [DIR]: regenerate ssp/
     import sys
 
-    for path in write_sources(Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "ssp"):
+    for path in write_sources(Path(sys.argv[1]) if len(sys.argv) > 1 else None):
         print(path)
