@@ -132,13 +132,31 @@ def ensure_env() -> None:
     stamp.write_text(want)
 
 
+def tool_env() -> dict[str, str]:
+    """Caches inside the project's ignored build/, kept across runs: zig's (five targets from
+    cold cost minutes) and one wine prefix for every test that runs wine."""
+    env = dict(os.environ)
+    env.setdefault("ZIG_GLOBAL_CACHE_DIR", str(ROOT / "build" / "zig-cache"))
+    env.setdefault("ZIG_LOCAL_CACHE_DIR", str(ROOT / "build" / "zig-cache"))
+    env.setdefault("WINEPREFIX", str(ROOT / "build" / "wine"))
+    env.setdefault("WINEDEBUG", "-all")
+    return env
+
+
 def run(*args: str) -> int:
-    return subprocess.run([str(PY), *args], cwd=ROOT).returncode
+    return subprocess.run([str(PY), *args], cwd=ROOT, env=tool_env()).returncode
+
+
+#: the test command's pytest options (before the caller's, which may override them): one
+#: worker per core (pytest-xdist), each test file on one worker (its module fixtures are built
+#: once, its tests keep their order), the 20 slowest tests listed at the end
+PYTEST_DEFAULTS = ("-n", str(max(1, min(os.cpu_count() or 1, 8))), "--dist", "loadfile",
+                   "--durations=20")
 
 
 def test(args: list[str]) -> int:
     ensure_tools()
-    rc = run("-m", "pytest", *args)
+    rc = run("-m", "pytest", *PYTEST_DEFAULTS, *args)
     if rc == 5:   # pytest: no test was collected; never a pass
         print("tasks: pytest collected no tests", flush=True)
     return rc

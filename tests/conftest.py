@@ -1,8 +1,9 @@
 """Shared fixtures and the system-tool marker.
 
 `fmu_dir`: every FMU of the project (fmu_src/plate3dof_*.py and the native plate FMUs, these for
-the host platform only: the all-platform build has its own test), built once per test session
-into a temporary folder; returns that folder (files <model name>.fmu).
+the host platform only: the all-platform build has its own test), built once for all of the
+session's workers (tests/support/cache.py: keyed by a digest of the sources) and copied into a
+temporary folder; returns that folder (files <model name>.fmu).
 
 `@pytest.mark.needs_tool("wine", ...)`: the test runs a system tool (tasks.py SYSTEM_TOOLS); when
 it is missing the test is skipped with a one-line reason, or fails under CI=true /
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from support.cache import cached_build, copy_of
 from support.tools import (SYSTEM_TOOLS, check_names, find_tool, missing_reason, require_tool,
                            tools_required)
 
@@ -47,5 +49,5 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from plate3dof.cosim.build import build_all
 
     out = tmp_path_factory.mktemp("fmu")
-    build_all(out, native="host")
-    return out
+    built = cached_build("fmu-host", lambda d: build_all(d, native="host"), fallback=out)
+    return built if built == out else copy_of(built, out)

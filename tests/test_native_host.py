@@ -22,6 +22,7 @@ import pytest
 from host_support import HostFmu, build_host, fmi_headers, read_csv, run_host, write_inputs
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.cosim.native import build_native
+from support.cache import cached_build
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
 from plate3dof.params import PARAMETER_NAMES
 from plate3dof.variables import INPUT_NAMES
@@ -36,9 +37,10 @@ XA, YA = 0.31, -0.17
 @pytest.fixture(scope="module")
 def native(tmp_path_factory) -> dict[int, Path]:
     """The native plate FMUs, every platform's binary in each: {FMI version: FMU}."""
-    out = tmp_path_factory.mktemp("native")
-    built = build_native(out, "plate", FMI_VERSIONS, platforms="all")
-    return {v: built[f"Plate3dofNative{v}"] for v in FMI_VERSIONS}
+    out = tmp_path_factory.mktemp("native")   # one build for every worker (support/cache.py)
+    built = cached_build("plate-all", lambda d: build_native(d, "plate", FMI_VERSIONS,
+                                                             platforms="all"), fallback=out)
+    return {v: built / f"Plate3dofNative{v}.fmu" for v in FMI_VERSIONS}
 
 
 @pytest.fixture(scope="module")

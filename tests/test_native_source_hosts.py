@@ -19,6 +19,7 @@ import pytest
 
 from host_support import HostFmu, build_host, read_csv, run_host
 from plate3dof.cosim.native import build_native, fmu_file
+from support.cache import cached_build
 from plate3dof.profiles import SOURCES
 from test_native_source_fmus import OUTS, RTOL_SOURCE, peak_errors
 from test_native_sources import PARAMETER_SETS
@@ -39,10 +40,11 @@ def work(tmp_path_factory) -> Path:
 def native_sources(work) -> Path:
     """Every native source FMU with its Linux and win64 binaries (the session's fmu_dir holds
     the host's binaries only)."""
-    out = work / "fmus"
-    for kind in SOURCES:
-        build_native(out, f"source_{kind}", (2, 3), platforms=["x86_64-linux", "x86_64-windows"])
-    return out
+    def build(out: Path) -> None:
+        for kind in SOURCES:
+            build_native(out, f"source_{kind}", (2, 3), platforms=["x86_64-linux", "x86_64-windows"])
+
+    return cached_build("sources-linux-windows", build, fallback=work / "fmus")  # support/cache.py
 
 
 @pytest.fixture(scope="module")
