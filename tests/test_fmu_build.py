@@ -111,3 +111,30 @@ def test_fmu_bundles_and_uses_its_own_plate3dof(fmu_dir, tmp_path):
     assert Path(where).parts[-3:] == ("resources", "plate3dof", "__init__.py")
     assert not Path(where).is_relative_to(Path(__file__).resolve().parents[1] / "src")
     assert int(n) == 11
+
+
+def test_build_after_running_a_pythonfmu_fmu_in_the_process_keeps_the_binaries(fmu_dir, tmp_path):
+    """A pythonfmu FMU instantiated in a process imports pythonfmu from its own resources (the
+    .py files only); a build in that process afterwards must still ship pythonfmu's binaries
+    (it did not: the xdist run's build of the plate had no binaries/, issue 16)."""
+    code = (
+        "import sys, zipfile\n"
+        "from pathlib import Path\n"
+        "sys.path.insert(0, sys.argv[3])\n"
+        "from fmu_support import Slave\n"
+        "s = Slave(sys.argv[1])\n"
+        "copy = 'resources' in Path(sys.modules['pythonfmu'].__file__).parts or "
+        "not (Path(sys.modules['pythonfmu'].__file__).parent / 'resources' / 'binaries').is_dir()\n"
+        "from plate3dof.cosim.build import build_fmu\n"
+        "fmu = build_fmu(Path(sys.argv[4]), Path(sys.argv[2]))\n"
+        "names = zipfile.ZipFile(fmu).namelist()\n"
+        "print(copy, sorted(n for n in names if n.startswith('binaries/')))\n")
+    from plate3dof.paths import fmu_src
+
+    r = subprocess.run([sys.executable, "-c", code, plate_fmu(fmu_dir), str(tmp_path),
+                        str(Path(__file__).parent), str(fmu_src() / "plate3dof_plate.py")],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    last = r.stdout.strip().splitlines()[-1]
+    assert last.startswith("True"), last   # the FMU's copy of pythonfmu was the one imported
+    assert "binaries/linux64/Plate3dofPlate.so" in last and "binaries/win64/Plate3dofPlate.dll" in last

@@ -50,13 +50,27 @@ def _default_experiment(cls) -> tuple[float, float, float] | None:
             de.step_size if de.step_size is not None else 1e-3)
 
 
+def _installed_pythonfmu() -> Path:
+    """The installed pythonfmu package folder (the one with resources/binaries)."""
+    from importlib import metadata
+
+    return Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
+
+
 def build_fmu(script: Path, out_dir: Path) -> Path:
     """Build one FMU from one script into out_dir; returns the FMU path."""
     from pythonfmu import Fmi2Slave
+    from pythonfmu import builder
     from pythonfmu.builder import FmuBuilder
 
     script = Path(script).resolve()
     saved_path, saved_modules = list(sys.path), set(sys.modules)
+    # A pythonfmu FMU run in this process imports pythonfmu from its own resources, a copy of
+    # the .py files without the binaries the builder puts into every FMU: built with that
+    # copy, an FMU would have no binaries. The builder finds them through builder.HERE.
+    saved_here = builder.HERE
+    if not (builder.HERE / "resources" / "binaries").is_dir():
+        builder.HERE = _installed_pythonfmu()
     try:
         cls = _slave_class(script)
         saves_state = cls._get_fmu_state is not Fmi2Slave._get_fmu_state
@@ -71,6 +85,7 @@ def build_fmu(script: Path, out_dir: Path) -> Path:
             target.write_bytes(built.read_bytes())
         return target
     finally:
+        builder.HERE = saved_here
         # The build imports the script: drop it again, so that an FMU instantiated later in
         # this process imports the copy inside the FMU's resources, not this one.
         sys.path[:] = saved_path
