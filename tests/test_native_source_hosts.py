@@ -1,6 +1,6 @@
 """The native source FMUs in the project's C test host (tests/c_host/fmi2_host.c): the Linux
-binaries, and the win64 DLLs in the host compiled for Windows under wine (.ci/run installs
-Debian's wine64 when it is missing).
+binaries, and the win64 DLLs in the host compiled for Windows under wine (marked needs_tool("wine"):
+tasks.py test installs Debian's wine64 when it is missing, .ci/run fails if these are skipped).
 
 Each source kind, FMI 2.0 and 3.0, runs on the parameter sets of tests/test_native_sources.py
 (the defaults, and sets that change Reals, Integers and Strings: road class, seed, obstacle
@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from host_support import HostFmu, build_host, read_csv, run_host, wine_command
+from host_support import HostFmu, build_host, read_csv, run_host
 from plate3dof.cosim.native import build_native, fmu_file
+from support.cache import cached_build
 from plate3dof.profiles import SOURCES
 from test_native_source_fmus import OUTS, peak_errors, rtol_source
 from test_native_sources import PARAMETER_SETS
@@ -39,10 +40,11 @@ def work(tmp_path_factory) -> Path:
 def native_sources(work) -> Path:
     """Every native source FMU with its Linux and win64 binaries (the session's fmu_dir holds
     the host's binaries only)."""
-    out = work / "fmus"
-    for kind in SOURCES:
-        build_native(out, f"source_{kind}", (2, 3), platforms=["x86_64-linux", "x86_64-windows"])
-    return out
+    def build(out: Path) -> None:
+        for kind in SOURCES:
+            build_native(out, f"source_{kind}", (2, 3), platforms=["x86_64-linux", "x86_64-windows"])
+
+    return cached_build("sources-linux-windows", build, fallback=work / "fmus")  # support/cache.py
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +54,6 @@ def linux_host(work) -> Path:
 
 @pytest.fixture(scope="module")
 def wine_host(work) -> Path:
-    wine_command()   # a clear error if wine is missing
     return build_host(work / "win", target="windows")
 
 
@@ -71,6 +72,7 @@ def host_outputs(exe: Path, fmu: HostFmu, work: Path, tag: str, dt: float, steps
 CASES = [(kind, i) for kind in SOURCES for i in range(len(PARAMETER_SETS[kind]))]
 
 
+@pytest.mark.needs_tool("wine")
 @pytest.mark.parametrize("version", (2, 3))
 @pytest.mark.parametrize("kind,case", CASES, ids=[f"{k}-{i}" for k, i in CASES])
 def test_native_source_in_the_c_host_on_linux_and_under_wine(native_sources, work, linux_host,

@@ -18,11 +18,10 @@ from pathlib import Path
 
 import plate3dof
 
+from ..paths import SCRIPT_GLOB, fmu_src as default_fmu_src
 from .model_description import fix_fmu
 
-ROOT = Path(__file__).resolve().parents[3]
 PACKAGE = Path(plate3dof.__file__).resolve().parent
-SCRIPT_GLOB = "plate3dof_*.py"
 
 
 def _slave_class(script: Path):
@@ -51,13 +50,27 @@ def _default_experiment(cls) -> tuple[float, float, float] | None:
             de.step_size if de.step_size is not None else 1e-3)
 
 
+def _installed_pythonfmu() -> Path:
+    """The installed pythonfmu package folder (the one with resources/binaries)."""
+    from importlib import metadata
+
+    return Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
+
+
 def build_fmu(script: Path, out_dir: Path) -> Path:
     """Build one FMU from one script into out_dir; returns the FMU path."""
     from pythonfmu import Fmi2Slave
+    from pythonfmu import builder
     from pythonfmu.builder import FmuBuilder
 
     script = Path(script).resolve()
     saved_path, saved_modules = list(sys.path), set(sys.modules)
+    # A pythonfmu FMU run in this process imports pythonfmu from its own resources, a copy of
+    # the .py files without the binaries the builder puts into every FMU: built with that
+    # copy, an FMU would have no binaries. The builder finds them through builder.HERE.
+    saved_here = builder.HERE
+    if not (builder.HERE / "resources" / "binaries").is_dir():
+        builder.HERE = _installed_pythonfmu()
     try:
         cls = _slave_class(script)
         saves_state = cls._get_fmu_state is not Fmi2Slave._get_fmu_state
@@ -72,6 +85,7 @@ def build_fmu(script: Path, out_dir: Path) -> Path:
             target.write_bytes(built.read_bytes())
         return target
     finally:
+        builder.HERE = saved_here
         # The build imports the script: drop it again, so that an FMU instantiated later in
         # this process imports the copy inside the FMU's resources, not this one.
         sys.path[:] = saved_path
@@ -85,7 +99,7 @@ def build_all(out_dir: Path = Path("build/fmu"), fmu_src: Path | None = None,
     """Build every fmu_src/plate3dof_*.py script and the native plate and source FMUs (FMI 2.0
     and 3.0, plate3dof.cosim.native) for `native` = "all" platforms, "host" only, or None (not at all);
     returns {model name: FMU path}."""
-    fmu_src = Path(fmu_src) if fmu_src is not None else ROOT / "fmu_src"
+    fmu_src = Path(fmu_src) if fmu_src is not None else default_fmu_src()
     scripts = sorted(fmu_src.glob(SCRIPT_GLOB))
     if not scripts:
         raise FileNotFoundError(f"no FMU scripts {SCRIPT_GLOB} in {fmu_src}")
