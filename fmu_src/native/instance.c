@@ -14,20 +14,20 @@ const char *const LOG_CATEGORY_NAMES[N_LOG_CATEGORIES] = {"logStatusError", "log
 
 /* a live instance carries this tag, so a freed or foreign pointer is refused, not used */
 #define INSTANCE_TAG 0x50334446u   /* "P3DF" */
-#define STATE_TAG 0x50334453u      /* "P3DS" */
-#define TOKEN_LEN 64
 /* FMI 3 declares the independent variable time; its value reference follows the table's */
 #define VR_TIME N_VARIABLES
 
-typedef struct {        /* the FMU state: header + a copy of the instance state */
-    uint32_t tag;
-    uint32_t version;
-    uint64_t size;      /* sizeof(FMUStateBlob): another build's layout is refused */
-    int32_t type;       /* InterfaceType */
-    int32_t fmiVersion;
-    char token[TOKEN_LEN];
+/* An FMU state as the host holds it: list links of its instance (freed at freeInstance if the
+ * host does not), then the header and the instance state that serialization writes out. */
+typedef struct SavedState {
+    uint32_t tag;                    /* STATE_TAG while alive */
+    ModelInstance *owner;
+    struct SavedState *prev, *next;  /* owner's list */
+    FMUStateHeader h;
     InstanceState st;
-} FMUStateBlob;
+} SavedState;
+
+#define SERIALIZED_SIZE (sizeof(FMUStateHeader) + sizeof(InstanceState))
 
 typedef struct {        /* ModelInstance behind a tag */
     uint32_t tag;
@@ -93,6 +93,11 @@ static const char *type_name(VariableType t) {
 
 Status inst_check(ModelInstance *comp, const char *fn, int allowedStates) {
     if (!comp || tagged(comp)->tag != INSTANCE_TAG) return Error;   /* nobody to log to */
+    if ((allowedStates & (FOR_CS | FOR_ME)) &&
+        !(allowedStates & (comp->type == CoSimulation ? FOR_CS : FOR_ME)))
+        return fail(comp, fn, "%s", comp->type == CoSimulation
+                    ? "only for model exchange (this is a co-simulation instance)"
+                    : "only for co-simulation (this model-exchange instance cannot step)");
     if (!(comp->st.state & allowedStates))
         return fail(comp, fn, "not allowed in state %s", state_name(comp->st.state));
     return OK;
@@ -159,6 +164,8 @@ static void refresh(ModelInstance *comp) {
 
 /* ---- life cycle ---------------------------------------------------------------------------- */
 
+void inst_settle(ModelInstance *comp) { refresh(comp); }
+
 static void set_defaults(ModelInstance *comp) {
     memset(&comp->st, 0, sizeof comp->st);
     for (int vr = 0; vr < N_VARIABLES; vr++) {
@@ -175,18 +182,40 @@ static void set_defaults(ModelInstance *comp) {
     model_reset(comp);
 }
 
+/* a refused instantiation says why through the host's logger, which an instance-to-be holds */
+static ModelInstance *refuse_create(const char *fn, const char *instanceName, LogSink sink,
+                                    void *logger, void *environment, const char *why) {
+    ModelInstance tmp;
+    memset(&tmp, 0, sizeof tmp);
+    tmp.instanceName = (char *)(instanceName ? instanceName : "");
+    tmp.logSink = sink;
+    tmp.logger = logger;
+    tmp.environment = environment;
+    fail(&tmp, fn, "%s", why);
+    return NULL;
+}
+
 ModelInstance *inst_create(const char *fn, const char *instanceName, InterfaceType type,
                            const char *token, int fmiVersion, LogSink sink, void *logger,
                            void *environment, bool loggingOn) {
-    /* the host's logger cannot be reached before the instance exists: answer NULL */
-    if (!instanceName || !instanceName[0]) return NULL;
-    if (type == ModelExchange && !HAS_MODEL_EXCHANGE) return NULL;
+    if (!instanceName || !instanceName[0])   /* FMI: a non-empty string */
+        return refuse_create(fn, instanceName, sink, logger, environment,
+                             "instanceName is NULL or empty (it must be a non-empty string)");
+    if (type != ModelExchange && type != CoSimulation)
+        return refuse_create(fn, instanceName, sink, logger, environment,
+                             "unknown fmuType (this FMU is fmi2ModelExchange or fmi2CoSimulation)");
+    if (type == ModelExchange && !HAS_MODEL_EXCHANGE)
+        return refuse_create(fn, instanceName, sink, logger, environment,
+                             "this FMU has no model-exchange interface (co-simulation only)");
     TaggedInstance *t = (TaggedInstance *)calloc(1, sizeof(TaggedInstance));
-    if (!t) return NULL;
-    ModelInstance *comp = &t->comp;
     size_t len = strlen(instanceName) + 1;
-    comp->instanceName = (char *)malloc(len);
-    if (!comp->instanceName) { free(t); return NULL; }
+    char *name = t ? (char *)malloc(len) : NULL;
+    if (!name) {
+        free(t);
+        return refuse_create(fn, instanceName, sink, logger, environment, "out of memory");
+    }
+    ModelInstance *comp = &t->comp;
+    comp->instanceName = name;
     memcpy(comp->instanceName, instanceName, len);
     comp->type = type;
     comp->fmiVersion = fmiVersion;
@@ -206,10 +235,26 @@ ModelInstance *inst_create(const char *fn, const char *instanceName, InterfaceTy
     return comp;
 }
 
+static void unlink_state(SavedState *b) {
+    ModelInstance *owner = b->owner;
+    if (b->prev) b->prev->next = b->next;
+    else if (owner) owner->savedStates = b->next;
+    if (b->next) b->next->prev = b->prev;
+    b->prev = b->next = NULL;
+    b->owner = NULL;
+}
+
+static void free_saved(SavedState *b) {
+    unlink_state(b);
+    b->tag = 0;
+    free(b);
+}
+
 void inst_free(ModelInstance *comp) {
     if (!comp || tagged(comp)->tag != INSTANCE_TAG) return;
     TaggedInstance *t = tagged(comp);
     t->tag = 0;
+    while (comp->savedStates) free_saved((SavedState *)comp->savedStates);   /* the host's leftovers */
 #ifdef MODEL_HAS_CACHE
     model_free(comp);
 #endif
@@ -238,12 +283,25 @@ Status inst_set_debug_logging(ModelInstance *comp, const char *fn, bool loggingO
     return OK;
 }
 
-Status inst_setup_experiment(ModelInstance *comp, const char *fn, double startTime) {
+Status inst_setup_experiment(ModelInstance *comp, const char *fn, double startTime,
+                             bool stopTimeDefined, double stopTime) {
     Status s = inst_check(comp, fn, StateInstantiated);
     if (s != OK) return s;
     if (!isfinite(startTime)) return fail(comp, fn, "start time %.17g is not finite", startTime);
+    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
+        return fail(comp, fn, "stopTime = %.17g breaks the rule: finite and >= startTime = %.17g",
+                    stopTime, startTime);
     comp->st.time = startTime;
+    comp->st.stopTimeDefined = stopTimeDefined;
+    comp->st.stopTime = stopTimeDefined ? stopTime : 0.0;
     return OK;
+}
+
+/* past the stop time? (a tolerance for the round-off of a host's summed step sizes, the same as
+ * for the communication point) */
+static bool past_stop(const ModelInstance *comp, double t) {
+    return comp->st.stopTimeDefined &&
+           t > comp->st.stopTime + 1e-9 * fmax(1.0, fabs(comp->st.stopTime));
 }
 
 Status inst_enter_initialization(ModelInstance *comp, const char *fn) {
@@ -289,20 +347,40 @@ Status inst_reset(ModelInstance *comp, const char *fn) {
 #define SET_STATES (StateInstantiated | StateInitializationMode | StateEventMode | \
                     StateContinuousTimeMode | StateStepComplete)
 
+/* A value the FMU computed (an output, a calculated parameter) that is not a number: a Warning
+ * with the reason, not OK (FMI: "a non-critical problem ... the computation may continue"; an
+ * Error would declare the instance unusable, while the host can fix the cause: a parameter, an
+ * input). The value itself is handed over unchanged (NaN or inf). */
+static Status check_computed(ModelInstance *comp, const char *fn, ValueReference vr, double v) {
+    if (isfinite(v) || VARIABLES[vr].causality == CAUSALITY_INPUT ||
+        (VARIABLES[vr].causality == CAUSALITY_PARAMETER)) return OK;
+    if (!comp->st.parametersValid)
+        logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: %s = %.17g is not a number: the "
+                   "parameters are invalid: %s", fn, VARIABLES[vr].name, v, comp->st.failure);
+    else
+        logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: %s = %.17g is not finite (inputs or "
+                   "parameters beyond what double precision holds)", fn, VARIABLES[vr].name, v);
+    return Warning;
+}
+
 Status inst_get_reals(ModelInstance *comp, const char *fn, const ValueReference vr[], size_t n,
                       double value[]) {
     Status s = inst_check_arrays(comp, fn, GET_STATES, n, vr, value);
     if (s != OK) return s;
+    for (size_t i = 0; i < n; i++)   /* every reference first: a refused call computes nothing */
+        if (!(vr[i] == VR_TIME && comp->fmiVersion == 3) &&
+            !valid_vr(comp, fn, vr[i], TYPE_REAL, &s)) return s;
     refresh(comp);
+    Status worst = OK;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == VR_TIME && comp->fmiVersion == 3) {   /* FMI 3's independent variable */
             value[i] = comp->st.time;
             continue;
         }
-        if (!valid_vr(comp, fn, vr[i], TYPE_REAL, &s)) return s;
         value[i] = comp->st.values[vr[i]];
+        if (!isfinite(value[i]) && worst == OK) worst = check_computed(comp, fn, vr[i], value[i]);
     }
-    return OK;
+    return worst;
 }
 
 Status inst_get_one(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
@@ -335,37 +413,46 @@ static Status settable(ModelInstance *comp, const char *fn, ValueReference vr, d
     }
 }
 
-static Status set_value(ModelInstance *comp, const char *fn, ValueReference vr, VariableType type,
-                        double value) {
+Status inst_can_set(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
+                    double value) {
     Status s;
     if (!valid_vr(comp, fn, vr, type, &s)) return s;
-    if ((s = settable(comp, fn, vr, value)) != OK) return s;
+    return settable(comp, fn, vr, value);
+}
+
+static void apply_value(ModelInstance *comp, ValueReference vr, double value) {
     comp->st.values[vr] = value;
     comp->st.dirty = true;
     if (VARIABLES[vr].causality == CAUSALITY_PARAMETER) comp->st.parametersChanged = true;
-    return OK;
 }
 
 Status inst_set_reals(ModelInstance *comp, const char *fn, const ValueReference vr[], size_t n,
                       const double value[]) {
     Status s = inst_check_arrays(comp, fn, SET_STATES, n, vr, value);
     if (s != OK) return s;
+    bool inputsOnly = true;   /* the hot path: Real inputs, settable in every SET_STATES state */
     for (size_t i = 0; i < n; i++) {
         ValueReference r = vr[i];
         if (r < N_VARIABLES && VARIABLES[r].causality == CAUSALITY_INPUT &&
-            VARIABLES[r].type == TYPE_REAL) {   /* the hot path */
-            comp->st.values[r] = value[i];
-            comp->st.dirty = true;
-        } else if ((s = set_value(comp, fn, r, TYPE_REAL, value[i])) != OK) {
-            return s;
-        }
+            VARIABLES[r].type == TYPE_REAL) continue;
+        inputsOnly = false;
+        if ((s = inst_can_set(comp, fn, TYPE_REAL, r, value[i])) != OK) return s;   /* nothing set */
+    }
+    if (inputsOnly) {
+        for (size_t i = 0; i < n; i++) comp->st.values[vr[i]] = value[i];
+        if (n > 0) comp->st.dirty = true;
+    } else {
+        for (size_t i = 0; i < n; i++) apply_value(comp, vr[i], value[i]);
     }
     return OK;
 }
 
 Status inst_set_one(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
                     double value) {
-    return set_value(comp, fn, vr, type, value);
+    Status s = inst_can_set(comp, fn, type, vr, value);
+    if (s != OK) return s;
+    apply_value(comp, vr, value);
+    return OK;
 }
 
 Status inst_get_strings(ModelInstance *comp, const char *fn, const ValueReference vr[], size_t n,
@@ -465,6 +552,10 @@ Status inst_do_step(ModelInstance *comp, const char *fn, double t, double dt) {
     if (!isfinite(t) || fabs(t - comp->st.time) > tol)
         return fail(comp, fn, "step refused: current communication point %.17g differs from the "
                     "FMU's time %.17g", t, comp->st.time);
+    if (past_stop(comp, t + dt))   /* FMI 2.0.4 and 3.0: computing past stopTime is an error */
+        return fail(comp, fn, "step from t = %.17g by %.17g refused: it ends past stopTime = "
+                    "%.17g (set in %s)", t, dt, comp->st.stopTime,
+                    comp->fmiVersion == 2 ? "fmi2SetupExperiment" : "fmi3EnterInitializationMode");
     update_parameters(comp);
     if (!comp->st.parametersValid)
         return fail(comp, fn, "step at t = %.17g refused: %s", t, comp->st.failure);
@@ -514,6 +605,9 @@ Status inst_set_time(ModelInstance *comp, const char *fn, double time) {
     Status s = me_check(comp, fn, StateEventMode | StateContinuousTimeMode);
     if (s != OK) return s;
     if (!isfinite(time)) return fail(comp, fn, "time %.17g is not finite", time);
+    if (past_stop(comp, time))
+        return fail(comp, fn, "time %.17g refused: past stopTime = %.17g", time,
+                    comp->st.stopTime);
     comp->st.time = time;
     comp->st.dirty = true;
     return OK;
@@ -564,6 +658,13 @@ Status inst_get_derivatives(ModelInstance *comp, const char *fn, double dx[], si
     char why[256];
     if (!inputs_finite(comp, why, sizeof why)) return fail(comp, fn, "%s", why);
     if (N_STATES > 0) model_get_derivatives(comp, dx);
+    for (size_t i = 0; i < nx; i++)
+        if (!isfinite(dx[i])) {
+            logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: derivative %s = %.17g is not "
+                       "finite (states, inputs or parameters beyond what double precision holds)",
+                       fn, VARIABLES[DERIVATIVE_VR[i]].name, dx[i]);
+            return Warning;
+        }
     return OK;
 }
 
@@ -589,12 +690,12 @@ Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReferenc
     Status s = inst_check_arrays(comp, fn, AFTER_INSTANTIATION, nUnknowns, unknowns, sensitivity);
     if (s == OK) s = inst_check_arrays(comp, fn, ANY_STATE, nKnowns, knowns, seed);
     if (s != OK) return s;
-    refresh(comp);
-    if (!comp->st.parametersValid) return fail(comp, fn, "%s", comp->st.failure);
     for (size_t i = 0; i < nUnknowns; i++)
         if (!valid_vr(comp, fn, unknowns[i], TYPE_REAL, &s)) return s;
     for (size_t j = 0; j < nKnowns; j++)
         if (!valid_vr(comp, fn, knowns[j], TYPE_REAL, &s)) return s;
+    refresh(comp);
+    if (!comp->st.parametersValid) return fail(comp, fn, "%s", comp->st.failure);
     size_t nOut = adjoint ? nKnowns : nUnknowns;
     for (size_t k = 0; k < nOut; k++) sensitivity[k] = 0.0;
     for (size_t i = 0; i < nUnknowns; i++) {
@@ -612,47 +713,133 @@ Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReferenc
             else sensitivity[i] += d * seed[j];
         }
     }
+    for (size_t k = 0; k < nOut; k++)
+        if (!isfinite(sensitivity[k])) {
+            logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: sensitivity %zu = %.17g is not "
+                       "finite (a seed or a partial derivative beyond double precision)", fn, k,
+                       sensitivity[k]);
+            return Warning;
+        }
     return OK;
 }
 
 /* ---- FMU state ----------------------------------------------------------------------------- */
 
-static void fill_header(ModelInstance *comp, FMUStateBlob *b) {
-    b->tag = STATE_TAG;
-    b->version = STATE_FORMAT_VERSION;
-    b->size = sizeof(FMUStateBlob);
-    b->type = (int32_t)comp->type;
-    b->fmiVersion = comp->fmiVersion;
-    memset(b->token, 0, TOKEN_LEN);
-    strncpy(b->token, INSTANTIATION_TOKEN, TOKEN_LEN - 1);
+uint64_t inst_checksum(const uint8_t *bytes, size_t n) {   /* FNV-1a, 64 bit */
+    uint64_t h = 14695981039346656037ull;
+    for (size_t i = 0; i < n; i++) {
+        h ^= bytes[i];
+        h *= 1099511628211ull;
+    }
+    return h;
 }
 
-static Status check_blob(ModelInstance *comp, const char *fn, const FMUStateBlob *b) {
-    FMUStateBlob ref;
+static void fill_header(const ModelInstance *comp, FMUStateHeader *h) {
+    memset(h, 0, sizeof *h);
+    h->tag = STATE_TAG;
+    h->version = STATE_FORMAT_VERSION;
+    h->size = SERIALIZED_SIZE;
+    h->type = (int32_t)comp->type;
+    h->fmiVersion = comp->fmiVersion;
+    strncpy(h->token, INSTANTIATION_TOKEN, STATE_TOKEN_LEN - 1);
+}
+
+static Status check_header(ModelInstance *comp, const char *fn, const FMUStateHeader *h) {
+    FMUStateHeader ref;
     fill_header(comp, &ref);
-    if (b->tag != STATE_TAG || b->size != ref.size)
+    if (h->tag != STATE_TAG || h->size != ref.size)
         return fail(comp, fn, "not an FMU state of this FMU (size %llu, expected %llu)",
-                    (unsigned long long)b->size, (unsigned long long)ref.size);
-    if (b->version != ref.version)
-        return fail(comp, fn, "FMU state format version %u, expected %u", b->version, ref.version);
-    if (memcmp(b->token, ref.token, TOKEN_LEN) != 0 || b->fmiVersion != ref.fmiVersion)
-        return fail(comp, fn, "FMU state of another FMU build (token %.64s)", b->token);
-    if (b->type != ref.type)
+                    (unsigned long long)h->size, (unsigned long long)ref.size);
+    if (h->version != ref.version)
+        return fail(comp, fn, "FMU state format version %u, expected %u", h->version, ref.version);
+    if (memcmp(h->token, ref.token, STATE_TOKEN_LEN) != 0 || h->fmiVersion != ref.fmiVersion)
+        return fail(comp, fn, "FMU state of another FMU build (token %.64s)", h->token);
+    if (h->type != ref.type)
         return fail(comp, fn, "FMU state of a %s instance given to a %s instance",
-                    b->type == CoSimulation ? "co-simulation" : "model-exchange",
+                    h->type == CoSimulation ? "co-simulation" : "model-exchange",
                     comp->type == CoSimulation ? "co-simulation" : "model-exchange");
-    if (!(b->st.state & ANY_STATE) || b->st.state == 0)
-        return fail(comp, fn, "FMU state holds no valid instance state");
     return OK;
+}
+
+/* a bool field read as the byte it is: any other value than 0 or 1 would be undefined
+ * behaviour when loaded as a bool */
+static int byte_at(const InstanceState *st, size_t offset) {
+    return ((const unsigned char *)st)[offset];
+}
+
+static bool terminated_text(const char *text, size_t len) { return memchr(text, '\0', len) != NULL; }
+
+/* Every field of a saved instance state that the glue uses, before it is restored: a state
+ * handed in by the host may be forged or corrupt. */
+static Status check_body(ModelInstance *comp, const char *fn, const InstanceState *st) {
+    static const size_t flags[] = {offsetof(InstanceState, stopTimeDefined),
+                                   offsetof(InstanceState, parametersChanged),
+                                   offsetof(InstanceState, dirty),
+                                   offsetof(InstanceState, parametersValid)};
+    static const char *const flagNames[] = {"stopTimeDefined", "parametersChanged", "dirty",
+                                            "parametersValid"};
+    for (size_t i = 0; i < sizeof flags / sizeof flags[0]; i++)
+        if (byte_at(st, flags[i]) > 1)
+            return fail(comp, fn, "FMU state refused: flag %s holds %d (0 or 1 expected)",
+                        flagNames[i], byte_at(st, flags[i]));
+    int lifecycle;
+    memcpy(&lifecycle, (const char *)st + offsetof(InstanceState, state), sizeof lifecycle);
+    int allowed = StateInstantiated | StateInitializationMode | StateTerminated |
+                  (comp->type == CoSimulation ? StateStepComplete
+                                              : StateEventMode | StateContinuousTimeMode);
+    if (lifecycle == 0 || (lifecycle & (lifecycle - 1)) || !(lifecycle & allowed))
+        return fail(comp, fn, "FMU state refused: lifecycle state %d is not one of a %s instance",
+                    lifecycle, comp->type == CoSimulation ? "co-simulation" : "model-exchange");
+    if (!isfinite(st->time))
+        return fail(comp, fn, "FMU state refused: time %.17g is not finite", st->time);
+    if (byte_at(st, offsetof(InstanceState, stopTimeDefined)) && !isfinite(st->stopTime))
+        return fail(comp, fn, "FMU state refused: stopTime %.17g is not finite", st->stopTime);
+    if (!terminated_text(st->failure, FAILURE_LEN))
+        return fail(comp, fn, "FMU state refused: the failure text is not terminated");
+    for (int i = 0; i < (N_STRINGS > 0 ? N_STRINGS : 1); i++)
+        if (!terminated_text(st->strings[i], STRING_LEN))
+            return fail(comp, fn, "FMU state refused: String %d is not terminated", i);
+    for (int vr = 0; vr < N_VARIABLES; vr++) {
+        double v = st->values[vr];
+        if (VARIABLES[vr].type == TYPE_BOOLEAN && v != 0.0 && v != 1.0)
+            return fail(comp, fn, "FMU state refused: Boolean %s holds %.17g", VARIABLES[vr].name, v);
+        if (VARIABLES[vr].type == TYPE_INTEGER &&
+            !(v == floor(v) && v >= -2147483648.0 && v <= 2147483647.0))
+            return fail(comp, fn, "FMU state refused: Integer %s holds %.17g", VARIABLES[vr].name, v);
+    }
+#ifdef MODEL_CHECKS_DATA
+    char why[256] = "";
+    if (!model_check_data(&st->data, why, sizeof why))
+        return fail(comp, fn, "FMU state refused: %s", why);
+#endif
+    return OK;
+}
+
+/* a state pointer the host hands back: ours (alive, of this FMU) and whole */
+static Status check_saved(ModelInstance *comp, const char *fn, const SavedState *b) {
+    if (b->tag != STATE_TAG) return fail(comp, fn, "not an FMU state of this FMU (freed?)");
+    return check_header(comp, fn, &b->h);
+}
+
+static SavedState *new_saved(ModelInstance *comp) {
+    SavedState *b = (SavedState *)malloc(sizeof *b);
+    if (!b) return NULL;
+    b->tag = STATE_TAG;
+    b->owner = comp;
+    b->prev = NULL;
+    b->next = (SavedState *)comp->savedStates;
+    if (b->next) b->next->prev = b;
+    comp->savedStates = b;
+    fill_header(comp, &b->h);
+    return b;
 }
 
 Status inst_get_state(ModelInstance *comp, const char *fn, void **state) {
     Status s = inst_check_arrays(comp, fn, ANY_STATE, 1, state, state);
     if (s != OK) return s;
-    FMUStateBlob *b = (FMUStateBlob *)*state;
-    if (b && check_blob(comp, fn, b) != OK) return Error;   /* reuse only our own */
-    if (!b && !(b = (FMUStateBlob *)malloc(sizeof *b))) return fail(comp, fn, "out of memory");
-    fill_header(comp, b);
+    SavedState *b = (SavedState *)*state;
+    if (b && check_saved(comp, fn, b) != OK) return Error;   /* reuse only our own */
+    if (!b && !(b = new_saved(comp))) return fail(comp, fn, "out of memory");
     b->st = comp->st;
     *state = b;
     return OK;
@@ -661,8 +848,10 @@ Status inst_get_state(ModelInstance *comp, const char *fn, void **state) {
 Status inst_set_state(ModelInstance *comp, const char *fn, const void *state) {
     Status s = inst_check_arrays(comp, fn, ANY_STATE, 1, state, state);
     if (s != OK) return s;
-    if ((s = check_blob(comp, fn, (const FMUStateBlob *)state)) != OK) return s;
-    comp->st = ((const FMUStateBlob *)state)->st;
+    const SavedState *b = (const SavedState *)state;
+    if ((s = check_saved(comp, fn, b)) != OK) return s;
+    if ((s = check_body(comp, fn, &b->st)) != OK) return s;   /* the instance as it was */
+    comp->st = b->st;
     return OK;
 }
 
@@ -670,8 +859,8 @@ Status inst_free_state(ModelInstance *comp, const char *fn, void **state) {
     Status s = inst_check(comp, fn, ANY_STATE);
     if (s != OK) return s;
     if (!state) return fail(comp, fn, "NULL pointer to the FMU state");
-    if (*state && check_blob(comp, fn, (const FMUStateBlob *)*state) != OK) return Error;
-    free(*state);
+    if (*state && check_saved(comp, fn, (const SavedState *)*state) != OK) return Error;
+    if (*state) free_saved((SavedState *)*state);
     *state = NULL;
     return OK;
 }
@@ -679,8 +868,8 @@ Status inst_free_state(ModelInstance *comp, const char *fn, void **state) {
 Status inst_serialized_size(ModelInstance *comp, const char *fn, const void *state, size_t *size) {
     Status s = inst_check_arrays(comp, fn, ANY_STATE, 1, state, size);
     if (s != OK) return s;
-    if ((s = check_blob(comp, fn, (const FMUStateBlob *)state)) != OK) return s;
-    *size = sizeof(FMUStateBlob);
+    if ((s = check_saved(comp, fn, (const SavedState *)state)) != OK) return s;
+    *size = SERIALIZED_SIZE;
     return OK;
 }
 
@@ -688,11 +877,15 @@ Status inst_serialize(ModelInstance *comp, const char *fn, const void *state, ui
                       size_t size) {
     Status s = inst_check_arrays(comp, fn, ANY_STATE, 1, state, bytes);
     if (s != OK) return s;
-    if ((s = check_blob(comp, fn, (const FMUStateBlob *)state)) != OK) return s;
-    if (size != sizeof(FMUStateBlob))
+    const SavedState *b = (const SavedState *)state;
+    if ((s = check_saved(comp, fn, b)) != OK) return s;
+    if (size != SERIALIZED_SIZE)
         return fail(comp, fn, "buffer of %zu bytes, the FMU state needs %zu", size,
-                    sizeof(FMUStateBlob));
-    memcpy(bytes, state, size);
+                    (size_t)SERIALIZED_SIZE);
+    FMUStateHeader h = b->h;
+    memcpy(bytes + sizeof h, &b->st, sizeof b->st);
+    h.checksum = inst_checksum(bytes + sizeof h, sizeof b->st);
+    memcpy(bytes, &h, sizeof h);
     return OK;
 }
 
@@ -700,13 +893,26 @@ Status inst_deserialize(ModelInstance *comp, const char *fn, const uint8_t *byte
                         void **state) {
     Status s = inst_check_arrays(comp, fn, ANY_STATE, 1, bytes, state);
     if (s != OK) return s;
-    if (size != sizeof(FMUStateBlob))
+    if (size != SERIALIZED_SIZE)
         return fail(comp, fn, "serialized FMU state of %zu bytes, expected %zu (another build?)",
-                    size, sizeof(FMUStateBlob));
-    FMUStateBlob *b = (FMUStateBlob *)malloc(sizeof *b);
+                    size, (size_t)SERIALIZED_SIZE);
+    FMUStateHeader h;
+    memcpy(&h, bytes, sizeof h);
+    if ((s = check_header(comp, fn, &h)) != OK) return s;
+    if (h.checksum != inst_checksum(bytes + sizeof h, sizeof(InstanceState)))
+        return fail(comp, fn, "serialized FMU state refused: its checksum does not match its "
+                    "contents (corrupt or altered)");
+    SavedState *b = new_saved(comp);
     if (!b) return fail(comp, fn, "out of memory");
-    memcpy(b, bytes, size);
-    if ((s = check_blob(comp, fn, b)) != OK) { free(b); return s; }
+    memcpy(&b->st, bytes + sizeof h, sizeof b->st);
+    if ((s = check_body(comp, fn, &b->st)) != OK) {
+        free_saved(b);
+        return s;
+    }
+    /* caches derived from the parameters are rebuilt, not trusted: what came from outside is
+     * the state proper (time, values, the model's state) */
+    b->st.parametersChanged = true;
+    b->st.dirty = true;
     *state = b;   /* a new state; whatever *state held is not ours to free */
     return OK;
 }

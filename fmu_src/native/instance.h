@@ -13,7 +13,11 @@
 
 #include "model.h"
 
-/* the states a call is allowed in */
+/* the states a call is allowed in (ModelState bits); a mask may add the interface types the
+ * call exists for (a mask without FOR_CS / FOR_ME: both). fmi2Functions.c and fmi3Functions.c
+ * hold one such mask per FMI function, their standard's state table (docs/native_fmu.md). */
+#define FOR_CS (1 << 8)
+#define FOR_ME (1 << 9)
 #define ANY_STATE (StateInstantiated | StateInitializationMode | StateEventMode | \
                    StateContinuousTimeMode | StateStepComplete | StateTerminated)
 #define AFTER_INSTANTIATION (StateInitializationMode | StateEventMode | StateContinuousTimeMode | \
@@ -32,7 +36,8 @@ Status inst_check_arrays(ModelInstance *comp, const char *fn, int allowedStates,
 
 Status inst_set_debug_logging(ModelInstance *comp, const char *fn, bool loggingOn,
                               size_t nCategories, const char *const categories[]);
-Status inst_setup_experiment(ModelInstance *comp, const char *fn, double startTime);
+Status inst_setup_experiment(ModelInstance *comp, const char *fn, double startTime,
+                             bool stopTimeDefined, double stopTime);
 Status inst_enter_initialization(ModelInstance *comp, const char *fn);
 Status inst_exit_initialization(ModelInstance *comp, const char *fn);
 Status inst_terminate(ModelInstance *comp, const char *fn);
@@ -47,6 +52,10 @@ Status inst_set_reals(ModelInstance *comp, const char *fn, const ValueReference 
 Status inst_get_one(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
                     double *value);
 Status inst_set_one(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
+                    double value);
+/* would inst_set_one accept this value now? (a set call checks every element first, so that a
+ * refused call changes nothing) */
+Status inst_can_set(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
                     double value);
 /* String variables (text copied in and out; a String get returns a pointer into the
  * instance, valid until the next call on it) */
@@ -83,7 +92,25 @@ Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReferenc
                         size_t nUnknowns, const ValueReference knowns[], size_t nKnowns,
                         const double seed[], double sensitivity[], bool adjoint);
 
-/* FMU state: an opaque copy of comp->st with a header */
+/* FMU state: an opaque copy of comp->st with a header. Serialized, it is this header followed
+ * by the bytes of the InstanceState; checksum is FNV-1a (64 bit) over those bytes. */
+#define STATE_TAG 0x50334453u      /* "P3DS" */
+#define STATE_TOKEN_LEN 64
+typedef struct {
+    uint32_t tag;
+    uint32_t version;   /* STATE_FORMAT_VERSION */
+    uint64_t size;      /* header + InstanceState: another build's layout is refused */
+    int32_t type;       /* InterfaceType */
+    int32_t fmiVersion;
+    char token[STATE_TOKEN_LEN];
+    uint64_t checksum;  /* of a serialized state's body (0 in memory) */
+} FMUStateHeader;
+uint64_t inst_checksum(const uint8_t *bytes, size_t n);
+
+/* bring the lazily computed values (parameters, outputs) up to date, as any getter would; for
+ * tests that compare instance states */
+void inst_settle(ModelInstance *comp);
+
 Status inst_get_state(ModelInstance *comp, const char *fn, void **state);
 Status inst_set_state(ModelInstance *comp, const char *fn, const void *state);
 Status inst_free_state(ModelInstance *comp, const char *fn, void **state);

@@ -18,8 +18,13 @@
  *    model_outputs() once after any change of inputs, parameters or state (outputs are never
  *    recomputed per variable read);
  *  - logs through the FMI logger only (categories LOG_CATEGORY_NAMES), holds the FMU state as a
- *    copy of comp->st (so ModelData must be plain old data: no pointers, fixed-size arrays) and
- *    checks its version, size and instantiation token on deserialisation.
+ *    copy of comp->st (so ModelData must be plain old data: no pointers, fixed-size arrays);
+ *    a state handed back by the host (setFMUstate, deserialisation) is input like any other:
+ *    its header (version, size, token), a serialized state's checksum and every field of the
+ *    glue's part (lifecycle state, flags, time, strings, Boolean and Integer values) are
+ *    checked before anything is copied, the model's part by model_check_data (below), and a
+ *    deserialised state rebuilds every parameter-derived cache instead of trusting it;
+ *  - frees at freeInstance the FMU states the host did not free.
  *
  * Every error the glue or the model reports leaves the instance as it was before the call (no
  * half-applied step, no state change): the host may fix the cause (a parameter, an input, the
@@ -57,12 +62,15 @@ typedef enum { LOG_STATUS_ERROR, LOG_STATUS_WARNING, LOG_EVENTS, N_LOG_CATEGORIE
 extern const char *const LOG_CATEGORY_NAMES[N_LOG_CATEGORIES];
 
 #define FAILURE_LEN 512
-#define STATE_FORMAT_VERSION 1u
+/* 2: the stop time joined the instance state and a serialized state carries a checksum */
+#define STATE_FORMAT_VERSION 2u
 
 /* Everything an FMU state holds: the whole internal state of an instance, plain old data. */
 typedef struct {
     double time;
     ModelState state;
+    bool stopTimeDefined;     /* setupExperiment / enterInitializationMode: no step past it */
+    double stopTime;
     bool parametersChanged;   /* model_parameters() must run before the next use */
     bool dirty;               /* outputs must be recomputed (model_outputs) */
     bool parametersValid;     /* result of the last model_parameters() */
@@ -87,6 +95,8 @@ typedef struct ModelInstance {
     bool logCategories[N_LOG_CATEGORIES];
     int fmiVersion;           /* 2 or 3 */
     char *resourcePath;       /* owned: the FMU's resources folder as a file path, or NULL */
+    void *savedStates;        /* the FMU states made for this instance and not yet freed (a list,
+                                 freed at freeInstance) */
     void *modelCache;         /* a model's data derived from its parameters that is not state
                                  (so not in st: e.g. the sources' harmonics and tables); rebuilt
                                  from st by the model when needed, released by model_free */
@@ -131,6 +141,14 @@ void model_get_derivatives(ModelInstance *comp, double dx[]);
  * defines (the glue then reports the value references as not allowed). */
 bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueReference known,
                    double *value);
+
+/* A saved state's model data before it is restored (setFMUstate of a state the host may have
+ * forged or a deserialised one): return false, with the reason in why, if a field is outside
+ * what the model can use safely (an index or counter out of range, a non-finite state). The
+ * parameter-derived fields need no check when the model rebuilds them in model_parameters
+ * (the glue calls it after deserialisation). Only models whose model_data.h defines
+ * MODEL_CHECKS_DATA implement it; a model whose ModelData holds indices or counters must. */
+bool model_check_data(const ModelData *data, char *why, size_t len);
 
 /* Freeing the instance: release comp->modelCache. Only models whose model_data.h defines
  * MODEL_HAS_CACHE implement it (the glue calls it only then). */

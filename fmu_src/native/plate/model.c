@@ -83,26 +83,55 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     const PlateDiscretisation *d = NULL;
     for (int i = 0; i < D->nDisc; i++)
         if (D->disc[i].dt == dt) { d = &D->disc[i]; break; }
-    if (!d) {   /* computed aside: a failed exponential must not replace a cached one */
-        PlateDiscretisation fresh;
+    /* a new step size's exponential is computed aside and cached only once the step succeeded:
+     * a refused step leaves the instance (its cache too) as it was */
+    PlateDiscretisation fresh;
+    if (!d) {
         if (plate_discretise(&D->m, dt, &fresh) != 0) {
             snprintf(failure, len, "the matrix exponential for step size %.17g overflows in "
                      "double precision (the plate's parameters are too extreme for it)", dt);
             return Error;
         }
-        PlateDiscretisation *slot = &D->disc[D->nextDisc];
-        *slot = fresh;
-        D->nextDisc = (D->nextDisc + 1) % N_DISCRETISATIONS;
-        if (D->nDisc < N_DISCRETISATIONS) D->nDisc++;
-        d = slot;
     }
     double h[4], dh[4];
     inputs(comp, h, dh);
-    if (plate_step(&D->m, d, D->s, D->h_end, h, dh) != 0) {   /* s, h_end untouched */
+    if (plate_step(&D->m, d ? d : &fresh, D->s, D->h_end, h, dh) != 0) {   /* s, h_end untouched */
         snprintf(failure, len, "the new state would not be finite (overflow)");
         return Error;
     }
+    if (!d) {
+        D->disc[D->nextDisc] = fresh;
+        D->nextDisc = (D->nextDisc + 1) % N_DISCRETISATIONS;
+        if (D->nDisc < N_DISCRETISATIONS) D->nDisc++;
+    }
     return OK;
+}
+
+bool model_check_data(const ModelData *d, char *why, size_t len) {
+    if (d->nDisc < 0 || d->nDisc > N_DISCRETISATIONS || d->nextDisc < 0 ||
+        d->nextDisc >= N_DISCRETISATIONS ||
+        (d->nDisc < N_DISCRETISATIONS && d->nextDisc != d->nDisc)) {
+        snprintf(why, len, "step-size cache counters nDisc = %d, nextDisc = %d outside 0..%d",
+                 d->nDisc, d->nextDisc, N_DISCRETISATIONS);
+        return false;
+    }
+    for (int i = 0; i < d->nDisc; i++)
+        if (!(d->disc[i].dt > 0) || !isfinite(d->disc[i].dt)) {
+            snprintf(why, len, "cached step size %d is %.17g (> 0 and finite expected)", i,
+                     d->disc[i].dt);
+            return false;
+        }
+    for (int k = 0; k < 6; k++)
+        if (!isfinite(d->s[k])) {
+            snprintf(why, len, "plate state %d = %.17g is not finite", k, d->s[k]);
+            return false;
+        }
+    for (int j = 0; j < 4; j++)
+        if (!isfinite(d->h_end[j])) {
+            snprintf(why, len, "h_end[%d] = %.17g is not finite", j, d->h_end[j]);
+            return false;
+        }
+    return true;
 }
 
 void model_get_states(const ModelInstance *comp, double x[]) {
@@ -132,8 +161,21 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
     if (i < 0) return false;
     int j = index_of(IN_VR, N_IN, known);
     if (j >= 0) {
-        if (j >= IN_dh1) *value = d->m.Dr[i][j - IN_dh1];
-        else *value = comp->type == CoSimulation ? d->Jh[i][j] : d->m.Dh[i][j];
+        if (j >= IN_dh1) {
+            *value = d->m.Dr[i][j - IN_dh1];
+        } else if (comp->st.state == StateInitializationMode &&
+                   comp->st.values[vr_start_on_inputs] != 0.0) {
+            /* the initial state is the equilibrium on h (model_initialize), with no jump: y
+             * moves with h through it, d y / d h_j = C s_eq(e_j) + Dh (s_eq is linear in h) */
+            double e[4] = {0, 0, 0, 0}, s_eq[6];
+            e[j] = 1.0;
+            plate_equilibrium(&d->m, e, s_eq);
+            double sum = d->m.Dh[i][j];
+            for (int k = 0; k < 6; k++) sum += d->m.C[i][k] * s_eq[k];
+            *value = sum;
+        } else {
+            *value = comp->type == CoSimulation ? d->Jh[i][j] : d->m.Dh[i][j];
+        }
         return true;
     }
     int k = index_of(STATE_VR, N_STATES, known);

@@ -8,6 +8,9 @@
  * (a last shorter step, a variable-step master) pays the matrix exponential a few times only */
 #define N_DISCRETISATIONS 8
 
+/* the cache counters index disc[]: a restored FMU state is checked (model_check_data) */
+#define MODEL_CHECKS_DATA 1
+
 typedef struct {
     PlateModel m;              /* built from the parameters by plate_model_build */
     double s[6];               /* state (q, qd) at the current time, before any jump of h */

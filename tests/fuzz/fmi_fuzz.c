@@ -1,0 +1,1176 @@
+/* fmi_fuzz.c: random FMI call sequences against a native FMU compiled from its own sources.
+ *
+ * Built by tests/fuzz/fuzz_support.py with gcc -fsanitize=address,undefined together with the
+ * FMU's sources/ folder (fmi2Functions.c or fmi3Functions.c, instance.c, model.c, the model's
+ * physics), -DFMI_VERSION=2 or 3. It calls the FMI functions as a host would and, because it is
+ * linked with the glue, also looks inside the instance (instance.h) to judge each call:
+ *
+ *  - forbidden: a call that the standard's state table forbids (its own table below, written
+ *    from FMI 2.0.4 sections 3.2.3 / 4.2.4 and FMI 3.0 section 2.3 and chapters 3-4, not taken
+ *    from the FMU), a set of a variable its causality/variability forbids now, or a step or a
+ *    time past stopTime, answered OK or Warning;
+ *  - changed: a call answered Error that changed the instance (its state compared before and
+ *    after, both brought up to date with inst_settle, so that lazily computed outputs count as
+ *    unchanged): model.h promises an error leaves the instance as it was;
+ *  - unlogged: an Error (or a NULL instance) with no message to the logger;
+ *  - nonfinite: a Real read with OK that is not finite;
+ *  - mismatch: the instance's lifecycle state differs from the one the table predicts;
+ *  - refused: a call the table allows, with valid arguments, that the FMU refused (reported,
+ *    not a failure: invalid parameters or inputs the fuzzer set make some steps fail).
+ * Sanitizer reports abort the run (-fno-sanitize-recover); leaks are reported at exit; the live
+ * heap (__sanitizer_get_current_allocated_bytes) is sampled after every 1000 sequences, when
+ * every instance is freed: it must not grow.
+ *
+ * Usage: fmi_fuzz fuzz SEED N     N random sequences (seeded, reproducible)
+ *        fmi_fuzz case NAME       one of the regression cases of issue 17 (see cases())
+ * Output: one line "key value" per counter. Exit 0, or 3 when a check failed.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <float.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* the live heap, from the sanitizer runtime (its header is not always installed) */
+size_t __sanitizer_get_current_allocated_bytes(void);
+
+#include "instance.h"
+#ifndef STATE_TOKEN_LEN
+/* the glue before issue 17 (its saved-state header, no checksum): only the cases build, so
+ * that each can be shown to fail there */
+typedef struct {
+    uint32_t tag, version;
+    uint64_t size;
+    int32_t type, fmiVersion;
+    char token[64];
+} FMUStateHeader;
+#endif
+#if FMI_VERSION == 2
+#include "fmi2Functions.h"
+#else
+#include "fmi3Functions.h"
+#endif
+
+/* ---- random numbers (xorshift64*: the same sequence on every platform) ---------------------- */
+static uint64_t rng_state = 1;
+static uint64_t rnd(void) {
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return rng_state * 2685821657736338717ull;
+}
+static unsigned below(unsigned n) { return n ? (unsigned)(rnd() % n) : 0; }
+static double uniform(void) { return (double)(rnd() >> 11) / 9007199254740992.0; }
+static int chance(double p) { return uniform() < p; }
+
+/* ---- counters ------------------------------------------------------------------------------- */
+static long n_calls, n_forbidden, n_changed, n_unlogged, n_nonfinite, n_mismatch, n_refused;
+static long n_sequences, n_errors, n_states_deserialized, n_forged_refused, n_forged_accepted;
+static int verbose = 3;   /* print the first few findings */
+
+static void finding(long *counter, const char *what, const char *fmt, ...) {
+    (*counter)++;
+    if (verbose > 0) {
+        verbose--;
+        va_list ap;
+        va_start(ap, fmt);
+        fprintf(stderr, "fuzz: %s (sequence %ld, call %ld): ", what, n_sequences, n_calls);
+        vfprintf(stderr, fmt, ap);
+        fputc('\n', stderr);
+        va_end(ap);
+    }
+}
+
+/* ---- the logger ----------------------------------------------------------------------------- */
+static long log_errors;   /* messages with status Error since the last reset */
+static char last_message[1200];
+
+#if FMI_VERSION == 2
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env; (void)name; (void)category;
+    if (status >= fmi2Error) log_errors++;
+    snprintf(last_message, sizeof last_message, "%s", message);
+}
+static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
+#else
+static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
+                   fmi3String message) {
+    (void)env; (void)category;
+    if (status >= fmi3Error) log_errors++;
+    snprintf(last_message, sizeof last_message, "%s", message);
+}
+#endif
+
+/* ---- the standard's state table (the fuzzer's own copy) -------------------------------------- */
+enum { I_ = StateInstantiated, N_ = StateInitializationMode, E_ = StateEventMode,
+       C_ = StateContinuousTimeMode, S_ = StateStepComplete, T_ = StateTerminated };
+enum { BOTH, CS, ME };
+
+typedef enum {
+    F_SETDEBUG, F_SETUP, F_ENTERINIT, F_EXITINIT, F_TERMINATE, F_RESET,
+    F_GETREAL, F_GETINT, F_GETBOOL, F_GETSTRING, F_SETREAL, F_SETINT, F_SETBOOL, F_SETSTRING,
+    F_GETSTATE, F_SETSTATE, F_FREESTATE, F_SERIALIZE, F_DESERIALIZE, F_DIRDER, F_ADJDER,
+    F_ENTEREVENT, F_NEWDISCRETE, F_ENTERCT, F_COMPLETED, F_SETTIME, F_SETSTATES, F_GETINDICATORS,
+    F_GETSTATES, F_GETDERIVATIVES, F_GETNOMINALS, F_DOSTEP, F_GETSTATUS, F_UNSUPPORTED, F_FREE,
+    N_FUNCTIONS
+} Function;
+
+typedef struct { const char *name; int states; int iface; } Rule;
+
+#define ALL_ (I_ | N_ | E_ | C_ | S_ | T_)
+static const Rule RULES[N_FUNCTIONS] = {
+#if FMI_VERSION == 2
+    [F_SETDEBUG] = {"SetDebugLogging", ALL_, BOTH},
+    [F_SETUP] = {"SetupExperiment", I_, BOTH},
+    [F_ENTERINIT] = {"EnterInitializationMode", I_, BOTH},
+    [F_EXITINIT] = {"ExitInitializationMode", N_, BOTH},
+    [F_TERMINATE] = {"Terminate", E_ | C_ | S_, BOTH},
+    [F_RESET] = {"Reset", ALL_, BOTH},
+    [F_GETREAL] = {"GetReal", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_GETINT] = {"GetInteger", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_GETBOOL] = {"GetBoolean", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_GETSTRING] = {"GetString", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_SETREAL] = {"SetReal", I_ | N_ | E_ | C_ | S_, BOTH},
+    [F_SETINT] = {"SetInteger", I_ | N_ | E_ | S_, BOTH},
+    [F_SETBOOL] = {"SetBoolean", I_ | N_ | E_ | S_, BOTH},
+    [F_SETSTRING] = {"SetString", I_ | N_ | E_ | S_, BOTH},
+    [F_DIRDER] = {"GetDirectionalDerivative", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_ADJDER] = {"(no adjoint in FMI 2)", 0, BOTH},
+    [F_ENTEREVENT] = {"EnterEventMode", E_ | C_, ME},
+    [F_NEWDISCRETE] = {"NewDiscreteStates", E_, ME},
+    [F_GETINDICATORS] = {"GetEventIndicators", N_ | E_ | C_ | T_, ME},
+    [F_GETSTATES] = {"GetContinuousStates", N_ | E_ | C_ | T_, ME},
+    [F_GETDERIVATIVES] = {"GetDerivatives", E_ | C_ | T_, ME},
+    [F_GETNOMINALS] = {"GetNominalsOfContinuousStates", I_ | E_ | C_ | T_, ME},
+    [F_GETSTATUS] = {"GetRealStatus", S_ | T_, CS},
+#else
+    [F_SETDEBUG] = {"SetDebugLogging", ALL_, BOTH},
+    [F_SETUP] = {"(no setupExperiment in FMI 3)", 0, BOTH},
+    [F_ENTERINIT] = {"EnterInitializationMode", I_, BOTH},
+    [F_EXITINIT] = {"ExitInitializationMode", N_, BOTH},
+    [F_TERMINATE] = {"Terminate", E_ | C_ | S_, BOTH},
+    [F_RESET] = {"Reset", ALL_, BOTH},
+    [F_GETREAL] = {"GetFloat64", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_GETINT] = {"GetInt32", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_GETBOOL] = {"GetBoolean", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_GETSTRING] = {"GetString", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_SETREAL] = {"SetFloat64", I_ | N_ | E_ | C_ | S_, BOTH},
+    [F_SETINT] = {"SetInt32", I_ | N_ | E_ | S_, BOTH},
+    [F_SETBOOL] = {"SetBoolean", I_ | N_ | E_ | S_, BOTH},
+    [F_SETSTRING] = {"SetString", I_ | N_ | E_ | S_, BOTH},
+    [F_DIRDER] = {"GetDirectionalDerivative", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_ADJDER] = {"GetAdjointDerivative", N_ | E_ | C_ | S_ | T_, BOTH},
+    [F_ENTEREVENT] = {"EnterEventMode", C_, ME},   /* CS: hasEventMode is false */
+    [F_NEWDISCRETE] = {"UpdateDiscreteStates", E_, ME},
+    [F_GETINDICATORS] = {"GetEventIndicators", N_ | E_ | C_ | T_, ME},
+    [F_GETSTATES] = {"GetContinuousStates", N_ | E_ | C_ | T_, ME},
+    [F_GETDERIVATIVES] = {"GetContinuousStateDerivatives", N_ | E_ | C_ | T_, ME},
+    [F_GETNOMINALS] = {"GetNominalsOfContinuousStates", N_ | E_ | C_, ME},
+    [F_GETSTATUS] = {"(no GetStatus in FMI 3)", 0, CS},
+#endif
+    [F_GETSTATE] = {"GetFMUstate", ALL_, BOTH},
+    [F_SETSTATE] = {"SetFMUstate", ALL_, BOTH},
+    [F_FREESTATE] = {"FreeFMUstate", ALL_, BOTH},
+    [F_SERIALIZE] = {"SerializeFMUstate", ALL_, BOTH},
+    [F_DESERIALIZE] = {"DeSerializeFMUstate", ALL_, BOTH},
+    [F_ENTERCT] = {"EnterContinuousTimeMode", E_, ME},
+    [F_COMPLETED] = {"CompletedIntegratorStep", C_, ME},
+    [F_SETTIME] = {"SetTime", E_ | C_, ME},
+    [F_SETSTATES] = {"SetContinuousStates", C_, ME},
+    [F_DOSTEP] = {"DoStep", S_, CS},
+    [F_UNSUPPORTED] = {"(a function this FMU does not provide)", 0, BOTH},
+    [F_FREE] = {"FreeInstance", ALL_, BOTH},
+};
+
+/* ---- the host's view of one instance ---------------------------------------------------------- */
+#define MAX_SAVED 3
+#define MAX_BYTES 2
+typedef struct {
+    void *p;          /* FMU state pointer */
+    int lifecycle;    /* what the table says the instance is in after setting it */
+    int stopDefined;
+    double stop;
+} Saved;
+
+typedef struct {
+    ModelInstance *c;
+    InterfaceType type;
+    int lifecycle;        /* the table's state */
+    int stopDefined;      /* the table's stopTime */
+    double stop;
+    Saved saved[MAX_SAVED];
+    uint8_t *bytes[MAX_BYTES];
+    size_t size[MAX_BYTES];
+} Host;
+
+static int allowed(const Host *h, Function f) {
+    const Rule *r = &RULES[f];
+    if (r->iface == CS && h->type != CoSimulation) return 0;
+    if (r->iface == ME && h->type != ModelExchange) return 0;
+    return (r->states & h->lifecycle) != 0;
+}
+
+/* ---- hostile values ----------------------------------------------------------------------- */
+static double hostile_double(double typical) {
+    static const double special[] = {0.0, -1.0, 1.0, 1e304, -1e304, DBL_MIN, DBL_MAX, -DBL_MAX,
+                                     5e-324, 1e-300, 1e9, -1e9, 0.5, 2.0};
+    unsigned k = below(10);
+    if (k < 5) return typical * (1.0 + 0.1 * (uniform() - 0.5));   /* near a sensible value */
+    if (k == 5) return NAN;
+    if (k == 6) return chance(0.5) ? INFINITY : -INFINITY;
+    if (k == 7) return (uniform() - 0.5) * 2e3;
+    return special[below(sizeof special / sizeof special[0])];
+}
+
+static unsigned pick_vr(VariableType type) {
+    unsigned k = below(20);
+    if (k == 0) return N_VARIABLES + below(3);   /* unknown (FMI 3: N_VARIABLES is time) */
+    if (k == 1) return UINT_MAX - below(2);
+    for (int tries = 0; tries < 50; tries++) {   /* mostly a variable of the right type */
+        unsigned vr = below(N_VARIABLES);
+        if (VARIABLES[vr].type == type || k == 2) return vr;
+    }
+    return below(N_VARIABLES);
+}
+
+static double start_of(unsigned vr) {
+    double s = VARIABLES[vr].start;
+    return isnan(s) || s == 0.0 ? 1.0 : s;
+}
+
+/* may the variable be set in this state, according to the standard? */
+static int may_set(const Host *h, unsigned vr, VariableType type) {
+    if (vr >= N_VARIABLES || VARIABLES[vr].type != type) return 0;
+    const VariableInfo *v = &VARIABLES[vr];
+    if (v->causality == CAUSALITY_INPUT) return 1;
+    if (v->causality != CAUSALITY_PARAMETER) return 0;
+    if (v->fixed) return (h->lifecycle & (I_ | N_)) != 0;
+    return (h->lifecycle & (I_ | N_ | E_ | S_)) != 0;   /* tunable: not in continuous-time mode */
+}
+
+#ifdef STATE_TOKEN_LEN
+/* ---- one instance's state for comparisons ------------------------------------------------- */
+static InstanceState *settled(ModelInstance *c, const InstanceState *st) {
+    static InstanceState out;
+    InstanceState keep;
+    memcpy(&keep, &c->st, sizeof keep);
+    memcpy(&c->st, st, sizeof *st);
+    inst_settle(c);
+    memcpy(&out, &c->st, sizeof out);
+    memcpy(&c->st, &keep, sizeof keep);
+    return &out;
+}
+
+#endif
+
+/* ---- calls ------------------------------------------------------------------------------- */
+#if FMI_VERSION == 2
+#define OKISH(s) ((s) == fmi2OK || (s) == fmi2Warning)
+#else
+#define OKISH(s) ((s) == fmi3OK || (s) == fmi3Warning)
+#endif
+
+static ModelInstance *instantiate(InterfaceType type, const char *name, const char *token,
+                                  int hostile) {
+#if FMI_VERSION == 2
+    fmi2Type t = type == CoSimulation ? fmi2CoSimulation : fmi2ModelExchange;
+    if (hostile == 3) t = (fmi2Type)7;
+    return (ModelInstance *)fmi2Instantiate(name, t, token, "file:///tmp/resources", &CALLBACKS,
+                                            fmi2False, chance(0.5));
+#else
+    if (type == ModelExchange)
+        return (ModelInstance *)fmi3InstantiateModelExchange(name, token, "/tmp/resources",
+                                                             fmi3False, chance(0.5), NULL, logger);
+    return (ModelInstance *)fmi3InstantiateCoSimulation(name, token, "/tmp/resources", fmi3False,
+                                                        chance(0.5), hostile == 3, fmi3False,
+                                                        NULL, 0, NULL, logger, NULL);
+#endif
+}
+
+static int has_me(void) { return HAS_MODEL_EXCHANGE; }
+
+static int new_host(Host *h) {
+    memset(h, 0, sizeof *h);
+    h->type = has_me() && chance(0.5) ? ModelExchange : CoSimulation;
+    int hostile = chance(0.1) ? 1 + (int)below(3) : 0;
+#if FMI_VERSION == 3
+    if (hostile == 3 && h->type == ModelExchange) hostile = 0;   /* eventModeUsed: CS only */
+#endif
+    const char *name = hostile == 1 ? (chance(0.5) ? "" : NULL) : "fuzzed";
+    const char *token = hostile == 2 ? "{not-the-token}" : INSTANTIATION_TOKEN;
+    long before = log_errors;
+    n_calls++;
+    h->c = instantiate(h->type, name, token, hostile);
+    if (hostile) {
+        if (h->c) finding(&n_forbidden, "forbidden", "instantiation with hostile arguments (%d) "
+                          "accepted", hostile);
+        else if (log_errors == before) finding(&n_unlogged, "unlogged", "NULL instance, no message");
+        if (h->c) { inst_free(h->c); h->c = NULL; }
+        return 0;
+    }
+    if (!h->c) { finding(&n_refused, "refused", "instantiation: %s", last_message); return 0; }
+    h->lifecycle = I_;
+    return 1;
+}
+
+static void free_host(Host *h) {
+    for (int i = 0; i < MAX_BYTES; i++) { free(h->bytes[i]); h->bytes[i] = NULL; }
+    if (!h->c) return;
+    /* some states are left for freeInstance to free (issue 17, defect 9) */
+    for (int i = 0; i < MAX_SAVED; i++) {
+        if (h->saved[i].p && chance(0.5)) {
+#if FMI_VERSION == 2
+            fmi2FreeFMUstate(h->c, &h->saved[i].p);
+#else
+            fmi3FreeFMUState(h->c, &h->saved[i].p);
+#endif
+        }
+        h->saved[i].p = NULL;
+    }
+    n_calls++;
+#if FMI_VERSION == 2
+    fmi2FreeInstance(h->c);
+#else
+    fmi3FreeInstance(h->c);
+#endif
+    h->c = NULL;
+}
+
+#ifdef STATE_TOKEN_LEN   /* the glue as hardened for issue 17 (the cases build without) */
+/* a serialized state, corrupted as a careless or hostile host would */
+static void corrupt(uint8_t *b, size_t *size) {
+    const size_t body = sizeof(FMUStateHeader);
+    InstanceState *st = (InstanceState *)(void *)(b + body);   /* bytes from malloc: aligned */
+    int recompute = 1;
+    switch (below(9)) {
+    case 0: *size -= 1 + below(64); return;   /* truncated */
+    case 1: b[below(sizeof(FMUStateHeader))] ^= (uint8_t)(1 + below(255)); return;   /* header */
+    case 2: b[body + below(sizeof(InstanceState))] ^= (uint8_t)(1 + below(255)); recompute = 0; break;
+    case 3: for (size_t i = body; i < *size; i++) b[i] = (uint8_t)rnd(); break;   /* random body */
+    case 4: ((unsigned char *)st)[offsetof(InstanceState, parametersChanged) + below(3)] =
+                (unsigned char)(2 + below(250)); break;
+    case 5: { int v = (int)rnd(); memcpy((char *)st + offsetof(InstanceState, state), &v, sizeof v); } break;
+    case 6:
+#ifdef N_DISCRETISATIONS   /* the plate's step-size cache counters (issue 17, defect 1) */
+        { int v = below(2) ? INT_MIN + (int)below(3) : (int)below(40) - 20;
+          memcpy((char *)st + offsetof(InstanceState, data) + offsetof(ModelData, nDisc) +
+                 (below(2) ? sizeof(int) : 0), &v, sizeof v); }
+#endif
+        break;
+    case 7: { double v = NAN; memcpy((char *)st + offsetof(InstanceState, time), &v, sizeof v); } break;
+    default:
+        for (int k = 0; k < 4; k++) b[body + below(sizeof(InstanceState))] = (uint8_t)rnd();
+        break;
+    }
+    if (recompute) {   /* a forger who knows the format */
+        FMUStateHeader hd;
+        memcpy(&hd, b, sizeof hd);
+        hd.checksum = inst_checksum(b + body, sizeof(InstanceState));
+        memcpy(b, &hd, sizeof hd);
+    }
+}
+
+static int lifecycle_in(const uint8_t *b) {
+    int v;
+    memcpy(&v, b + sizeof(FMUStateHeader) + offsetof(InstanceState, state), sizeof v);
+    return v;
+}
+static void stop_in(const uint8_t *b, int *defined, double *stop) {
+    const InstanceState *st = (const InstanceState *)(const void *)(b + sizeof(FMUStateHeader));
+    *defined = ((const unsigned char *)st)[offsetof(InstanceState, stopTimeDefined)];
+    memcpy(stop, (const char *)st + offsetof(InstanceState, stopTime), sizeof *stop);
+}
+
+/* one random call on h; returns 0 if the instance was freed */
+static int random_call(Host *h) {
+    Function f;
+    if (chance(0.7)) {   /* mostly a call the table allows now */
+        int tries = 0;
+        do f = (Function)below(N_FUNCTIONS - 1); while (!allowed(h, f) && ++tries < 40);
+    } else {
+        f = (Function)below(N_FUNCTIONS);
+    }
+    if (f == F_FREE && !chance(0.1)) f = F_GETREAL;
+#if FMI_VERSION == 3
+    if (f == F_SETUP) f = F_ENTERINIT;   /* FMI 3 sets the experiment up on entering */
+#endif
+    ModelInstance *c = h->c;
+    int legal = allowed(h, f);
+    int valid = 1;          /* arguments the FMU should accept */
+    int accept_ok = 1;      /* 0: OK would be forbidden whatever the state */
+    InstanceState *before = (InstanceState *)malloc(sizeof *before);
+    memcpy(before, &c->st, sizeof *before);
+    long logged = log_errors;
+    int status = 0;
+    int newLifecycle = -1;
+    unsigned n = below(5) == 0 ? 0 : 1 + below(4);
+    unsigned vr[8];
+    double dv[8];
+    int iv[8];
+#if FMI_VERSION == 2
+    fmi2Boolean bv[8];
+#else
+    fmi3Boolean bv[8];
+#endif
+    const char *sv[8];
+    static char longText[4 * STRING_LEN];
+    memset(longText, 'x', sizeof longText - 1);
+    int nullArrays = chance(0.05) && n > 0;
+    VariableType vtype = f == F_GETINT || f == F_SETINT ? TYPE_INTEGER
+                       : f == F_GETBOOL || f == F_SETBOOL ? TYPE_BOOLEAN
+                       : f == F_GETSTRING || f == F_SETSTRING ? TYPE_STRING : TYPE_REAL;
+    for (unsigned i = 0; i < n; i++) {
+        vr[i] = pick_vr(vtype);
+        if (vr[i] >= N_VARIABLES || VARIABLES[vr[i]].type != vtype) {
+#if FMI_VERSION == 3
+            if (!(vr[i] == N_VARIABLES && vtype == TYPE_REAL && f == F_GETREAL))
+#endif
+                valid = 0;
+        }
+        double typical = vr[i] < N_VARIABLES ? start_of(vr[i]) : 1.0;
+        dv[i] = chance(0.8) ? typical : hostile_double(typical);
+        iv[i] = chance(0.7) ? (int)typical : (int)rnd();
+        int b_ = chance(0.9) ? (int)below(2) : 86;   /* FMI 2: any int; FMI 3: a bool */
+        bv[i] = b_;
+        unsigned k = below(10);
+        sv[i] = k == 0 ? NULL : k == 1 ? longText : k == 2 ? "" : "a";
+    }
+    if (nullArrays) valid = 0;
+    n_calls++;
+#if FMI_VERSION == 2
+    fmi2Component C = (fmi2Component)c;
+#else
+    fmi3Instance C = (fmi3Instance)c;
+#endif
+    const unsigned *VR = nullArrays ? NULL : vr;
+    switch (f) {
+    case F_SETDEBUG: {
+        const char *cats[2] = {"logEvents", chance(0.2) ? "noSuchCategory" : "logStatusError"};
+        unsigned k = below(3);
+#if FMI_VERSION == 2
+        status = fmi2SetDebugLogging(C, chance(0.5), k, cats);
+#else
+        status = fmi3SetDebugLogging(C, chance(0.5), k, cats);
+#endif
+        if (k == 2 && cats[1][0] == 'n') valid = 0;
+        break;
+    }
+    case F_SETUP:
+    case F_ENTERINIT: {
+        double start = chance(0.9) ? 0.0 : hostile_double(0.5);
+        int stopDefined = chance(0.4);
+        double stop = chance(0.8) ? 0.002 + 0.01 * uniform() : hostile_double(0.01);
+        if (!isfinite(start) || (stopDefined && !(isfinite(stop) && stop >= start))) valid = 0;
+#if FMI_VERSION == 2
+        if (f == F_SETUP) {
+            status = fmi2SetupExperiment(C, chance(0.5), 1e-6, start, stopDefined, stop);
+        } else {
+            status = fmi2EnterInitializationMode(C);
+            valid = 1;
+            newLifecycle = N_;
+        }
+        if (f == F_SETUP && OKISH(status)) { h->stopDefined = stopDefined; h->stop = stop; }
+#else
+        status = fmi3EnterInitializationMode(C, chance(0.5), 1e-6, start, stopDefined, stop);
+        newLifecycle = N_;
+        if (OKISH(status)) { h->stopDefined = stopDefined; h->stop = stop; }
+#endif
+        break;
+    }
+    case F_EXITINIT:
+#if FMI_VERSION == 2
+        status = fmi2ExitInitializationMode(C);
+#else
+        status = fmi3ExitInitializationMode(C);
+#endif
+        valid = 0;   /* may fail on invalid parameters or inputs the fuzzer set */
+        newLifecycle = h->type == CoSimulation ? S_ : E_;
+        break;
+    case F_TERMINATE:
+#if FMI_VERSION == 2
+        status = fmi2Terminate(C);
+#else
+        status = fmi3Terminate(C);
+#endif
+        newLifecycle = T_;
+        break;
+    case F_RESET:
+#if FMI_VERSION == 2
+        status = fmi2Reset(C);
+#else
+        status = fmi3Reset(C);
+#endif
+        newLifecycle = I_;
+        if (OKISH(status)) h->stopDefined = 0;
+        break;
+    case F_GETREAL:
+#if FMI_VERSION == 2
+        status = fmi2GetReal(C, VR, n, nullArrays ? NULL : dv);
+#else
+        status = fmi3GetFloat64(C, VR, n, nullArrays ? NULL : dv, n);
+#endif
+        if (status == 0)
+            for (unsigned i = 0; i < n; i++)
+                if (!isfinite(dv[i]))
+                    finding(&n_nonfinite, "nonfinite", "%s of vr %u gave %g with OK",
+                            RULES[f].name, vr[i], dv[i]);
+        break;
+    case F_GETINT:
+#if FMI_VERSION == 2
+        status = fmi2GetInteger(C, VR, n, nullArrays ? NULL : iv);
+#else
+        status = fmi3GetInt32(C, VR, n, nullArrays ? NULL : iv, n);
+#endif
+        break;
+    case F_GETBOOL:
+#if FMI_VERSION == 2
+        status = fmi2GetBoolean(C, VR, n, nullArrays ? NULL : bv);
+#else
+        status = fmi3GetBoolean(C, VR, n, nullArrays ? NULL : bv, n);
+#endif
+        break;
+    case F_GETSTRING:
+#if FMI_VERSION == 2
+        status = fmi2GetString(C, VR, n, nullArrays ? NULL : sv);
+#else
+        status = fmi3GetString(C, VR, n, nullArrays ? NULL : sv, n);
+#endif
+        break;
+    case F_SETREAL: case F_SETINT: case F_SETBOOL: case F_SETSTRING:
+        for (unsigned i = 0; i < n; i++) {
+            if (!may_set(h, vr[i], vtype)) accept_ok = 0;
+            if (f == F_SETSTRING && (!sv[i] || strlen(sv[i]) >= STRING_LEN)) valid = 0;
+        }
+#if FMI_VERSION == 2
+        if (f == F_SETREAL) status = fmi2SetReal(C, VR, n, nullArrays ? NULL : dv);
+        else if (f == F_SETINT) status = fmi2SetInteger(C, VR, n, nullArrays ? NULL : iv);
+        else if (f == F_SETBOOL) status = fmi2SetBoolean(C, VR, n, nullArrays ? NULL : bv);
+        else status = fmi2SetString(C, VR, n, nullArrays ? NULL : sv);
+#else
+        if (f == F_SETREAL) status = fmi3SetFloat64(C, VR, n, nullArrays ? NULL : dv, n);
+        else if (f == F_SETINT) status = fmi3SetInt32(C, VR, n, nullArrays ? NULL : iv, n);
+        else if (f == F_SETBOOL) status = fmi3SetBoolean(C, VR, n, nullArrays ? NULL : bv, n);
+        else status = fmi3SetString(C, VR, n, nullArrays ? NULL : sv, n);
+#endif
+        if (!accept_ok) valid = 0;
+        break;
+    case F_GETSTATE: {
+        unsigned k = below(MAX_SAVED);
+#if FMI_VERSION == 2
+        status = fmi2GetFMUstate(C, &h->saved[k].p);
+#else
+        status = fmi3GetFMUState(C, &h->saved[k].p);
+#endif
+        if (OKISH(status)) {
+            h->saved[k].lifecycle = h->lifecycle;
+            h->saved[k].stopDefined = h->stopDefined;
+            h->saved[k].stop = h->stop;
+        }
+        break;
+    }
+    case F_SETSTATE: {
+        unsigned k = below(MAX_SAVED);
+        if (!h->saved[k].p) valid = 0;
+#if FMI_VERSION == 2
+        status = fmi2SetFMUstate(C, h->saved[k].p);
+#else
+        status = fmi3SetFMUState(C, h->saved[k].p);
+#endif
+        if (OKISH(status) && h->saved[k].p) {
+            newLifecycle = h->saved[k].lifecycle;
+            h->stopDefined = h->saved[k].stopDefined;
+            h->stop = h->saved[k].stop;
+        }
+        break;
+    }
+    case F_FREESTATE: {
+        unsigned k = below(MAX_SAVED);
+#if FMI_VERSION == 2
+        status = fmi2FreeFMUstate(C, &h->saved[k].p);
+#else
+        status = fmi3FreeFMUState(C, &h->saved[k].p);
+#endif
+        break;
+    }
+    case F_SERIALIZE: {
+        unsigned k = below(MAX_SAVED), j = below(MAX_BYTES);
+        size_t size = 0;
+        if (!h->saved[k].p) valid = 0;
+#if FMI_VERSION == 2
+        status = fmi2SerializedFMUstateSize(C, h->saved[k].p, &size);
+#else
+        status = fmi3SerializedFMUStateSize(C, h->saved[k].p, &size);
+#endif
+        if (status != 0) break;
+        size_t asked = chance(0.9) ? size : size + below(3) - 1;
+        if (asked != size) valid = 0;
+        free(h->bytes[j]);
+        h->bytes[j] = (uint8_t *)malloc(asked + 1);
+        h->size[j] = asked;
+#if FMI_VERSION == 2
+        status = fmi2SerializeFMUstate(C, h->saved[k].p, (fmi2Byte *)h->bytes[j], asked);
+#else
+        status = fmi3SerializeFMUState(C, h->saved[k].p, h->bytes[j], asked);
+#endif
+        if (status != 0) { free(h->bytes[j]); h->bytes[j] = NULL; }
+        break;
+    }
+    case F_DESERIALIZE: {
+        unsigned j = below(MAX_BYTES), k = below(MAX_SAVED);
+        if (!h->bytes[j]) { valid = 0; break; }
+        size_t size = h->size[j];
+        uint8_t *b = (uint8_t *)malloc(size + 1);
+        memcpy(b, h->bytes[j], size);
+        int forged = chance(0.5);
+        if (forged) corrupt(b, &size);
+        void *old = h->saved[k].p;
+        if (old) {   /* FMI: the state is replaced, the old one freed by the host */
+#if FMI_VERSION == 2
+            fmi2FreeFMUstate(C, &h->saved[k].p);
+#else
+            fmi3FreeFMUState(C, &h->saved[k].p);
+#endif
+        }
+#if FMI_VERSION == 2
+        status = fmi2DeSerializeFMUstate(C, (const fmi2Byte *)b, size, &h->saved[k].p);
+#else
+        status = fmi3DeserializeFMUState(C, b, size, &h->saved[k].p);
+#endif
+        n_states_deserialized++;
+        if (forged) {
+            if (OKISH(status)) n_forged_accepted++;
+            else n_forged_refused++;
+            valid = 0;
+        }
+        if (OKISH(status)) {
+            h->saved[k].lifecycle = lifecycle_in(b);
+            stop_in(b, &h->saved[k].stopDefined, &h->saved[k].stop);
+            int ok = h->saved[k].lifecycle & (I_ | N_ | T_ | (h->type == CoSimulation ? S_ : E_ | C_));
+            if (!ok || (h->saved[k].lifecycle & (h->saved[k].lifecycle - 1)))
+                finding(&n_forbidden, "forbidden", "deserialized a state in lifecycle %d",
+                        h->saved[k].lifecycle);
+        }
+        free(b);
+        break;
+    }
+    case F_DIRDER: case F_ADJDER: {
+        unsigned nk = 1 + below(3);
+        unsigned kvr[4];
+        for (unsigned i = 0; i < nk; i++) kvr[i] = pick_vr(TYPE_REAL);
+        double seed[8] = {1, 0.5, -1, 2, 1, 1, 1, 1}, sens[8];
+#if FMI_VERSION == 2
+        if (f == F_ADJDER) { status = 3; valid = 0; break; }
+#endif
+        valid = 0;   /* the pairs are random: many are not defined */
+#if FMI_VERSION == 2
+        status = fmi2GetDirectionalDerivative(C, VR, n, kvr, nk, seed, sens);
+#else
+        if (f == F_DIRDER)
+            status = fmi3GetDirectionalDerivative(C, VR, n, kvr, nk, seed, nk, sens, n);
+        else
+            status = fmi3GetAdjointDerivative(C, VR, n, kvr, nk, seed, n, sens, nk);
+#endif
+        if (status == 0)
+            for (unsigned i = 0; i < (f == F_DIRDER ? n : nk); i++)
+                if (!isfinite(sens[i]))
+                    finding(&n_nonfinite, "nonfinite", "derivative %u = %g with OK", i, sens[i]);
+        break;
+    }
+    case F_ENTEREVENT:
+#if FMI_VERSION == 2
+        status = fmi2EnterEventMode(C);
+#else
+        status = fmi3EnterEventMode(C);
+#endif
+        newLifecycle = E_;
+        break;
+    case F_NEWDISCRETE: {
+#if FMI_VERSION == 2
+        fmi2EventInfo info;
+        status = fmi2NewDiscreteStates(C, &info);
+#else
+        fmi3Boolean a, b2, d, e, g;
+        fmi3Float64 t;
+        status = fmi3UpdateDiscreteStates(C, &a, &b2, &d, &e, &g, &t);
+#endif
+        break;
+    }
+    case F_ENTERCT:
+#if FMI_VERSION == 2
+        status = fmi2EnterContinuousTimeMode(C);
+#else
+        status = fmi3EnterContinuousTimeMode(C);
+#endif
+        newLifecycle = C_;
+        break;
+    case F_COMPLETED: {
+#if FMI_VERSION == 2
+        fmi2Boolean a, b2;
+        status = fmi2CompletedIntegratorStep(C, fmi2True, &a, &b2);
+#else
+        fmi3Boolean a, b2;
+        status = fmi3CompletedIntegratorStep(C, fmi3True, &a, &b2);
+#endif
+        break;
+    }
+    case F_SETTIME: {
+        double t = chance(0.8) ? c->st.time + 1e-3 * uniform() : hostile_double(0.01);
+        if (!isfinite(t)) valid = 0;
+        if (h->stopDefined && t > h->stop + 1e-9 * fmax(1.0, fabs(h->stop))) accept_ok = 0;
+#if FMI_VERSION == 2
+        status = fmi2SetTime(C, t);
+#else
+        status = fmi3SetTime(C, t);
+#endif
+        break;
+    }
+    case F_SETSTATES: {
+        size_t nx = chance(0.9) ? N_STATES : below(8);
+        double x[8];
+        for (size_t i = 0; i < 8; i++) x[i] = chance(0.9) ? 1e-3 * (uniform() - 0.5) : hostile_double(1e-3);
+        valid = 0;
+#if FMI_VERSION == 2
+        status = fmi2SetContinuousStates(C, x, nx);
+#else
+        status = fmi3SetContinuousStates(C, x, nx);
+#endif
+        break;
+    }
+    case F_GETINDICATORS: case F_GETSTATES: case F_GETDERIVATIVES: case F_GETNOMINALS: {
+        size_t nx = chance(0.9) ? (f == F_GETINDICATORS ? 0 : N_STATES) : below(8);
+        double x[8];
+        valid = 0;
+#if FMI_VERSION == 2
+        if (f == F_GETINDICATORS) status = fmi2GetEventIndicators(C, x, nx);
+        else if (f == F_GETSTATES) status = fmi2GetContinuousStates(C, x, nx);
+        else if (f == F_GETDERIVATIVES) status = fmi2GetDerivatives(C, x, nx);
+        else status = fmi2GetNominalsOfContinuousStates(C, x, nx);
+#else
+        if (f == F_GETINDICATORS) status = fmi3GetEventIndicators(C, x, nx);
+        else if (f == F_GETSTATES) status = fmi3GetContinuousStates(C, x, nx);
+        else if (f == F_GETDERIVATIVES) status = fmi3GetContinuousStateDerivatives(C, x, nx);
+        else status = fmi3GetNominalsOfContinuousStates(C, x, nx);
+#endif
+        if (status == 0)
+            for (size_t i = 0; i < nx && f != F_GETINDICATORS; i++)
+                if (!isfinite(x[i]))
+                    finding(&n_nonfinite, "nonfinite", "%s[%zu] = %g with OK", RULES[f].name, i, x[i]);
+        break;
+    }
+    case F_DOSTEP: {
+        static const double steps[] = {1e-3, 1e-3, 1e-3, 5e-4, 2e-3, 1e-4};
+        double t = chance(0.95) ? c->st.time : c->st.time + hostile_double(1.0);
+        double dt = chance(0.9) ? steps[below(6)] : hostile_double(1e-3);
+        if (!(dt > 0) || !isfinite(dt) || t != c->st.time) valid = 0;
+        if (h->stopDefined && isfinite(t + dt) && t + dt > h->stop + 1e-9 * fmax(1.0, fabs(h->stop)))
+            accept_ok = 0;
+        valid = 0;   /* inputs and parameters may be hostile */
+#if FMI_VERSION == 2
+        status = fmi2DoStep(C, t, dt, fmi2False);
+#else
+        fmi3Boolean a, b2, d;
+        fmi3Float64 last;
+        status = fmi3DoStep(C, t, dt, fmi3False, &a, &b2, &d, &last);
+#endif
+        break;
+    }
+    case F_GETSTATUS: {
+#if FMI_VERSION == 2
+        fmi2Real r;
+        fmi2Boolean b2;
+        status = chance(0.5) ? fmi2GetRealStatus(C, fmi2LastSuccessfulTime, &r)
+                             : fmi2GetBooleanStatus(C, fmi2Terminated, &b2);
+#else
+        status = 3;
+#endif
+        break;
+    }
+    case F_UNSUPPORTED: {
+        valid = 0;
+        accept_ok = 0;
+#if FMI_VERSION == 2
+        status = fmi2CancelStep(C);
+#else
+        status = chance(0.5) ? fmi3EnterConfigurationMode(C) : fmi3EnterStepMode(C);
+#endif
+        break;
+    }
+    case F_FREE:
+        free(before);
+        free_host(h);
+        return 0;
+    case N_FUNCTIONS: break;
+    }
+    /* judge */
+    if (OKISH(status)) {
+        if (!legal || !accept_ok)
+            finding(&n_forbidden, "forbidden", "%s in state %d answered %d", RULES[f].name,
+                    h->lifecycle, status);
+        if (newLifecycle >= 0) h->lifecycle = newLifecycle;
+    } else {
+        n_errors++;
+        if (status == 3 && log_errors == logged &&
+            !(f == F_ADJDER && FMI_VERSION == 2) && !(f == F_GETSTATUS && FMI_VERSION == 3))
+            finding(&n_unlogged, "unlogged", "%s answered Error with no message", RULES[f].name);
+        if (legal && valid && accept_ok)
+            finding(&n_refused, "refused", "%s in state %d: %s", RULES[f].name, h->lifecycle,
+                    last_message);
+        InstanceState *after = (InstanceState *)malloc(sizeof *after);
+        memcpy(after, &c->st, sizeof *after);
+        InstanceState *a = (InstanceState *)malloc(sizeof *a);
+        memcpy(a, settled(c, before), sizeof *a);
+        InstanceState *b = settled(c, after);
+        if (memcmp(a, b, sizeof *a) != 0) {
+            size_t off = 0;
+            while (((unsigned char *)a)[off] == ((unsigned char *)b)[off]) off++;
+            finding(&n_changed, "changed", "%s answered Error but changed the instance state "
+                    "(first difference at byte %zu of %zu): %s", RULES[f].name, off, sizeof *a,
+                    last_message);
+        }
+        free(a);
+        free(after);
+    }
+    if ((int)c->st.state != h->lifecycle)
+        finding(&n_mismatch, "mismatch", "after %s (status %d) the FMU is in state %d, the table "
+                "says %d", RULES[f].name, status, (int)c->st.state, h->lifecycle);
+    h->lifecycle = (int)c->st.state;   /* follow the FMU, so that one finding is one finding */
+    free(before);
+    return 1;
+}
+
+static void print_counters(void) {
+    printf("sequences %ld\ncalls %ld\nerrors %ld\nforbidden %ld\nchanged %ld\nunlogged %ld\n"
+           "nonfinite %ld\nmismatch %ld\nrefused %ld\ndeserialized %ld\nforged_refused %ld\n"
+           "forged_accepted %ld\n", n_sequences, n_calls, n_errors, n_forbidden, n_changed,
+           n_unlogged, n_nonfinite, n_mismatch, n_refused, n_states_deserialized,
+           n_forged_refused, n_forged_accepted);
+}
+
+static int fuzz(uint64_t seed, long nseq) {
+    rng_state = seed * 0x9E3779B97F4A7C15ull + 1;
+    size_t heap0 = 0, heapMax = 0, heapLast = 0;
+    for (long q = 0; q < nseq; q++) {
+        n_sequences = q + 1;
+        Host hosts[3];
+        int nh = 1 + (int)below(3);
+        for (int i = 0; i < nh; i++) new_host(&hosts[i]);
+        int len = 10 + (int)below(60);
+        for (int k = 0; k < len; k++) {
+            Host *h = &hosts[below(nh)];
+            if (!h->c) continue;
+            random_call(h);
+        }
+        for (int i = 0; i < nh; i++) free_host(&hosts[i]);
+        if ((q + 1) % 1000 == 0) {   /* every instance freed: the live heap is the baseline */
+            size_t now = __sanitizer_get_current_allocated_bytes();
+            if (q + 1 == 1000) heap0 = now;
+            if (now > heapMax) heapMax = now;
+            heapLast = now;
+        }
+    }
+    print_counters();
+    printf("heap_first %zu\nheap_max %zu\nheap_last %zu\n", heap0, heapMax, heapLast);
+    long bad = n_forbidden + n_changed + n_unlogged + n_nonfinite + n_mismatch;
+    int heapGrew = heap0 && heapMax > heap0 + 65536;
+    if (heapGrew) fprintf(stderr, "fuzz: the live heap grew from %zu to %zu bytes\n", heap0, heapMax);
+    return bad || heapGrew ? 3 : 0;
+}
+
+#endif
+
+/* ---- regression cases of issue 17 ----------------------------------------------------------- */
+static int failures;
+static void expect(int ok, const char *what) {
+    printf("%s %s\n", ok ? "PASS" : "FAIL", what);
+    if (!ok) failures++;
+}
+
+static unsigned vr_of(const char *name) {
+    for (unsigned vr = 0; vr < N_VARIABLES; vr++)
+        if (!strcmp(VARIABLES[vr].name, name)) return vr;
+    fprintf(stderr, "no variable %s\n", name);
+    exit(2);
+}
+
+/* the first variable of a causality and type (N_VARIABLES if none) */
+static unsigned first_of(VariableCausality causality, VariableType type) {
+    for (unsigned vr = 0; vr < N_VARIABLES; vr++)
+        if (VARIABLES[vr].causality == causality && VARIABLES[vr].type == type) return vr;
+    return N_VARIABLES;
+}
+
+static ModelInstance *started(InterfaceType type, int stopDefined, double stop) {
+    ModelInstance *c = instantiate(type, "case", INSTANTIATION_TOKEN, 0);
+    if (!c) { fprintf(stderr, "instantiation failed\n"); exit(2); }
+#if FMI_VERSION == 2
+    fmi2SetupExperiment(c, fmi2False, 0, 0.0, stopDefined, stop);
+    fmi2EnterInitializationMode(c);
+    if (fmi2ExitInitializationMode(c) != fmi2OK) { fprintf(stderr, "exit init failed\n"); exit(2); }
+#else
+    fmi3EnterInitializationMode(c, fmi3False, 0, 0.0, stopDefined, stop);
+    if (fmi3ExitInitializationMode(c) != fmi3OK) { fprintf(stderr, "exit init failed\n"); exit(2); }
+#endif
+    return c;
+}
+
+static int do_step(ModelInstance *c, double t, double dt) {
+#if FMI_VERSION == 2
+    return fmi2DoStep(c, t, dt, fmi2False);
+#else
+    fmi3Boolean a, b, d;
+    fmi3Float64 last;
+    return fmi3DoStep(c, t, dt, fmi3False, &a, &b, &d, &last);
+#endif
+}
+
+static int get_real(ModelInstance *c, unsigned vr, double *v) {
+#if FMI_VERSION == 2
+    return fmi2GetReal(c, &vr, 1, v);
+#else
+    return fmi3GetFloat64(c, &vr, 1, v, 1);
+#endif
+}
+
+static int set_reals(ModelInstance *c, const unsigned *vr, size_t n, const double *v) {
+#if FMI_VERSION == 2
+    return fmi2SetReal(c, vr, n, v);
+#else
+    return fmi3SetFloat64(c, vr, n, v, n);
+#endif
+}
+
+static void free_instance(ModelInstance *c) {
+#if FMI_VERSION == 2
+    fmi2FreeInstance(c);
+#else
+    fmi3FreeInstance(c);
+#endif
+}
+
+/* a serialized state of c, corrupted by edit(), deserialized and set: must be refused with a
+ * message and leave c as it was */
+static void tampered_state(ModelInstance *c, const char *what, void (*edit)(InstanceState *)) {
+    void *s = NULL;
+    size_t size = 0;
+#if FMI_VERSION == 2
+    fmi2GetFMUstate(c, &s);
+    fmi2SerializedFMUstateSize(c, s, &size);
+#else
+    fmi3GetFMUState(c, &s);
+    fmi3SerializedFMUStateSize(c, s, &size);
+#endif
+    uint8_t *b = (uint8_t *)malloc(size);
+#if FMI_VERSION == 2
+    fmi2SerializeFMUstate(c, s, (fmi2Byte *)b, size);
+#else
+    fmi3SerializeFMUState(c, s, b, size);
+#endif
+    edit((InstanceState *)(void *)(b + size - sizeof(InstanceState)));
+#ifdef STATE_TOKEN_LEN
+    FMUStateHeader hd;   /* the forger recomputes the checksum of this format */
+    memcpy(&hd, b, sizeof hd);
+    hd.checksum = inst_checksum(b + sizeof hd, sizeof(InstanceState));
+    memcpy(b, &hd, sizeof hd);
+#endif
+    InstanceState *keep = (InstanceState *)malloc(sizeof *keep);
+    memcpy(keep, &c->st, sizeof *keep);
+    long logged = log_errors;
+    void *t = NULL;
+#if FMI_VERSION == 2
+    int st = fmi2DeSerializeFMUstate(c, (const fmi2Byte *)b, size, &t);
+    if (st == fmi2OK) st = fmi2SetFMUstate(c, t);
+#else
+    int st = fmi3DeserializeFMUState(c, b, size, &t);
+    if (st == fmi3OK) st = fmi3SetFMUState(c, t);
+#endif
+    char msg[200];
+    snprintf(msg, sizeof msg, "%s: refused", what);
+    expect(st == 3, msg);
+    snprintf(msg, sizeof msg, "%s: reason logged", what);
+    expect(log_errors > logged, msg);
+    snprintf(msg, sizeof msg, "%s: instance unchanged", what);
+    expect(memcmp(keep, &c->st, sizeof *keep) == 0, msg);
+    if (st != 3) {   /* accepted: what a step does with it (ASan reports an overflow) */
+        do_step(c, c->st.time, 3.7e-4);
+        do_step(c, c->st.time, 4.1e-4);
+    }
+    free(keep);
+    free(b);
+}
+
+#ifdef N_DISCRETISATIONS
+static void big_ndisc(InstanceState *st) { st->data.nDisc = 70; }
+static void min_ndisc(InstanceState *st) { st->data.nDisc = INT_MIN; st->data.nextDisc = INT_MIN; }
+static void bad_next(InstanceState *st) { st->data.nDisc = 8; st->data.nextDisc = 9; }
+#endif
+static void bad_bool(InstanceState *st) { ((unsigned char *)st)[offsetof(InstanceState, dirty)] = 86; }
+static void bad_lifecycle(InstanceState *st) { int v = 12345; memcpy(&st->state, &v, sizeof v); }
+static void random_body(InstanceState *st) {
+    for (size_t i = 0; i < sizeof *st; i++) ((uint8_t *)st)[i] = (uint8_t)rnd();
+}
+
+static int cases(const char *name) {
+    const int cs = CoSimulation;
+    if (!strcmp(name, "state-counters")) {   /* defect 1 */
+#ifdef N_DISCRETISATIONS
+        ModelInstance *c = started(cs, 0, 0);
+        do_step(c, 0.0, 1e-3);
+        tampered_state(c, "nDisc = 70", big_ndisc);
+        tampered_state(c, "nDisc = nextDisc = INT_MIN", min_ndisc);
+        tampered_state(c, "nextDisc = 9", bad_next);
+        free_instance(c);
+#else
+        printf("SKIP no step-size cache in this model\n");
+#endif
+    } else if (!strcmp(name, "state-body")) {   /* defect 2 */
+        ModelInstance *c = started(cs, 0, 0);
+        do_step(c, 0.0, 1e-3);
+        tampered_state(c, "a bool field holding 86", bad_bool);
+        tampered_state(c, "lifecycle state 12345", bad_lifecycle);
+        rng_state = 7;
+        tampered_state(c, "a random body", random_body);
+        free_instance(c);
+    } else if (!strcmp(name, "stop-time")) {   /* defect 3 */
+        ModelInstance *c = started(cs, 1, 0.01);
+        expect(do_step(c, 0.0, 0.005) == 0, "a step inside stopTime is accepted");
+        long logged = log_errors;
+        expect(do_step(c, 0.005, 5.0) == 3, "a step past stopTime is refused");
+        expect(log_errors > logged, "with the reason logged");
+        expect(c->st.time == 0.005, "time unchanged");
+        expect(do_step(c, 0.005, 0.005) == 0, "a step up to stopTime is accepted");
+        free_instance(c);
+        if (has_me()) {
+            c = started(ModelExchange, 1, 0.01);
+#if FMI_VERSION == 2
+            expect(fmi2SetTime(c, 0.005) == 0, "ME: setTime inside stopTime accepted");
+            expect(fmi2SetTime(c, 1.0) == 3, "ME: setTime past stopTime refused");
+#else
+            expect(fmi3SetTime(c, 0.005) == 0, "ME: setTime inside stopTime accepted");
+            expect(fmi3SetTime(c, 1.0) == 3, "ME: setTime past stopTime refused");
+#endif
+            free_instance(c);
+        }
+    } else if (!strcmp(name, "init-jacobian")) {   /* defect 4: finite differences of w(h1) */
+        for (int type = 0; type < (has_me() ? 2 : 1); type++) {
+            ModelInstance *c = instantiate(type == 0 ? CoSimulation : ModelExchange, "case",
+                                           INSTANTIATION_TOKEN, 0);
+            unsigned soi = vr_of("start_on_inputs"), h1 = vr_of("h1"), w = vr_of("w");
+#if FMI_VERSION == 2
+            fmi2Boolean on = fmi2True;
+            fmi2SetBoolean(c, &soi, 1, &on);
+            fmi2EnterInitializationMode(c);
+#else
+            fmi3Boolean on = fmi3True;
+            fmi3SetBoolean(c, &soi, 1, &on, 1);
+            fmi3EnterInitializationMode(c, fmi3False, 0, 0.0, fmi3False, 0);
+#endif
+            double hv = 0.01, dh = 1e-6, wp, wm, seed = 1.0, d;
+            hv += dh; set_reals(c, &h1, 1, &hv); get_real(c, w, &wp);
+            hv -= 2 * dh; set_reals(c, &h1, 1, &hv); get_real(c, w, &wm);
+            hv += dh; set_reals(c, &h1, 1, &hv);
+#if FMI_VERSION == 2
+            fmi2GetDirectionalDerivative(c, &w, 1, &h1, 1, &seed, &d);
+#else
+            fmi3GetDirectionalDerivative(c, &w, 1, &h1, 1, &seed, 1, &d, 1);
+#endif
+            double fd = (wp - wm) / (2 * dh);
+            char msg[160];
+            snprintf(msg, sizeof msg, "%s init mode, start_on_inputs: dw/dh1 = %.12g, finite "
+                     "differences %.12g", type == 0 ? "CS" : "ME", d, fd);
+            expect(fabs(d - fd) <= 1e-7 * fmax(1.0, fabs(fd)) && fabs(fd) > 0.01, msg);
+            free_instance(c);
+        }
+    } else if (!strcmp(name, "atomic-set")) {   /* defect 5 */
+        ModelInstance *c = started(cs, 0, 0);
+        unsigned vrs[2] = {first_of(CAUSALITY_INPUT, TYPE_REAL), first_of(CAUSALITY_OUTPUT, TYPE_REAL)};
+        if (vrs[0] == N_VARIABLES) {   /* no inputs (a source): a parameter, fixed by now */
+            printf("SKIP no Real inputs\n");
+            free_instance(c);
+            return 0;
+        }
+        double v[2] = {0.0123, 1.0};
+        InstanceState *keep = (InstanceState *)malloc(sizeof *keep);
+        memcpy(keep, &c->st, sizeof *keep);
+        expect(set_reals(c, vrs, 2, v) == 3, "setting an input and an output is refused");
+        expect(memcmp(keep, &c->st, sizeof *keep) == 0, "and the input is unchanged");
+        free(keep);
+        free_instance(c);
+    } else if (!strcmp(name, "state-table")) {   /* defect 6: calls the standard forbids */
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        ModelInstance *c = started(ModelExchange, 0, 0);   /* event mode */
+        double x[N_STATES > 0 ? N_STATES : 1] = {0};
+#if FMI_VERSION == 2
+        expect(fmi2SetContinuousStates(c, x, N_STATES) == 3, "SetContinuousStates in event mode");
+        fmi2Real r;
+        fmi2Boolean b;
+        expect(fmi2GetRealStatus(c, fmi2LastSuccessfulTime, &r) == 3, "GetRealStatus on ME");
+        expect(fmi2GetBooleanStatus(c, fmi2Terminated, &b) == 3, "GetBooleanStatus on ME");
+        fmi2EnterContinuousTimeMode(c);
+        expect(fmi2SetInteger(c, NULL, 0, NULL) == 3, "zero-length SetInteger in CT mode");
+        expect(fmi2SetBoolean(c, NULL, 0, NULL) == 3, "zero-length SetBoolean in CT mode");
+        expect(fmi2SetString(c, NULL, 0, NULL) == 3, "zero-length SetString in CT mode");
+        free_instance(c);
+        c = instantiate(ModelExchange, "case", INSTANTIATION_TOKEN, 0);
+        fmi2EnterInitializationMode(c);
+        expect(fmi2GetDerivatives(c, x, N_STATES) == 3, "GetDerivatives in initialization mode");
+        expect(fmi2GetNominalsOfContinuousStates(c, x, N_STATES) == 3,
+               "GetNominalsOfContinuousStates in initialization mode");
+#else
+        expect(fmi3SetContinuousStates(c, x, N_STATES) == 3, "SetContinuousStates in event mode");
+        expect(fmi3EnterEventMode(c) == 3, "EnterEventMode in event mode");
+        fmi3EnterContinuousTimeMode(c);
+        expect(fmi3SetInt32(c, NULL, 0, NULL, 0) == 3, "zero-length SetInt32 in CT mode");
+        expect(fmi3SetBoolean(c, NULL, 0, NULL, 0) == 3, "zero-length SetBoolean in CT mode");
+        expect(fmi3SetString(c, NULL, 0, NULL, 0) == 3, "zero-length SetString in CT mode");
+#endif
+        free_instance(c);
+    } else if (!strcmp(name, "instantiate-logged")) {   /* defect 7 */
+        long logged = log_errors;
+        expect(instantiate(cs, "", INSTANTIATION_TOKEN, 0) == NULL, "empty name: NULL");
+        expect(log_errors == logged + 1, "empty name: logged");
+        expect(instantiate(cs, NULL, INSTANTIATION_TOKEN, 0) == NULL, "NULL name: NULL");
+        expect(log_errors == logged + 2, "NULL name: logged");
+#if FMI_VERSION == 2
+        expect(instantiate(cs, "x", INSTANTIATION_TOKEN, 3) == NULL, "unknown fmuType: NULL");
+        expect(log_errors == logged + 3, "unknown fmuType: logged");
+#endif
+    } else if (!strcmp(name, "nonfinite-outputs")) {   /* defect 8 */
+        ModelInstance *c = started(cs, 0, 0);
+        unsigned m = first_of(CAUSALITY_PARAMETER, TYPE_REAL), out = first_of(CAUSALITY_OUTPUT, TYPE_REAL);
+        double bad = -1.0, y;
+        set_reals(c, &m, 1, &bad);
+        expect(get_real(c, out, &y) != 0, "an output with invalid parameters is not read with OK");
+        free_instance(c);
+    } else if (!strcmp(name, "states-freed")) {   /* defect 9: LeakSanitizer judges at exit */
+        ModelInstance *c = started(cs, 0, 0);
+        void *s1 = NULL, *s2 = NULL;
+#if FMI_VERSION == 2
+        fmi2GetFMUstate(c, &s1);
+        fmi2GetFMUstate(c, &s2);
+#else
+        fmi3GetFMUState(c, &s1);
+        fmi3GetFMUState(c, &s2);
+#endif
+        free_instance(c);
+        expect(1, "two states left to freeInstance");
+    } else {
+        fprintf(stderr, "unknown case %s\n", name);
+        return 2;
+    }
+    return failures ? 3 : 0;
+}
+
+int main(int argc, char **argv) {
+    setvbuf(stdout, NULL, _IOLBF, 0);
+#ifdef STATE_TOKEN_LEN
+    if (argc == 4 && !strcmp(argv[1], "fuzz"))
+        return fuzz(strtoull(argv[2], NULL, 10), strtol(argv[3], NULL, 10));
+#endif
+    if (argc == 3 && !strcmp(argv[1], "case")) return cases(argv[2]);
+    fprintf(stderr, "usage: %s fuzz SEED N | case NAME\n", argv[0]);
+    return 2;
+}

@@ -1,0 +1,177 @@
+"""The native FMUs against careless and hostile hosts (issue 17), judged by the fuzzer
+tests/fuzz/fmi_fuzz.c compiled with each model's own sources and AddressSanitizer +
+UndefinedBehaviorSanitizer (tests/fuzz_support.py).
+
+- One regression case per defect of issue 17 (each fails on the glue before the fix: tampered
+  saved states overflow the heap or load an invalid bool, a step past stopTime is accepted, the
+  Init-mode Jacobian misses the equilibrium's dependence on h, a refused set is half applied,
+  calls outside the state table are accepted, NULL instances are not explained, NaN outputs
+  read with OK, saved states leak). The references are independent of the FMU: finite
+  differences of its own outputs, the standard's state table, LeakSanitizer.
+- A short seeded fuzz run per model and FMI version: random legal and illegal call sequences
+  with hostile values and corrupted or forged serialized states, judged against the fuzzer's own
+  copy of the standard's state tables (tests/fuzz/run_fuzz.py runs the long one).
+- The state tables of fmi2Functions.c / fmi3Functions.c equal the table in docs/native_fmu.md.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from fuzz_support import (FUZZ_MODELS, build_fuzzer, compile_fuzzer, counters, have_gcc, run,
+                          sanitizer_report, write_sources)
+
+ROOT = Path(__file__).resolve().parents[1]
+NATIVE = ROOT / "fmu_src" / "native"
+pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc with ASan/UBSan")
+
+PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
+               "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed")
+# the cases that apply to a model without inputs, states or tunable parameters
+SOURCE_CASES = ("state-body", "stop-time", "instantiate-logged", "states-freed")
+
+
+@pytest.fixture(scope="module")
+def fuzzers(tmp_path_factory):
+    built = {}
+
+    def get(model: str, version: int) -> Path:
+        if (model, version) not in built:
+            built[model, version] = build_fuzzer(model, version,
+                                                 tmp_path_factory.mktemp(f"{model}{version}"))
+        return built[model, version]
+    return get
+
+
+def _clean(r, what):
+    report = sanitizer_report(r.stderr)
+    assert report is None, (what, report, r.stderr[-3000:])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("case", PLATE_CASES)
+def test_plate_regression_case(fuzzers, version, case):
+    r = run(fuzzers("plate", version), "case", case)
+    _clean(r, case)
+    lines = r.stdout.splitlines()
+    assert lines and r.returncode == 0, (r.returncode, r.stdout, r.stderr[-2000:])
+    assert all(line.startswith(("PASS", "SKIP")) for line in lines), r.stdout
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("case", SOURCE_CASES)
+def test_source_regression_case(fuzzers, version, case):
+    r = run(fuzzers("source_iso8608", version), "case", case)
+    _clean(r, case)
+    assert r.returncode == 0 and r.stdout, (r.stdout, r.stderr[-2000:])
+    assert all(line.startswith(("PASS", "SKIP")) for line in r.stdout.splitlines()), r.stdout
+
+
+# a short run per model: the plate and one source of each FMI version in full, the rest briefly
+SHORT = [("plate", 2, 400), ("plate", 3, 400), ("source_iso8608", 2, 200),
+         ("source_obstacles", 3, 200), *((m, 2, 60) for m in FUZZ_MODELS
+                                         if m not in ("plate", "source_iso8608"))]
+
+
+@pytest.mark.parametrize("model, version, n", SHORT)
+def test_short_fuzz_run(fuzzers, model, version, n):
+    r = run(fuzzers(model, version), "fuzz", "17", str(n), timeout=600)
+    _clean(r, model)
+    c = counters(r.stdout)
+    assert c["sequences"] == n and c["calls"] > 10 * n, r.stdout
+    for key in ("forbidden", "changed", "unlogged", "nonfinite", "mismatch"):
+        assert c[key] == 0, (key, r.stdout, r.stderr[-3000:])
+    assert c["errors"] > 0 and c["deserialized"] > 0, r.stdout   # the hostile part ran
+    assert r.returncode == 0, r.stderr[-3000:]
+
+
+def test_fuzzer_catches_planted_defects(tmp_path):
+    """The judge can fail: a glue that applies a refused SetReal's first values and allows
+    SetContinuousStates in event mode (two defects of issue 17 put back) is caught."""
+    src = write_sources("plate", 2, tmp_path)
+    glue = (src / "instance.c").read_text()
+    planted = glue.replace("        inputsOnly = false;\n", "        inputsOnly = false;\n"
+                           "        for (size_t k = 0; k < i; k++) comp->st.values[vr[k]] = value[k];\n")
+    assert planted != glue
+    (src / "instance.c").write_text(planted)
+    fmi2 = (src / "fmi2Functions.c").read_text()
+    loose = fmi2.replace("#define MASK_fmi2SetContinuousStates (FOR_ME | CONT)",
+                         "#define MASK_fmi2SetContinuousStates (FOR_ME | EVENT | CONT)")
+    assert loose != fmi2
+    (src / "fmi2Functions.c").write_text(loose)
+    r = run(compile_fuzzer(src, 2, tmp_path / "fuzz"), "fuzz", "1", "300")
+    c = counters(r.stdout)
+    assert c["changed"] > 0 and c["forbidden"] > 0 and r.returncode == 3, r.stdout
+
+
+def test_fuzz_is_reproducible(fuzzers):
+    a = run(fuzzers("plate", 2), "fuzz", "5", "50")
+    b = run(fuzzers("plate", 2), "fuzz", "5", "50")
+    c = run(fuzzers("plate", 2), "fuzz", "6", "50")
+    assert a.stdout == b.stdout and counters(a.stdout)["calls"] != counters(c.stdout)["calls"]
+
+
+# ---- the state tables: code and documentation --------------------------------------------------
+
+STATE_COLUMNS = {"INST": "Instantiated", "INIT": "Initialization", "EVENT": "Event",
+                 "CONT": "Continuous-time", "STEP": "Step", "TERM": "Terminated"}
+
+
+def code_masks(version: int) -> dict[str, set[str]]:
+    """{function: the states (and FOR_CS/FOR_ME) its MASK_ allows} from fmiNFunctions.c."""
+    text = (NATIVE / f"fmi{version}Functions.c").read_text()
+    aliases = {"ALL": set(STATE_COLUMNS), "GETTERS": {"INIT", "EVENT", "CONT", "STEP", "TERM"}}
+    masks = {}
+    for name, expr in re.findall(r"^#define MASK_(fmi\d\w+)\s+(.+?)(?:/\*.*)?$", text, re.M):
+        words = set(re.findall(r"[A-Z_]+", expr))
+        states = set()
+        for w in words:
+            states |= aliases.get(w, {w})
+        masks[name] = states
+    return masks
+
+
+def doc_masks(version: int) -> dict[str, set[str]]:
+    """The same from the table under "State table (FMI N)" in docs/native_fmu.md."""
+    text = (ROOT / "docs" / "native_fmu.md").read_text()
+    section = text.split(f"### State table (FMI {version}.0)", 1)[1].split("\n### ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| `fmi")]
+    header = next(line for line in section.splitlines() if line.startswith("| Function"))
+    cols = [c.strip() for c in header.strip("|").split("|")][1:]
+    key = {v: k for k, v in STATE_COLUMNS.items()}
+    masks = {}
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        name = cells[0].strip("`")
+        states = {key[col] for col, cell in zip(cols, cells[1:]) if col in key and cell == "x"}
+        iface = dict(zip(cols, cells[1:])).get("For", "")
+        if iface == "CS":
+            states.add("FOR_CS")
+        elif iface == "ME":
+            states.add("FOR_ME")
+        masks[name] = states
+    return masks
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_state_table_documented(version):
+    code, doc = code_masks(version), doc_masks(version)
+    assert len(code) > 30
+    assert code == doc
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_every_fmi_function_checks_its_mask(version):
+    """Each exported fmiN function with an instance begins with CHECK(its name)."""
+    text = (NATIVE / f"fmi{version}Functions.c").read_text()
+    masks = code_masks(version)
+    defined = re.findall(rf"^fmi{version}Status (fmi{version}\w+)\(", text, re.M)
+    defined += re.findall(r"^NO_SUCH_TYPE\((fmi3\w+),", text, re.M)
+    assert len(defined) > 30
+    for name in defined:
+        assert name in masks, name
+    for name in re.findall(rf"^fmi{version}Status (fmi{version}\w+)\(", text, re.M):
+        body = text.split(f"fmi{version}Status {name}(", 1)[1].split("{", 1)[1]
+        assert body.lstrip().startswith(f"CHECK({name});"), name
