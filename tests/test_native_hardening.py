@@ -164,7 +164,8 @@ def test_state_table_documented(version):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_every_fmi_function_checks_its_mask(version):
-    """Each exported fmiN function with an instance begins with CHECK(its name)."""
+    """Each exported fmiN function with an instance begins with CHECK(its name) or hands its
+    mask to the glue function that checks it (the calls of every step: one check, not two)."""
     text = (NATIVE / f"fmi{version}Functions.c").read_text()
     masks = code_masks(version)
     defined = re.findall(rf"^fmi{version}Status (fmi{version}\w+)\(", text, re.M)
@@ -174,4 +175,6 @@ def test_every_fmi_function_checks_its_mask(version):
         assert name in masks, name
     for name in re.findall(rf"^fmi{version}Status (fmi{version}\w+)\(", text, re.M):
         body = text.split(f"fmi{version}Status {name}(", 1)[1].split("{", 1)[1]
-        assert body.lstrip().startswith(f"CHECK({name});"), name
+        checked = body.lstrip().startswith(f"CHECK({name});")
+        passed_down = f"MASK_{name}," in body.split("\n}", 1)[0]   # the hot calls: inst_* checks
+        assert checked or passed_down, name

@@ -146,14 +146,14 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[]) {
-    CHECK(fmi2GetReal);
-    return (fmi2Status)inst_get_reals(COMP, "fmi2GetReal", vr, nvr, value);
+    /* the state check is inst_*'s, with MASK_fmi2GetReal */
+    return (fmi2Status)inst_get_reals(COMP, "fmi2GetReal", MASK_fmi2GetReal, vr, nvr, value);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
-    CHECK(fmi2SetReal);
-    return (fmi2Status)inst_set_reals(COMP, "fmi2SetReal", vr, nvr, value);
+    /* the state check is inst_*'s, with MASK_fmi2SetReal */
+    return (fmi2Status)inst_set_reals(COMP, "fmi2SetReal", MASK_fmi2SetReal, vr, nvr, value);
 }
 
 #define GET_CONVERTED(fn, TYPE, ctype, convert)                                            \
@@ -344,9 +344,9 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
-    CHECK(fmi2DoStep);
+    /* the state check is inst_*'s, with MASK_fmi2DoStep */
     (void)noSetFMUStatePriorToCurrentPoint;
-    return (fmi2Status)inst_do_step(COMP, "fmi2DoStep", currentCommunicationPoint,
+    return (fmi2Status)inst_do_step(COMP, "fmi2DoStep", MASK_fmi2DoStep, currentCommunicationPoint,
                                     communicationStepSize);
 }
 

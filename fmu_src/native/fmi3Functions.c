@@ -222,18 +222,18 @@ static Status counts(ModelInstance *comp, const char *fn, size_t nvr, size_t nVa
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           fmi3Float64 values[], size_t nValues) {
-    CHECK(fmi3GetFloat64);
+    /* the state check is inst_*'s, with MASK_fmi3GetFloat64 */
     Status s = counts(COMP, "fmi3GetFloat64", nvr, nValues);
     if (s != OK) return (fmi3Status)s;
-    return (fmi3Status)inst_get_reals(COMP, "fmi3GetFloat64", vr, nvr, values);
+    return (fmi3Status)inst_get_reals(COMP, "fmi3GetFloat64", MASK_fmi3GetFloat64, vr, nvr, values);
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Float64 values[], size_t nValues) {
-    CHECK(fmi3SetFloat64);
+    /* the state check is inst_*'s, with MASK_fmi3SetFloat64 */
     Status s = counts(COMP, "fmi3SetFloat64", nvr, nValues);
     if (s != OK) return (fmi3Status)s;
-    return (fmi3Status)inst_set_reals(COMP, "fmi3SetFloat64", vr, nvr, values);
+    return (fmi3Status)inst_set_reals(COMP, "fmi3SetFloat64", MASK_fmi3SetFloat64, vr, nvr, values);
 }
 
 #define GET_CONVERTED(fn, TYPE, ctype, convert)                                            \
@@ -637,9 +637,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                       fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
-    CHECK(fmi3DoStep);
+    /* the state check is inst_*'s, with MASK_fmi3DoStep */
     (void)noSetFMUStatePriorToCurrentPoint;
-    Status s = inst_do_step(COMP, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
+    Status s = inst_do_step(COMP, "fmi3DoStep", MASK_fmi3DoStep, currentCommunicationPoint, communicationStepSize);
     if (s == OK || inst_check(COMP, "fmi3DoStep", ANY_STATE) == OK) {
         if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
         if (terminateSimulation) *terminateSimulation = fmi3False;

@@ -363,24 +363,29 @@ static Status check_computed(ModelInstance *comp, const char *fn, ValueReference
     return Warning;
 }
 
-Status inst_get_reals(ModelInstance *comp, const char *fn, const ValueReference vr[], size_t n,
-                      double value[]) {
-    Status s = inst_check_arrays(comp, fn, GET_STATES, n, vr, value);
+Status inst_get_reals(ModelInstance *comp, const char *fn, int allowedStates,
+                      const ValueReference vr[], size_t n, double value[]) {
+    Status s = inst_check_arrays(comp, fn, allowedStates & (GET_STATES | FOR_CS | FOR_ME), n, vr,
+                                 value);
     if (s != OK) return s;
-    for (size_t i = 0; i < n; i++)   /* every reference first: a refused call computes nothing */
-        if (!(vr[i] == VR_TIME && comp->fmiVersion == 3) &&
-            !valid_vr(comp, fn, vr[i], TYPE_REAL, &s)) return s;
-    refresh(comp);
-    Status worst = OK;
+    refresh(comp);   /* lazy: brings the outputs up to date, changes nothing the host set */
+    double z = 0.0;   /* stays 0 unless a value is NaN or infinite (0 * x = 0 for finite x) */
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] == VR_TIME && comp->fmiVersion == 3) {   /* FMI 3's independent variable */
+        ValueReference r = vr[i];
+        if (r < N_VARIABLES && VARIABLES[r].type == TYPE_REAL) {   /* the hot path */
+            value[i] = comp->st.values[r];
+            z += 0.0 * value[i];
+        } else if (r == VR_TIME && comp->fmiVersion == 3) {   /* FMI 3's independent variable */
             value[i] = comp->st.time;
-            continue;
+        } else if (!valid_vr(comp, fn, r, TYPE_REAL, &s)) {
+            return s;
         }
-        value[i] = comp->st.values[vr[i]];
-        if (!isfinite(value[i]) && worst == OK) worst = check_computed(comp, fn, vr[i], value[i]);
     }
-    return worst;
+    if (z == 0.0) return OK;
+    for (size_t i = 0; i < n; i++)   /* which one, and did the FMU compute it? */
+        if (vr[i] < N_VARIABLES && !isfinite(value[i]) &&
+            check_computed(comp, fn, vr[i], value[i]) != OK) return Warning;
+    return OK;
 }
 
 Status inst_get_one(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
@@ -426,9 +431,10 @@ static void apply_value(ModelInstance *comp, ValueReference vr, double value) {
     if (VARIABLES[vr].causality == CAUSALITY_PARAMETER) comp->st.parametersChanged = true;
 }
 
-Status inst_set_reals(ModelInstance *comp, const char *fn, const ValueReference vr[], size_t n,
-                      const double value[]) {
-    Status s = inst_check_arrays(comp, fn, SET_STATES, n, vr, value);
+Status inst_set_reals(ModelInstance *comp, const char *fn, int allowedStates,
+                      const ValueReference vr[], size_t n, const double value[]) {
+    Status s = inst_check_arrays(comp, fn, allowedStates & (SET_STATES | FOR_CS | FOR_ME), n, vr,
+                                 value);
     if (s != OK) return s;
     bool inputsOnly = true;   /* the hot path: Real inputs, settable in every SET_STATES state */
     for (size_t i = 0; i < n; i++) {
@@ -540,11 +546,9 @@ Status inst_unsupported(ModelInstance *comp, const char *fn, const char *why) {
 
 /* ---- co-simulation ------------------------------------------------------------------------- */
 
-Status inst_do_step(ModelInstance *comp, const char *fn, double t, double dt) {
-    Status s = inst_check(comp, fn, ANY_STATE);
+Status inst_do_step(ModelInstance *comp, const char *fn, int allowedStates, double t, double dt) {
+    Status s = inst_check(comp, fn, (allowedStates & StateStepComplete) | FOR_CS);
     if (s != OK) return s;
-    if (comp->type != CoSimulation) return fail(comp, fn, "a model-exchange instance cannot step");
-    if ((s = inst_check(comp, fn, StateStepComplete)) != OK) return s;
     if (!(dt > 0) || !isfinite(dt))
         return fail(comp, fn, "step at t = %.17g refused: communication step size %.17g breaks "
                     "the rule: step size > 0 and finite", t, dt);

@@ -44,10 +44,11 @@ Status inst_terminate(ModelInstance *comp, const char *fn);
 Status inst_reset(ModelInstance *comp, const char *fn);
 
 /* values: type is the FMI type of the call (TYPE_REAL, TYPE_BOOLEAN, TYPE_INTEGER) */
-Status inst_get_reals(ModelInstance *comp, const char *fn, const ValueReference vr[], size_t n,
-                      double value[]);
-Status inst_set_reals(ModelInstance *comp, const char *fn, const ValueReference vr[], size_t n,
-                      const double value[]);
+/* the calls of every step take the FMI function's mask (one state check per call) */
+Status inst_get_reals(ModelInstance *comp, const char *fn, int allowedStates,
+                      const ValueReference vr[], size_t n, double value[]);
+Status inst_set_reals(ModelInstance *comp, const char *fn, int allowedStates,
+                      const ValueReference vr[], size_t n, const double value[]);
 /* one value of a non-Real type (the caller converts); inst_check_arrays first */
 Status inst_get_one(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
                     double *value);
@@ -72,7 +73,7 @@ Status inst_no_such_type(ModelInstance *comp, const char *fn, size_t n);
 Status inst_unsupported(ModelInstance *comp, const char *fn, const char *why);
 
 /* co-simulation */
-Status inst_do_step(ModelInstance *comp, const char *fn, double t, double dt);
+Status inst_do_step(ModelInstance *comp, const char *fn, int allowedStates, double t, double dt);
 
 /* model exchange */
 Status inst_enter_event_mode(ModelInstance *comp, const char *fn);

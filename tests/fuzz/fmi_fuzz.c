@@ -513,9 +513,11 @@ static int random_call(Host *h) {
 #else
         status = fmi3GetFloat64(C, VR, n, nullArrays ? NULL : dv, n);
 #endif
-        if (status == 0)
+        if (status == 0)   /* a value the FMU computed; what the host set is read back as set */
             for (unsigned i = 0; i < n; i++)
-                if (!isfinite(dv[i]))
+                if (!isfinite(dv[i]) && vr[i] < N_VARIABLES &&
+                    VARIABLES[vr[i]].causality != CAUSALITY_INPUT &&
+                    VARIABLES[vr[i]].causality != CAUSALITY_PARAMETER)
                     finding(&n_nonfinite, "nonfinite", "%s of vr %u gave %g with OK",
                             RULES[f].name, vr[i], dv[i]);
         break;
@@ -1144,6 +1146,21 @@ static int cases(const char *name) {
         double bad = -1.0, y;
         set_reals(c, &m, 1, &bad);
         expect(get_real(c, out, &y) != 0, "an output with invalid parameters is not read with OK");
+        free_instance(c);
+        /* inputs beyond double precision: some output overflows (the plate's Phi1 = inf) */
+        c = started(cs, 0, 0);
+        unsigned in = first_of(CAUSALITY_INPUT, TYPE_REAL);
+        if (in < N_VARIABLES) {
+            double huge = 1e304;
+            set_reals(c, &in, 1, &huge);
+            int anyNonFinite = 0, allOk = 1;
+            for (unsigned vr = 0; vr < N_VARIABLES; vr++)
+                if (VARIABLES[vr].causality == CAUSALITY_OUTPUT && VARIABLES[vr].type == TYPE_REAL) {
+                    int st = get_real(c, vr, &y);
+                    if (!isfinite(y)) { anyNonFinite = 1; if (st == 0) allOk = 0; }
+                }
+            expect(anyNonFinite && allOk, "input 1e304: every non-finite output read with a warning");
+        }
         free_instance(c);
     } else if (!strcmp(name, "states-freed")) {   /* defect 9: LeakSanitizer judges at exit */
         ModelInstance *c = started(cs, 0, 0);
