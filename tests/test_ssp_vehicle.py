@@ -192,28 +192,147 @@ def test_libcosim_is_the_generic_jacobi_order(ssp, study):
         assert np.abs(lc[c] - gen[c][1:]).max() <= 1e-12 * np.abs(gen[c]).max(), c
 
 
-def test_motion_coupled_variant_is_stable_in_libcosim(native_fmus, tmp_path):
-    """The remedy of docs/closed_loop.md in libcosim: the same track, plate and wheelset sets
-    coupled by motion both ways, with the native wheelset that carries the axle-box springs
-    (Plate3dofWheelsetSpring2.fmu). Inside the force-coupled package's unstable
-    window (1.5 ms) and at 10 ms the springs' force decays after the dipped joint to the static
-    level; the displacements converge to the 7-DOF model's at second order."""
-    from vehicle_ssp import GROUPS
-    from vehicle_ssp_motion import SPRING_WHEELSET_FMU, motion_system
+# --- vehicle_system_motion_native.ssp: the package for generic masters -------------------------
+MOTIONS = [f"plate.{n}{j}" for n in ("w", "dw") for j in range(1, 5)] + [
+    f"{ws}.{n}_{side}" for ws, _, _ in AXLES for n in ("h", "dh") for side in ("L", "R")]
 
+
+@pytest.fixture(scope="module")
+def motion_ssp(tmp_path_factory, native_fmus) -> Path:
+    (pkg,) = [p for p in packages() if p.name == "vehicle_system_motion_native"]
+    return pack_ssp(tmp_path_factory.mktemp("vehicle_motion_ssp") / pkg.file_name, pkg.default,
+                    native_fmus, dict(pkg.variants))
+
+
+def spring_forces(res, plate: dict) -> dict[int, np.ndarray]:
+    """{j: S_j} computed here from recorded motions only: k_j (h_j - w_j) + b_j (dh_j - dw_j)
+    with the wheelsets' axle-box h, dh and the plate's w_j, dw_j (all states, no direct
+    feedthrough, so a generic master records them at the same instant)."""
+    out = {}
+    for ws, _, (left, right) in AXLES:
+        for side, j in (("L", left), ("R", right)):
+            out[j] = (plate[f"k{j}"] * (res[f"{ws}.h_{side}"] - res[f"plate.w{j}"])
+                      + plate[f"b{j}"] * (res[f"{ws}.dh_{side}"] - res[f"plate.dw{j}"]))
+    return out
+
+
+def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp):
+    """Same variants as the force package, XSD-valid, native FMUs only (Python-free), and one
+    spring per support: each wheelset's k_L, k_R, b_L, b_R are the plate's k_j, b_j above it,
+    its Q0, y those of the force package's wheelset (checked against the statics above)."""
+    with zipfile.ZipFile(motion_ssp) as zf:
+        names = zf.namelist()
+        xml = [n for n in names if n.endswith((".ssd", ".ssv"))]
+        for n in xml:
+            schemas_ok(n[-3:], zf.read(n))
+    assert len(xml) == 1 + 5 + 5 + 2
+    assert list_variants(motion_ssp) == sorted(r.name for r in VEHICLE_RUNS)
+    assert sorted(n for n in names if n.endswith(".fmu")) == sorted(
+        ["resources/Plate3dofNative2.fmu", "resources/Plate3dofWheelsetSpring2.fmu",
+         "resources/SourceRailNative2.fmu", "resources/SourceObstaclesNative2.fmu"])
+    for run in VEHICLE_RUNS:
+        comps = {n: values for n, (_, values) in resolve(motion_ssp, run.name).components.items()}
+        forced = {n: values for n, (_, values) in resolve(ssp, run.name).components.items()}
+        p = comps["plate"]
+        assert p == forced["plate"] and comps["track"] == forced["track"]
+        assert p["start_on_inputs"] is True
+        for ws, _, (left, right) in AXLES:
+            w = comps[ws]
+            assert (w["k_L"], w["k_R"], w["b_L"], w["b_R"]) == (
+                p[f"k{left}"], p[f"k{right}"], p[f"b{left}"], p[f"b{right}"])
+            assert w["b_L"] > 0   # the damped wagon: the dampers are carried too
+            assert {k: v for k, v in w.items() if k not in ("k_L", "k_R", "b_L", "b_R")} == forced[ws]
+
+
+@pytest.mark.parametrize("dt", [1e-4, 1e-3, 1.5e-3, 1e-2])
+def test_motion_package_is_stable_in_libcosim(motion_ssp, dt):
+    """libcosim on the dipped joint, 3 s: the springs' forces (from the recorded motions, and
+    the plate's S_j as libcosim records them) decay to the static level (S_j = 0) after the
+    joint, at 0.1, 1, 1.5 ms (inside the force-coupled package's unstable window) and 10 ms."""
     run = vehicle_run("dipped_joint_100kmh")
-    assert SPRING_WHEELSET_FMU in native_fmus
-    motion = pack_ssp(tmp_path / "motion.ssp", motion_system(run), native_fmus)
-    cols = list(GROUPS["w"]) + list(GROUPS["S"])
-    for dt in (1.5e-3, 1e-2):
-        lc = run_ssp_libcosim(motion, outputs=cols, stop_time=dt * round(3.0 / dt), step_size=dt)
-        S = np.abs(np.column_stack([lc[c] for c in GROUPS["S"]])).max(axis=1)
-        assert S[-len(S) // 5:].max() < 0.01 * S[:len(S) // 2].max(), dt
-    e = {}
-    for dt in (1e-3, 5e-4):
-        lc = run_ssp_libcosim(motion, outputs=cols, stop_time=1.5, step_size=dt)
-        ref = reference(run, dt, 1.5, np.zeros(14))   # the flat start: the 7-DOF model at rest
-        e[dt] = max(np.abs(lc[c] - ref[n][1:1 + len(lc)]).max() / np.abs(ref[n]).max()
-                    for c, n in GROUPS["w"].items())
-    assert e[1e-3] < 3e-4
-    assert 1.7 < math.log2(e[1e-3] / e[5e-4]) < 2.5
+    plate = resolve(motion_ssp, run.name).components["plate"][1]
+    lc = run_ssp_libcosim(motion_ssp, run.name, outputs=MOTIONS + [f"plate.S{j}" for j in range(1, 5)],
+                          stop_time=dt * round(3.0 / dt), step_size=dt)
+    S = spring_forces(lc, plate)
+    for force in (np.column_stack(list(S.values())),
+                  np.column_stack([lc[f"plate.S{j}"] for j in range(1, 5)])):
+        peak = np.abs(force).max(axis=1)
+        assert np.all(np.isfinite(peak))
+        n = len(peak)
+        assert peak[:n // 2].max() > 1e4   # the joint did excite it (N)
+        assert peak[-n // 5:].max() < 0.01 * peak[:n // 2].max(), dt
+        assert peak[-n // 5:].max() < peak[-2 * n // 5:-n // 5].max()   # still decaying
+
+
+@pytest.fixture(scope="module")
+def motion_errors(motion_ssp):
+    """{variant: {dt: (w error, S error from motions), 'own': S error of the project's master}}
+    against the 7-DOF model on the same rail samples, from the co-simulation's state at t0
+    (the project's master's on this package), 0.5 s."""
+    out = {}
+    with SSPRunner(motion_ssp) as runner:
+        for name in ("fra4_120kmh", "german_low_160kmh"):
+            run = vehicle_run(name)
+            plate = resolve(motion_ssp, name).components["plate"][1]
+            out[name] = {}
+            for dt in (1e-3, 5e-4):
+                own = runner.run(name, stop_time=0.5, step_size=dt, outputs=STATE + MOTIONS)
+                ref = reference(run, dt, 0.5, np.array([own[c][0] for c in STATE]))
+                lc = run_ssp_libcosim(motion_ssp, name, outputs=STATE + MOTIONS[8:] + [
+                    f"plate.w{j}" for j in range(1, 5)] + [f"plate.dw{j}" for j in range(1, 5)],
+                    stop_time=0.5, step_size=dt)
+                for label, res, first in (("libcosim", lc, 1), ("own", own, 0)):
+                    n = len(res)
+                    ew = max(np.abs(res[f"plate.w{j}"] - ref[f"w{j}"][first:first + n]).max()
+                             / np.abs(ref[f"w{j}"]).max() for j in range(1, 5))
+                    eS = max(np.abs(S - ref[f"S{j}"][first:first + n]).max()
+                             / np.abs(ref[f"S{j}"]).max()
+                             for j, S in spring_forces(res, plate).items())
+                    out[name][label, dt] = (ew, eS)
+    return out
+
+
+@pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
+def test_motion_package_displacements_in_libcosim_within_the_goal_at_1ms(motion_errors, variant):
+    """The issue's displacement goal in libcosim at 1 ms: within 2e-4 of the peak, second order
+    (measured 7.2e-5 on FRA 4 at 120 km/h, 1.1e-4 on German low at 160 km/h)."""
+    e = motion_errors[variant]
+    assert e["libcosim", 1e-3][0] < 2e-4
+    assert math.log2(e["libcosim", 1e-3][0] / e["libcosim", 5e-4][0]) > 1.7
+
+
+@pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
+def test_motion_package_forces_in_the_project_master_within_the_goal_at_1ms(motion_errors, variant):
+    """The same package in the project's master (Jacobi): the springs' forces within 0.2 %,
+    second order."""
+    e = motion_errors[variant]
+    assert e["own", 1e-3][1] < 2e-3
+    assert math.log2(e["own", 1e-3][1] / e["own", 5e-4][1]) > 1.7
+
+
+@pytest.mark.xfail(strict=True, reason="goal not met: libcosim's spring forces (from the motions) "
+                   "are 0.50 % (FRA 4) and 0.56 % (German low) of the peak off at 1 ms, 0.38 / "
+                   "0.36 % at 0.5 ms; see docs/vehicle_system.md")
+@pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
+def test_motion_package_forces_in_libcosim_within_the_goal_at_1ms(motion_errors, variant):
+    assert motion_errors[variant]["libcosim", 1e-3][1] < 2e-3
+
+
+def test_libcosim_records_the_direct_feedthrough_forces_one_step_stale(motion_ssp):
+    """Why the forces above come from the motions: libcosim's observer samples after doStep and
+    before the new inputs are set, so an output with direct feedthrough shows the old input.
+    The plate's S_j as recorded equals the spring force of the plate's new w_j, dw_j and the
+    previous row's axle-box h_j, dh_j; the wheelset's S_L that of its new h_L, dh_L and the
+    plate's previous w, dw."""
+    name = "fra4_120kmh"
+    plate = resolve(motion_ssp, name).components["plate"][1]
+    lc = run_ssp_libcosim(motion_ssp, name, outputs=MOTIONS + ["plate.S1", "front.S_L"],
+                          stop_time=0.1, step_size=1e-3)
+    k, b = plate["k1"], plate["b1"]
+    stale_plate = k * (lc["front.h_L"][:-1] - lc["plate.w1"][1:]) + b * (lc["front.dh_L"][:-1] - lc["plate.dw1"][1:])
+    stale_ws = k * (lc["front.h_L"][1:] - lc["plate.w1"][:-1]) + b * (lc["front.dh_L"][1:] - lc["plate.dw1"][:-1])
+    peak = np.abs(lc["plate.S1"]).max()
+    np.testing.assert_allclose(lc["plate.S1"][1:], stale_plate, rtol=0, atol=1e-9 * peak)
+    np.testing.assert_allclose(lc["front.S_L"][1:], stale_ws, rtol=0, atol=1e-9 * peak)
+    fresh = spring_forces(lc, plate)[1][1:]
+    assert np.abs(lc["plate.S1"][1:] - fresh).max() > 1e-3 * peak   # the staleness is visible
