@@ -310,9 +310,10 @@ def test_motion_package_forces_in_the_project_master_within_the_goal_at_1ms(moti
     assert math.log2(e["own", 1e-3][1] / e["own", 5e-4][1]) > 1.7
 
 
-@pytest.mark.xfail(strict=True, reason="goal not met: libcosim's spring forces (from the motions) "
-                   "are 0.50 % (FRA 4) and 0.56 % (German low) of the peak off at 1 ms, 0.38 / "
-                   "0.36 % at 0.5 ms; see docs/vehicle_system.md")
+@pytest.mark.xfail(strict=True, reason="goal not met: libcosim's spring forces (from the recorded "
+                   "motions) are 0.50 % (FRA 4) and 0.56 % (German low) of the peak off at 1 ms, "
+                   "0.38 / 0.36 % at 0.5 ms: it records the plate's dw_j before the new inputs' "
+                   "damper jump (next test); see docs/vehicle_system.md")
 @pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
 def test_motion_package_forces_in_libcosim_within_the_goal_at_1ms(motion_errors, variant):
     assert motion_errors[variant]["libcosim", 1e-3][1] < 2e-3
@@ -336,3 +337,23 @@ def test_libcosim_records_the_direct_feedthrough_forces_one_step_stale(motion_ss
     np.testing.assert_allclose(lc["front.S_L"][1:], stale_ws, rtol=0, atol=1e-9 * peak)
     fresh = spring_forces(lc, plate)[1][1:]
     assert np.abs(lc["plate.S1"][1:] - fresh).max() > 1e-3 * peak   # the staleness is visible
+
+
+def test_libcosim_steps_the_generic_order_but_records_the_plates_rates_before_the_jump(motion_ssp):
+    """Why libcosim's forces miss the goal while its displacements meet it: on the flat start
+    (dipped joint) libcosim's states equal the project's master in the generic order
+    (exchange='generic') to rounding, h, dh and w alike; but the plate's dw_j it records are
+    those right after doStep, before setting the new h_j, dh_j applies the plate's damper-jump
+    rule (their mismatch with its extrapolation), several per cent of the peak off the values
+    after the inputs are set, which the project's master records."""
+    name, dt, stop = "dipped_joint_100kmh", 1e-3, 0.5
+    with SSPRunner(motion_ssp) as runner:
+        gen = runner.run(name, stop_time=stop, step_size=dt, outputs=MOTIONS, scheme="jacobi",
+                         exchange="generic")
+    lc = run_ssp_libcosim(motion_ssp, name, outputs=MOTIONS, stop_time=stop, step_size=dt)
+    for c in MOTIONS:
+        d = np.abs(lc[c] - gen[c][1:]).max() / np.abs(gen[c]).max()
+        if ".dw" in c:
+            assert d > 1e-2, c
+        else:
+            assert d < 1e-12, c
