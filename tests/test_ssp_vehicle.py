@@ -330,8 +330,9 @@ def test_libcosim_records_the_direct_feedthrough_forces_one_step_stale(motion_ss
     lc = run_ssp_libcosim(motion_ssp, name, outputs=MOTIONS + ["plate.S1", "front.S_L"],
                           stop_time=0.1, step_size=1e-3)
     k, b = plate["k1"], plate["b1"]
-    stale_plate = k * (lc["front.h_L"][:-1] - lc["plate.w1"][1:]) + b * (lc["front.dh_L"][:-1] - lc["plate.dw1"][1:])
-    stale_ws = k * (lc["front.h_L"][1:] - lc["plate.w1"][:-1]) + b * (lc["front.dh_L"][1:] - lc["plate.dw1"][:-1])
+    h, dh, w, dw = (lc[c] for c in ("front.h_L", "front.dh_L", "plate.w1", "plate.dw1"))
+    stale_plate = k * (h[:-1] - w[1:]) + b * (dh[:-1] - dw[1:])
+    stale_ws = k * (h[1:] - w[:-1]) + b * (dh[1:] - dw[:-1])
     peak = np.abs(lc["plate.S1"]).max()
     np.testing.assert_allclose(lc["plate.S1"][1:], stale_plate, rtol=0, atol=1e-9 * peak)
     np.testing.assert_allclose(lc["front.S_L"][1:], stale_ws, rtol=0, atol=1e-9 * peak)
