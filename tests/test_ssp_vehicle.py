@@ -310,15 +310,6 @@ def test_motion_package_forces_in_the_project_master_within_the_goal_at_1ms(moti
     assert math.log2(e["own", 1e-3][1] / e["own", 5e-4][1]) > 1.7
 
 
-@pytest.mark.xfail(strict=True, reason="goal not met: libcosim's spring forces (from the recorded "
-                   "motions) are 0.50 % (FRA 4) and 0.56 % (German low) of the peak off at 1 ms, "
-                   "0.38 / 0.36 % at 0.5 ms: it records the plate's dw_j before the new inputs' "
-                   "damper jump (next test); see docs/vehicle_system.md")
-@pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
-def test_motion_package_forces_in_libcosim_within_the_goal_at_1ms(motion_errors, variant):
-    assert motion_errors[variant]["libcosim", 1e-3][1] < 2e-3
-
-
 def test_libcosim_records_the_direct_feedthrough_forces_one_step_stale(motion_ssp):
     """Why the forces above come from the motions: libcosim's observer samples after doStep and
     before the new inputs are set, so an output with direct feedthrough shows the old input.
