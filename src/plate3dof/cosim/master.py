@@ -45,6 +45,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from .status import FMULog, status_name
+from .teardown import release_pythonfmu_binaries
 
 Value = float | int | bool | str
 Connection = tuple[str, str, str, str]
@@ -539,6 +540,7 @@ class Cosimulation:
             except Exception as e:
                 problems.append(f"{inst.name}: fmi2FreeInstance: {e}")
             inst.instantiated = inst.initialized = False
+        release_pythonfmu_binaries()   # so the process exit finds nothing to free twice (issue 22)
         self.instances = {}
         if problems:
             raise RuntimeError("freeing the FMU instances: " + "; ".join(problems))

@@ -19,6 +19,8 @@ import math
 from contextlib import contextmanager
 from typing import Any, Iterator
 
+from .teardown import release_pythonfmu_binaries
+
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 DISCARD = 2
 
@@ -98,14 +100,18 @@ def simulate_checked(filename: str, log: FMULog | None = None, **kwargs: Any):
     """fmpy.simulate_fmu that raises FMUCallError instead of returning a truncated result.
 
     Turns on debug_logging (pythonfmu forwards no message otherwise) and collects the messages
-    in `log` (a new FMULog if None)."""
+    in `log` (a new FMULog if None). Afterwards runs plate3dof.cosim.teardown's
+    release_pythonfmu_binaries, so the script's exit cannot abort (docs/fmus.md)."""
     import fmpy
 
     log = log if log is not None else FMULog()
     kwargs.setdefault("debug_logging", True)
     kwargs["logger"] = log
-    with fmi_errors(log):
-        result = fmpy.simulate_fmu(filename, **kwargs)
+    try:
+        with fmi_errors(log):
+            result = fmpy.simulate_fmu(filename, **kwargs)
+    finally:   # fmpy has freed the instance (when it returned): a clean process exit (issue 22)
+        release_pythonfmu_binaries()
     stop = kwargs.get("stop_time")
     if stop is None:
         md = kwargs.get("model_description") or fmpy.read_model_description(filename)
