@@ -1,6 +1,8 @@
-"""Crash rate of a C host running an FMU: the project's C test host (tests/c_host/fmi2_host.c)
-runs a short simulation of the FMU RUNS times, each in a fresh process, and the exit statuses are
-counted (0 = clean; a negative status is the signal that killed the process).
+"""Crash rate at process exit after the pythonfmu FMUs ran, in a C host or in Python.
+
+C host: the project's C test host (tests/c_host/fmi2_host.c) runs a short simulation of the FMU
+RUNS times, each in a fresh process, and the exit statuses are counted (0 = clean; a negative
+status is the signal that killed the process).
 
     python benchmarks/exit_crash.py --fmu build/fmu/Plate3dofPlate.fmu --runs 100
     python benchmarks/exit_crash.py --fmu ... --preload scipy.integrate   # add one import
@@ -11,6 +13,13 @@ For a pythonfmu FMU the host gets the environment of README "The importer's envi
 interpreter at its start (a sitecustomize.py put first on PYTHONPATH), to find which import makes
 the interpreter shutdown crash; --glibc-tunables sets GLIBC_TUNABLES for the host (the
 workaround of docs/native_hosts.md). Not a test: the rate is a random quantity (docs/native_hosts.md).
+
+Python host (issue 22): --python-host FMU_DIR runs tests/exit_pattern.py (several pythonfmu FMUs
+through the project's master, instances reused and freed) RUNS times, JOBS at a time, each in a
+fresh interpreter; --no-release measures it with the project's fix switched off:
+
+    python benchmarks/exit_crash.py --python-host build/fmu --runs 500
+    python benchmarks/exit_crash.py --python-host build/fmu --runs 500 --no-release
 """
 from __future__ import annotations
 
@@ -82,6 +91,28 @@ def crash_rate(fmu: Path, runs: int, *, work: Path, steps: int = 10, preload: st
             "s_per_run": (time.perf_counter() - t) / max(runs, 1)}
 
 
+def python_host_rate(fmu_dir: Path, runs: int, *, release: bool = True, jobs: int = 2) -> dict:
+    """Run tests/exit_pattern.py `runs` times (`jobs` at a time); counts of each outcome."""
+    import subprocess
+    from concurrent.futures import ThreadPoolExecutor
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), *filter(None, [env.get("PYTHONPATH")])])
+    cmd = [sys.executable, str(ROOT / "tests" / "exit_pattern.py"), str(fmu_dir)]
+    cmd += [] if release else ["--no-release"]
+    run = lambda _: subprocess.run(cmd, env=env, capture_output=True, text=True)  # noqa: E731
+    t = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        done = list(pool.map(run, range(runs)))
+    counts = collections.Counter(describe(r.returncode) for r in done)
+    messages = collections.Counter(r.stderr.strip().splitlines()[-1] for r in done
+                                   if r.returncode != 0 and r.stderr.strip())
+    return {"fmu_dir": str(fmu_dir), "runs": runs, "release": release, "outcomes": dict(counts),
+            "crashes": runs - counts.get("exit 0", 0), "messages": dict(messages),
+            "results_written": sum(len(r.stdout.split()) == 4 for r in done),
+            "s_per_run": (time.perf_counter() - t) / max(runs, 1) * jobs}
+
+
 def _is_native(f: HostFmu) -> bool:
     """pythonfmu FMUs carry slavemodule.txt in resources/; the native FMUs do not."""
     return not (f.unzipped / "resources" / "slavemodule.txt").exists()
@@ -89,7 +120,12 @@ def _is_native(f: HostFmu) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--fmu", type=Path, required=True)
+    ap.add_argument("--fmu", type=Path, help="C host: the FMU")
+    ap.add_argument("--python-host", type=Path, metavar="FMU_DIR",
+                    help="Python host: the folder of the built FMUs (python build_fmu.py)")
+    ap.add_argument("--no-release", action="store_true",
+                    help="Python host: without plate3dof.cosim.teardown's release")
+    ap.add_argument("--jobs", type=int, default=2, help="Python host: runs at a time")
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--preload", action="append", default=[],
@@ -100,6 +136,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
     results = []
+    if a.python_host:
+        r = python_host_rate(a.python_host, a.runs, release=not a.no_release, jobs=a.jobs)
+        print(f"Python host, tests/exit_pattern.py, release={r['release']}: {r['crashes']}/{r['runs']} "
+              f"exited abnormally {r['outcomes']} {r['messages'] or ''}, results written "
+              f"{r['results_written']}/{r['runs']}, {r['s_per_run']:.2f} s a run", flush=True)
+        if a.json:
+            a.json.write_text(json.dumps([r], indent=1))
+        return 0
+    if a.fmu is None:
+        ap.error("give --fmu (C host) or --python-host FMU_DIR")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         exe = build_host(work / "host")
