@@ -371,20 +371,19 @@ if which == "master":
     run = lambda: run_ssp(ssp, stop_time=stop, step_size=dt)
 else:
     from fmpy.ssp.simulation import simulate_ssp
+    import plate3dof.cosim.teardown   # its atexit release: a clean exit (docs/fmus.md)
     run = lambda: simulate_ssp(ssp, stop_time=stop, step_size=dt)
 t = time.perf_counter()
 res = run()
 print(time.perf_counter() - t, len(res), flush=True)
-import os
-os._exit(0)   # no interpreter teardown after pythonfmu binaries were unloaded
 """
 
 
 def _ssp_time(ssp: Path, stop: float, dt: float, which: str, tries: int = 3) -> float:
     """One run in a fresh process: fmpy.simulate_ssp cannot load a second copy of a pythonfmu
-    FMU into a process that already ran one (each run extracts its own copy), and it frees the
-    instances at the end, which now and then corrupts the heap of the dying process (unloading a
-    pythonfmu binary under a live interpreter): such a run is repeated."""
+    FMU into a process that already ran one (each run extracts its own copy). The child exits
+    normally (plate3dof.cosim.teardown makes that safe) and must exit 0; a failed run is
+    repeated."""
     import subprocess
 
     why = ""
@@ -392,7 +391,7 @@ def _ssp_time(ssp: Path, stop: float, dt: float, which: str, tries: int = 3) -> 
         r = subprocess.run([sys.executable, "-c", SSP_TIMER, str(ssp), repr(stop), repr(dt), which],
                            capture_output=True, text=True, timeout=900)
         parts = r.stdout.split()
-        if len(parts) >= 2:   # timed and finished (a crash after the print is teardown only)
+        if r.returncode == 0 and len(parts) >= 2:   # timed, finished and exited cleanly
             return float(parts[-2])
         why = (r.stderr.strip().splitlines() or [f"exit status {r.returncode}"])[-1]
     raise RuntimeError(f"{which} on {ssp.name} failed {tries} times: {why}")
@@ -575,8 +574,6 @@ ssp, variant, stop = sys.argv[1], sys.argv[2], float(sys.argv[3])
 t = time.perf_counter()
 res = run_ssp(ssp, variant, stop_time=stop, outputs=["plate.Q1"])
 print(time.perf_counter() - t, len(res), flush=True)
-import os
-os._exit(0)   # no interpreter teardown after pythonfmu binaries were unloaded
 """
 
 
@@ -599,7 +596,7 @@ def item9(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
             r = subprocess.run([sys.executable, "-c", WAGON_TIMER, str(ssps[name]), variant, repr(stop)],
                                capture_output=True, text=True, timeout=1800)
             parts = r.stdout.split()
-            if len(parts) < 2:
+            if r.returncode != 0 or len(parts) < 2:
                 return Item(9, title, None, "report", f"failed: {name}: {r.stderr.strip()[-300:]}")
             best[name] = min(best[name], float(parts[-2]))
     py, nat = best["railway_wagon"] / stop, best["railway_wagon_native"] / stop
