@@ -1,4 +1,5 @@
-"""The lab plate driven by source FMUs through plate3dof's co-simulation master:
+"""The lab plate driven by source FMUs through plate3dof's co-simulation master (the native FMI 2.0
+FMUs; the pythonfmu SourceObstacles / SourceISO8608 and Plate3dofPlate run the same way):
 
 1. a travelling wedge drop: both tracks rise over a 0.5 m wedge and drop 5 mm at its end, met
    by the front supports first and by the rear ones (2 lx1) / v later;
@@ -56,8 +57,8 @@ def main() -> None:
     p = lab_plate(args.mass)
     for name, (spec, params, stop, on_inputs) in RUNS.items():
         plate = {**p.as_dict(), "start_on_inputs": on_inputs}
-        r = run_plate_with_source(fmus[spec.model_name], fmus["Plate3dofPlate"], params, plate,
-                                  stop, args.dt)
+        r = run_plate_with_source(fmus[spec.model_name + "Native2"], fmus["Plate3dofNative2"],
+                                  params, plate, stop, args.dt)
         # the same run by the library alone: exact stepper on the profile sampled at t_k
         prof = spec.build(params)
         t = r["time"]
