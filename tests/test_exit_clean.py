@@ -65,3 +65,30 @@ def test_the_crashing_pattern_exits_cleanly_100_times(fmu_dir):
     assert bad == [], f"{len(bad)} of 100 exited abnormally: {bad[:5]}"
     outputs = {r.stdout for r in runs}
     assert len(outputs) == 1 and len(outputs.pop().split()) == 4
+
+
+LIVE = """
+import sys
+from plate3dof.cosim.master import Cosimulation, plate_connections
+from plate3dof.cosim.teardown import release_pythonfmu_binaries
+d = sys.argv[1]
+comp = {"source": (d + "/SourceHeaviside.fmu", {"case": 3, "amplitude": 0.01}),
+        "plate": (d + "/Plate3dofPlate.fmu", {})}
+sim = Cosimulation(comp, plate_connections())
+before = sim.run(0.02, 1e-3)
+released = release_pythonfmu_binaries()          # both instances alive
+after = sim.run(0.02, 1e-3)                      # the same instances, reset and run again
+with Cosimulation(comp, plate_connections()) as fresh:   # new instances after the release
+    again = fresh.run(0.02, 1e-3)
+print(len(released), before.tobytes() == after.tobytes() == again.tobytes(), flush=True)
+# sim is left open: the atexit release runs with its instances alive
+"""
+
+
+def test_release_leaves_live_instances_usable(fmu_dir):
+    """The release with instances alive: they run on bit for bit, new instances can be made,
+    and the process exits 0 with instances never freed."""
+    r = subprocess.run([sys.executable, "-c", LIVE, str(fmu_dir)], env=_env(),
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.split() == ["2", "True"]

@@ -20,8 +20,10 @@ keep their own references, and a later fmi2Instantiate makes a new state), so ne
 step has anything left to release. `release_pythonfmu_binaries()` does it for every pythonfmu
 binary loaded in the process; importing this module registers it with `atexit` (Python's exit
 handlers run before the C ones), and the project's master, SSP runner and `simulate_checked`
-call it after freeing their instances. On other platforms it does nothing (Windows runs the
-DLL's detach code before its C++ destructors; pythonfmu 0.7.0 ships no macOS binary).
+call it after freeing their instances. On other platforms it does nothing (on Windows the
+DLL's detach code runs before its C++ destructors, the harmless order, not tried here;
+pythonfmu 0.7.0 ships no macOS binary). Not for use inside an FMU's own interpreter (a C host's
+pythonfmu worker thread): the FMU code (plate3dof's model, outputs, profiles) never imports it.
 """
 from __future__ import annotations
 
@@ -50,7 +52,8 @@ _libc: Any = None
 
 
 def _dl() -> Any:
-    """libc's dl* functions with their C signatures (glibc >= 2.34 has them in libc itself)."""
+    """The dl* functions with their C signatures, from the process's global scope (libc since
+    glibc 2.34, libdl before, which CPython links)."""
     global _libc
     if _libc is None:
         lib = ctypes.CDLL(None)
@@ -131,15 +134,6 @@ def release_pythonfmu_binaries() -> list[str]:
     Safe with instances still alive and with binaries used again afterwards (the next
     fmi2Instantiate makes a new state). Returns the file names of the binaries it found."""
     return _each_pythonfmu_binary(lambda reset: ctypes.CFUNCTYPE(None)(reset)())
-
-
-def free_instance(fmu: Any) -> None:
-    """fmpy's `freeInstance` (fmi2FreeInstance, then the library handle released), followed by
-    `release_pythonfmu_binaries()`: the one call to free an fmpy FMU2Slave of a pythonfmu FMU."""
-    try:
-        fmu.freeInstance()
-    finally:
-        release_pythonfmu_binaries()
 
 
 atexit.register(release_pythonfmu_binaries)
