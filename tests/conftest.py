@@ -7,6 +7,10 @@ from pathlib import Path
 
 import pytest
 
+# The test process itself loads the pythonfmu FMUs (fmpy's FMU2Slave in fmu_support.py and
+# others): release their binaries at exit, so pytest's own exit status stays clean (issue 22)
+import plate3dof.cosim.teardown  # noqa: F401,E402
+
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
