@@ -83,7 +83,8 @@ def symbol_value(path: str, symbol: bytes) -> int:
             continue
         stroff = sections[link][4]
         for k in range(size // entsize):
-            st_name, _info, _other, _shndx, value, _size = struct.unpack_from("<IBBHQQ", data, off + k * entsize)
+            st_name, _info, _other, _shndx, value, _size = struct.unpack_from(
+                "<IBBHQQ", data, off + k * entsize)
             end = data.index(b"\0", stroff + st_name)
             if data[stroff + st_name:end] == symbol:
                 return value

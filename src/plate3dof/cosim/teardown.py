@@ -60,7 +60,8 @@ def _dl() -> Any:
         lib.dlopen.restype, lib.dlopen.argtypes = ctypes.c_void_p, [ctypes.c_char_p, ctypes.c_int]
         lib.dlsym.restype, lib.dlsym.argtypes = ctypes.c_void_p, [ctypes.c_void_p, ctypes.c_char_p]
         lib.dlclose.restype, lib.dlclose.argtypes = ctypes.c_int, [ctypes.c_void_p]
-        lib.dladdr.restype, lib.dladdr.argtypes = ctypes.c_int, [ctypes.c_void_p, ctypes.POINTER(_DlInfo)]
+        lib.dladdr.restype = ctypes.c_int
+        lib.dladdr.argtypes = [ctypes.c_void_p, ctypes.POINTER(_DlInfo)]
         _libc = lib
     return _libc
 
