@@ -39,7 +39,7 @@ def test_the_first_binary_stays_loaded_and_its_state_is_released(fmu_dir):
     libstdc++'s unique symbols for the later ones and so became NODELETE) is still there. Without
     the release its static pyState still owns the control block, use count 1: exit() frees that
     block in the static destructors and pythonfmu's fini function then decrements the freed block
-    (the 3-in-100 abort). With the project's release the pointer is empty before exit."""
+    (the abort at exit, about 1 in 100). With the project's release the pointer is empty before exit."""
     states = {}
     for flags in ((), ("--no-release",)):
         r = _child(fmu_dir, "--state", *flags)
@@ -56,9 +56,9 @@ def test_the_first_binary_stays_loaded_and_its_state_is_released(fmu_dir):
 
 
 def test_the_crashing_pattern_exits_cleanly_100_times(fmu_dir):
-    """100 child processes (two at a time), each the pattern that aborted about 3 in 100
-    Python scripts at exit ("corrupted double-linked list", exit status 134 = SIGABRT; measured
-    without the release: docs/fmus.md). Every one must exit 0 and print the same results."""
+    """100 child processes (two at a time), each the pattern that aborted at exit without the
+    release in 6 of 600 runs ("corrupted double-linked list", exit status 134 = SIGABRT: 3 of a
+    first 100, 3 of 500; docs/native_hosts.md). Every one must exit 0 and print the same results."""
     with ThreadPoolExecutor(max_workers=2) as pool:
         runs = list(pool.map(lambda _: _child(fmu_dir), range(100)))
     bad = [(r.returncode, r.stderr.strip().splitlines()[-1:]) for r in runs if r.returncode != 0]

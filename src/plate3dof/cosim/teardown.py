@@ -12,7 +12,7 @@ shared_ptr frees its 128-byte control block) and the fini arrays after (`_dl_fin
 freed chunk is malloc's `bk` link when the chunk sits in a normal bin (a random key in the
 thread cache), and a later `free` in another library's destructor (numpy's libgfortran closing
 its units) that meets the chunk aborts with `corrupted double-linked list`. The rate depends on
-the allocation history, a few runs in a hundred for a Python script (docs/fmus.md).
+the allocation history, about one run in a hundred for a Python script (docs/fmus.md).
 
 The fix here runs each loaded pythonfmu binary's own unload step, `finalizePythonInterpreter`
 (exported), while the process is still whole: it empties the static pointer (live instances
