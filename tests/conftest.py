@@ -15,6 +15,10 @@ from pathlib import Path
 
 import pytest
 
+# The test process itself loads the pythonfmu FMUs (fmpy's FMU2Slave in fmu_support.py and
+# others): release their binaries at exit, so pytest's own exit status stays clean (issue 22)
+import plate3dof.cosim.teardown  # noqa: F401,E402
+
 from support.cache import cached_build, copy_of
 from support.tools import (SYSTEM_TOOLS, check_names, find_tool, missing_reason, require_tool,
                            tools_required)
