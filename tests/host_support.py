@@ -57,7 +57,7 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "aarch64-linux":   # run under qemu-aarch64 (run_host(..., qemu=True))
         exe = out_dir / "fmi2_host_aarch64"
-        cmd = [*zig_cc(), "-target", "aarch64-linux-gnu.2.17", *common, str(HOST_C),
+        cmd = [*target_cc("aarch64-linux"), *common, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "windows":
         exe = out_dir / "fmi2_host.exe"

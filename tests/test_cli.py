@@ -176,7 +176,8 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     # the two wheelsets (force- and motion-coupled): native FMI 2.0 and 3.0 only
     assert len(fmus) == 3 * (1 + len(SOURCES)) + 4 and ssps
     assert {s.stem for s in ssps} == {"paper_matrix", "railway_wagon", "paper_matrix_native",
-                                      "railway_wagon_native"}
+                                      "railway_wagon_native", "vehicle_system_native",
+                                      "vehicle_system_motion_native"}
     assert all(f"FMU  {f.stem}" in out for f in fmus) and all(f"SSP  {s.stem}" in out for s in ssps)
     names = {v.name for v in read_model_description(str(tmp_path / "b" / "fmu" / "Plate3dofPlate.fmu")).modelVariables}
     assert {v.name for v in PLATE_VARIABLES} <= names

@@ -79,8 +79,10 @@ class Law:
                     ev.terminal, ev.direction = True, (-1.0 if closed[j] else 1.0)
                     fns.append(ev)
                 sel = (t_grid > t) & (t_grid <= t_end)
+                # atol 1e-16: with 1e-15 a plate whose velocity passes near zero gave the
+                # reference itself an error of 1.2e-9 of the peak (seed 3910267), 1e-12 with 1e-16
                 sol = solve_ivp(lambda tt, ss: np.concatenate([ss[3:], self.qdd(ss, hk)]),
-                                (t, t_end), s, method="DOP853", rtol=1e-12, atol=1e-15,
+                                (t, t_end), s, method="DOP853", rtol=1e-12, atol=1e-16,
                                 events=fns, dense_output=True)
                 assert sol.success, sol.message
                 t_stop = sol.t[-1]

@@ -609,12 +609,20 @@ Status inst_set_time(ModelInstance *comp, const char *fn, double time) {
     Status s = me_check(comp, fn, StateEventMode | StateContinuousTimeMode);
     if (s != OK) return s;
     if (!isfinite(time)) return fail(comp, fn, "time %.17g is not finite", time);
-    if (past_stop(comp, time))
-        return fail(comp, fn, "time %.17g refused: past stopTime = %.17g", time,
-                    comp->st.stopTime);
+    /* ME past stopTime: told, not refused. Integrators evaluate the right-hand side past their
+     * output time (CVode in its normal mode, fmpy's default, overshoots stopTime by part of an
+     * internal step); an Error there makes fmpy raise inside CVode's callback and take the host
+     * down. Computing past stopTime stays an Error in co-simulation (DoStep). */
+    Status status = OK;
+    if (past_stop(comp, time)) {
+        logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: time %.17g is past stopTime = %.17g "
+                   "(an integrator's overshoot is fine; results past stopTime are not asked for)",
+                   fn, time, comp->st.stopTime);
+        status = Warning;
+    }
     comp->st.time = time;
     comp->st.dirty = true;
-    return OK;
+    return status;
 }
 
 static Status check_nx(ModelInstance *comp, const char *fn, size_t nx, size_t expected,
@@ -769,6 +777,34 @@ static Status check_header(ModelInstance *comp, const char *fn, const FMUStateHe
  * behaviour when loaded as a bool */
 static int byte_at(const InstanceState *st, size_t offset) {
     return ((const unsigned char *)st)[offset];
+}
+
+bool check_step_cache(int count, int next, int capacity, const void *first_dt, size_t stride,
+                      char *why, size_t len) {
+    if (count < 0 || count > capacity || next < 0 || next >= capacity ||
+        (count < capacity && next != count)) {
+        snprintf(why, len, "step-size cache counters nDisc = %d, nextDisc = %d outside 0..%d",
+                 count, next, capacity);
+        return false;
+    }
+    for (int i = 0; i < count; i++) {
+        double dt;
+        memcpy(&dt, (const char *)first_dt + (size_t)i * stride, sizeof dt);
+        if (!(dt > 0) || !isfinite(dt)) {
+            snprintf(why, len, "cached step size %d is %.17g (> 0 and finite expected)", i, dt);
+            return false;
+        }
+    }
+    return true;
+}
+
+bool check_finite(const double *x, int n, const char *name, char *why, size_t len) {
+    for (int i = 0; i < n; i++)
+        if (!isfinite(x[i])) {
+            snprintf(why, len, "%s[%d] = %.17g is not finite", name, i, x[i]);
+            return false;
+        }
+    return true;
 }
 
 static bool terminated_text(const char *text, size_t len) { return memchr(text, '\0', len) != NULL; }

@@ -150,6 +150,15 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
  * MODEL_CHECKS_DATA implement it; a model whose ModelData holds indices or counters must. */
 bool model_check_data(const ModelData *data, char *why, size_t len);
 
+/* For model_check_data: a step-size cache of `capacity` slots filled in order (count in
+ * 0..capacity, next the slot to write: equal to count until the cache is full), its step sizes
+ * (the double at first_dt + i * stride bytes: the dt field of slot i) > 0 and finite; and n
+ * values x[] finite ("name[i]").
+ * Each writes the reason into why and returns false when the rule is broken. */
+bool check_step_cache(int count, int next, int capacity, const void *first_dt, size_t stride,
+                      char *why, size_t len);
+bool check_finite(const double *x, int n, const char *name, char *why, size_t len);
+
 /* Freeing the instance: release comp->modelCache. Only models whose model_data.h defines
  * MODEL_HAS_CACHE implement it (the glue calls it only then). */
 void model_free(ModelInstance *comp);

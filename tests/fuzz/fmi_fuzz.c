@@ -7,8 +7,9 @@
  *
  *  - forbidden: a call that the standard's state table forbids (its own table below, written
  *    from FMI 2.0.4 sections 3.2.3 / 4.2.4 and FMI 3.0 section 2.3 and chapters 3-4, not taken
- *    from the FMU), a set of a variable its causality/variability forbids now, or a step or a
- *    time past stopTime, answered OK or Warning;
+ *    from the FMU), a set of a variable its causality/variability forbids now, or a step
+ *    past stopTime, answered OK or Warning; an ME time past stopTime answered other than
+ *    Warning (docs/native_fmu.md: integrators overshoot);
  *  - changed: a call answered Error that changed the instance (its state compared before and
  *    after, both brought up to date with inst_settle, so that lazily computed outputs count as
  *    unchanged): model.h promises an error leaves the instance as it was;
@@ -402,6 +403,7 @@ static int random_call(Host *h) {
     int legal = allowed(h, f);
     int valid = 1;          /* arguments the FMU should accept */
     int accept_ok = 1;      /* 0: OK would be forbidden whatever the state */
+    int warn_expected = 0;  /* 1: a legal, valid call must answer Warning */
     InstanceState *before = (InstanceState *)malloc(sizeof *before);
     memcpy(before, &c->st, sizeof *before);
     long logged = log_errors;
@@ -722,7 +724,7 @@ static int random_call(Host *h) {
     case F_SETTIME: {
         double t = chance(0.8) ? c->st.time + 1e-3 * uniform() : hostile_double(0.01);
         if (!isfinite(t)) valid = 0;
-        if (h->stopDefined && t > h->stop + 1e-9 * fmax(1.0, fabs(h->stop))) accept_ok = 0;
+        if (h->stopDefined && t > h->stop + 1e-9 * fmax(1.0, fabs(h->stop))) warn_expected = 1;
 #if FMI_VERSION == 2
         status = fmi2SetTime(C, t);
 #else
@@ -808,6 +810,9 @@ static int random_call(Host *h) {
     case N_FUNCTIONS: break;
     }
     /* judge */
+    if (warn_expected && legal && valid && status != 1)
+        finding(&n_forbidden, "forbidden", "%s past stopTime answered %d (Warning expected)",
+                RULES[f].name, status);
     if (OKISH(status)) {
         if (!legal || !accept_ok)
             finding(&n_forbidden, "forbidden", "%s in state %d answered %d", RULES[f].name,
@@ -1049,10 +1054,10 @@ static int cases(const char *name) {
             c = started(ModelExchange, 1, 0.01);
 #if FMI_VERSION == 2
             expect(fmi2SetTime(c, 0.005) == 0, "ME: setTime inside stopTime accepted");
-            expect(fmi2SetTime(c, 1.0) == 3, "ME: setTime past stopTime refused");
+            expect(fmi2SetTime(c, 1.0) == 1, "ME: setTime past stopTime answered Warning");
 #else
             expect(fmi3SetTime(c, 0.005) == 0, "ME: setTime inside stopTime accepted");
-            expect(fmi3SetTime(c, 1.0) == 3, "ME: setTime past stopTime refused");
+            expect(fmi3SetTime(c, 1.0) == 1, "ME: setTime past stopTime answered Warning");
 #endif
             free_instance(c);
         }

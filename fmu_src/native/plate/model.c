@@ -139,30 +139,10 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
 }
 
 bool model_check_data(const ModelData *d, char *why, size_t len) {
-    if (d->nDisc < 0 || d->nDisc > N_DISCRETISATIONS || d->nextDisc < 0 ||
-        d->nextDisc >= N_DISCRETISATIONS ||
-        (d->nDisc < N_DISCRETISATIONS && d->nextDisc != d->nDisc)) {
-        snprintf(why, len, "step-size cache counters nDisc = %d, nextDisc = %d outside 0..%d",
-                 d->nDisc, d->nextDisc, N_DISCRETISATIONS);
-        return false;
-    }
-    for (int i = 0; i < d->nDisc; i++)
-        if (!(d->disc[i].dt > 0) || !isfinite(d->disc[i].dt)) {
-            snprintf(why, len, "cached step size %d is %.17g (> 0 and finite expected)", i,
-                     d->disc[i].dt);
-            return false;
-        }
-    for (int k = 0; k < 6; k++)
-        if (!isfinite(d->s[k])) {
-            snprintf(why, len, "plate state %d = %.17g is not finite", k, d->s[k]);
-            return false;
-        }
-    for (int j = 0; j < 4; j++)
-        if (!isfinite(d->h_end[j])) {
-            snprintf(why, len, "h_end[%d] = %.17g is not finite", j, d->h_end[j]);
-            return false;
-        }
-    return true;
+    return check_step_cache(d->nDisc, d->nextDisc, N_DISCRETISATIONS, &d->disc[0].dt,
+                            sizeof d->disc[0], why, len) &&
+           check_finite(d->s, 6, "plate state", why, len) &&
+           check_finite(d->h_end, 4, "h_end", why, len);
 }
 
 void model_get_states(const ModelInstance *comp, double x[]) {

@@ -471,37 +471,14 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
  * valid, the state and the hold ends finite (the parameter-derived fields are rebuilt). */
 bool model_check_data(const ModelData *d, char *why, size_t len);
 bool model_check_data(const ModelData *d, char *why, size_t len) {
-    if (d->nDisc < 0 || d->nDisc > N_DISCRETISATIONS || d->nextDisc < 0 ||
-        d->nextDisc >= N_DISCRETISATIONS ||
-        (d->nDisc < N_DISCRETISATIONS && d->nextDisc != d->nDisc)) {
-        snprintf(why, len, "step-size cache counters nDisc = %d, nextDisc = %d outside 0..%d",
-                 d->nDisc, d->nextDisc, N_DISCRETISATIONS);
-        return false;
-    }
-    for (int i = 0; i < d->nDisc; i++)
-        if (!(d->disc[i].dt > 0) || !isfinite(d->disc[i].dt)) {
-            snprintf(why, len, "cached step size %d is %.17g (> 0 and finite expected)", i,
-                     d->disc[i].dt);
-            return false;
-        }
-    for (int k = 0; k < 4; k++)
-        if (!isfinite(d->s[k])) {
-            snprintf(why, len, "wheelset state %d = %.17g is not finite", k, d->s[k]);
-            return false;
-        }
-    for (int w = 0; w < 2; w++) {
-        if (!isfinite(d->r_end[w])) {
-            snprintf(why, len, "r_end[%d] = %.17g is not finite", w, d->r_end[w]);
-            return false;
-        }
+    return check_step_cache(d->nDisc, d->nextDisc, N_DISCRETISATIONS, &d->disc[0].dt,
+                            sizeof d->disc[0], why, len) &&
+           check_finite(d->s, 4, "wheelset state", why, len) &&
+           check_finite(d->r_end, 2, "r_end", why, len)
 #if WHEELSET_MOTION
-        if (!isfinite(d->w_end[w])) {
-            snprintf(why, len, "w_end[%d] = %.17g is not finite", w, d->w_end[w]);
-            return false;
-        }
+           && check_finite(d->w_end, 2, "w_end", why, len)
 #endif
-    }
-    return true;
+        ;
 }
 
 void model_get_states(const ModelInstance *comp, double x[]) {
