@@ -29,6 +29,9 @@ def status_name(status: int) -> str:
     return f"fmi2{STATUS_NAMES[status]}" if 0 <= status < len(STATUS_NAMES) else f"status {status}"
 
 
+_PROXY_TARGET: list = []   # the callbacks fmpy's logger proxy calls now (FMULog.callbacks)
+
+
 class FMULog:
     """Keeps every message an FMU logs: (instance, status, category, message). Pass it as
     fmpy.simulate_fmu(logger=log), or FMU2Slave.instantiate(callbacks=log.callbacks(),
@@ -56,6 +59,11 @@ class FMULog:
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(cb))       # fmpy's proxy formats the variadic C message
         self._keep = getattr(self, "_keep", []) + [cb]   # the C side holds raw pointers
+        # fmpy's proxy keeps ONE Python logger for the whole process, the one set last, and
+        # calls it for every proxied instance (fmpy's default callbacks too): it must outlive
+        # this log, or a later FMU that logs (a warning from an fmpy.simulate_fmu run, say)
+        # calls freed memory (measured: a segfault, or a RecursionError inside CVode)
+        _PROXY_TARGET[:] = [cb]
         return cb
 
     def problems(self, start: int = 0) -> list[str]:
