@@ -11,6 +11,7 @@ PLATE3DOF_REQUIRE_TOOLS=1 (tests/support/tools.py).
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,15 @@ import pytest
 # The test process itself loads the pythonfmu FMUs (fmpy's FMU2Slave in fmu_support.py and
 # others): release their binaries at exit, so pytest's own exit status stays clean (issue 22)
 import plate3dof.cosim.teardown  # noqa: F401,E402
+
+from hypothesis import settings as _hypothesis_settings
+
+# Property tests draw the same examples on every run ("derandomize": a seed per test), so a
+# run is reproducible and CI judges the same cases the developer saw; HYPOTHESIS_PROFILE=explore
+# draws new ones (and keeps failures in .hypothesis/ to replay).
+_hypothesis_settings.register_profile("repeatable", derandomize=True)
+_hypothesis_settings.register_profile("explore", derandomize=False)
+_hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 from support.cache import cached_build, copy_of
 from support.tools import (SYSTEM_TOOLS, check_names, find_tool, missing_reason, require_tool,
