@@ -717,7 +717,9 @@ def item12(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
         if len(parts) < 2:
             return Item(12, title, None, "report", f"failed: libcosim: {r.stderr.strip()[-300:]}")
         t_short, t_long = float(parts[-2]), float(parts[-1])
-        best_lc = min(best_lc, (t_long - t_short) / (stop - short))
+        # quick (CI: it must run): runs too short for the difference to beat the timer's noise
+        # (it came out negative), so the whole run's time, start-up included
+        best_lc = min(best_lc, t_long / stop if quick else (t_long - t_short) / (stop - short))
     per_s["libcosim"] = best_lc
     per_s["monolithic"] = best_of(monolithic, repeat) / stop
     return Item(12, title, per_s["jacobi"] / per_s["libcosim"], "report (< 1: ours faster)",
