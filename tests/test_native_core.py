@@ -188,10 +188,11 @@ def assert_same_message(c_msg: str, py_msg: str) -> None:
     lam_c, lam_p = fc ** 2, fp ** 2
     close = np.abs(lam_c - lam_p) <= 1e-12 * lam_p
     # Weyl's bound on the matrix each side forms, eps * ||C|| = eps * lam3 times the rounding of
-    # forming it: the vectors this rule refuses span many orders (Jy 3.4e24 against m 48.4,
-    # lx4 4.5e4 against 0.45 in one), where the two forms of Minv K round apart by up to
-    # 7.7e-12 of lam3 (measured), so 1e-10 of lam3
-    weyl = 1e-10 * lam_p[2]
+    # forming it: the vectors this rule refuses span many orders, and there the two forms of
+    # Minv K round apart (measured: 7.7e-12 of lam3 with Jy 3.4e24, 7.8e-10 with Jy 3.4e49
+    # against m 48.4 and lx4 4.5e4 against 0.45), so 1e-8 of lam3: the numbers agree to 8
+    # digits, the verdict and the text exactly
+    weyl = 1e-8 * lam_p[2]
     assert np.all(close | (np.abs(lam_c - lam_p) <= weyl)), (fc, fp)
     rc, rp = float(c[6]), float(py[6])
     if close[0]:   # f1 = 0 in both: f3/f1 = inf in both
