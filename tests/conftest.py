@@ -65,3 +65,20 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("fmu")
     built = cached_build("fmu-host", lambda d: build_all(d, native="host"), fallback=out)
     return built if built == out else copy_of(built, out)
+
+
+# PLATE3DOF_TEST_CPU=FILE: one line per test (nodeid, wall s, CPU s of the worker and its waited
+# children) appended to FILE.<worker>: CPU time, unlike pytest's wall --durations, hardly
+# depends on the machine's load, so it shows where the suite's time goes on a busy machine
+if os.environ.get("PLATE3DOF_TEST_CPU"):
+    import time as _time
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
+        t0, c0 = _time.perf_counter(), os.times()
+        yield
+        t1, c1 = _time.perf_counter(), os.times()
+        cpu = sum(b - a for a, b in zip(c0[:4], c1[:4]))
+        worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+        with open(f"{os.environ['PLATE3DOF_TEST_CPU']}.{worker}", "a") as f:
+            f.write(f"{item.nodeid}\t{t1 - t0:.3f}\t{cpu:.3f}\n")
