@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tomllib
 import venv
 from dataclasses import dataclass
 from pathlib import Path
@@ -119,18 +120,36 @@ MAIN_JOB = (
 )
 
 
-def ensure_env() -> None:
+def ensure_env() -> subprocess.Popen | None:
+    """Make .venv and install the project into it (again only when pyproject.toml changed).
+    On a fresh install the C compiler (ziglang) and the build's own needs (numpy, scipy) come
+    first; zig then builds its C libraries for the five targets in the background (a cold
+    Windows MinGW alone is about 2 CPU-minutes) while pip installs the rest. Returns that
+    background process, or None."""
     stamp = VENV / ".plate3dof-installed"
     want = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
     if stamp.exists() and stamp.read_text() == want and PY.exists():
-        return
+        return None
     if not PY.exists():
         print("tasks: creating .venv", flush=True)
         venv.EnvBuilder(with_pip=True).create(VENV)
+    pip = [str(PY), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    first = [*project["dependencies"], *project["optional-dependencies"]["native"]]
+    warm = None
+    if subprocess.run([*pip, *first]).returncode == 0:
+        print("tasks: warming zig's cache for the five targets in the background "
+              "(build/warm-compiler.log)", flush=True)
+        log = ROOT / "build" / "warm-compiler.log"
+        log.parent.mkdir(exist_ok=True)
+        warm = subprocess.Popen(
+            [str(PY), "-c", "from plate3dof.cosim.native import warm_compiler_cache as w; w()"],
+            env={**tool_env(), "PYTHONPATH": str(ROOT / "src")}, cwd=ROOT,
+            stdout=log.open("w"), stderr=subprocess.STDOUT)
     print("tasks: installing plate3dof[all] into .venv", flush=True)
-    subprocess.run([str(PY), "-m", "pip", "install", "-q", "--disable-pip-version-check",
-                    "-e", f"{ROOT}[all]"], check=True)
+    subprocess.run([*pip, "-e", f"{ROOT}[all]"], check=True)
     stamp.write_text(want)
+    return warm
 
 
 def tool_env() -> dict[str, str]:
@@ -167,16 +186,20 @@ def main(argv: list[str]) -> int:
     if not argv or argv[0] not in ("main", "test"):
         print(__doc__)
         return 2
-    ensure_env()
-    if argv[0] == "test":
-        return test(argv[1:])
-    for step in MAIN_JOB:
-        print(f"tasks: {' '.join(step)}", flush=True)
-        rc = run(*step)
-        if rc:
-            return rc
-    print("tasks: main job done; results in out/ (tables: */results.md, plots: */*.png)")
-    return 0
+    warm = ensure_env()
+    try:
+        if argv[0] == "test":
+            return test(argv[1:])
+        for step in MAIN_JOB:
+            print(f"tasks: {' '.join(step)}", flush=True)
+            rc = run(*step)
+            if rc:
+                return rc
+        print("tasks: main job done; results in out/ (tables: */results.md, plots: */*.png)")
+        return 0
+    finally:
+        if warm is not None and warm.wait() != 0:   # long done by now; its failure is not ours
+            print("tasks: the compiler warm-up failed (build/warm-compiler.log)", flush=True)
 
 
 if __name__ == "__main__":

@@ -276,6 +276,22 @@ def compile_binary(platform_name: str, src_dir: Path, sources: Sequence[str], ou
     return out
 
 
+def warm_compiler_cache(platforms: Iterable[str] = tuple(TARGETS)) -> None:
+    """Compile a one-line library for each platform with the FMUs' flags, so that zig builds
+    its C library for that target into its cache now: from a cold cache Windows' MinGW costs
+    about 2 CPU-minutes, each other target a few seconds. `tasks.py` runs this in the
+    background while it installs the rest, so the first FMU build of a fresh clone finds them."""
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        (d / "warm.c").write_text('#include <math.h>\n#include <stdio.h>\n#include <stdlib.h>\n'
+                                  'int warm(char *b, double x) { free(malloc(8)); '
+                                  'return snprintf(b, 32, "%g", exp(x)); }\n')
+        names = sorted(platforms, key=lambda n: not n.endswith("windows"))   # the longest first
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            list(pool.map(lambda n: compile_binary(n, d, ["warm.c"], d / f"warm-{n}{TARGETS[n].ext}"),
+                          names))
+
+
 # Mach-O universal ("fat") binary: big-endian header, one entry per slice, slices page-aligned
 _FAT_MAGIC = 0xCAFEBABE
 _CPU = {"x86_64-darwin": (0x01000007, 3), "aarch64-darwin": (0x0100000C, 0)}
