@@ -204,7 +204,9 @@ def test_cs_step_is_exact_for_the_ramps_it_stands_for(fmus, dt):
     """One doStep from a state with w mismatched (the wheelset's last ramp ended elsewhere):
     the result is solve_ivp (DOP853, rtol 1e-12) on the 7-DOF model's wheelset rows with the
     plate's body moving along the ramp from where w ended to w + dw dt, the rails along
-    r + dr tau after the jump rule's impulse b_c (r - r_end) at each wheel: within 1e-9."""
+    r + dr tau after the jump rule's impulse b_c (r - r_end) at each wheel: within 1e-9.
+    The mismatched step is the second: inputs set at t0 before the first doStep are still the
+    start's (start_on_inputs follows them, test_start_follows_the_inputs_until_the_first_step)."""
     vs = wagon_system()
     p0 = wagon()
     ws = wagon_wheelsets(p0)[0]
@@ -214,17 +216,18 @@ def test_cs_step_is_exact_for_the_ramps_it_stands_for(fmus, dt):
     Minv = np.linalg.inv(M7[rows, rows])
     fmu = SpringWheelset(fmus[2], 2)
     u0 = scenario()[40]
-    fmu.init(P0, u0, start_on_inputs=True)     # s0 on the ramp of u0; w_end = w0, r_end = r0
+    fmu.init(P0, u0, start_on_inputs=True)     # on the ramp of u0
+    fmu.fmu.doStep(0.0, dt)                    # w_end = w0 + dw0 dt, r_end = r0 + dr0 dt
     s0 = np.concatenate([fmu.get(STATES)])
     u1 = u0.copy()
     u1[:2] += (2e-4, -1e-4)      # the plate moved away from where the wheelset thinks it is
     u1[2:4] += (3e-4, 0.0)       # a true rail step under the left wheel
     fmu.set(INPUTS, u1)
-    fmu.fmu.doStep(0.0, dt)
+    fmu.fmu.doStep(dt, dt)
     got = fmu.get(STATES)
-    w_start, w_end = u0[:2], u1[:2] + u1[4:6] * dt
+    w_start, w_end = u0[:2] + u0[4:6] * dt, u1[:2] + u1[4:6] * dt
     w_rate = (w_end - w_start) / dt
-    jr = u1[2:4] - u0[2:4]                      # the rail jump (r_end = r0 at the start)
+    jr = u1[2:4] - (u0[2:4] + u0[6:8] * dt)     # the rail jump against where r's hold ended
     U = WheelsetModel(ws).U
     s_start = s0.copy()
     s_start[2:] += Minv @ (ws.b_c * U.T @ jr)
@@ -246,6 +249,34 @@ def test_cs_step_is_exact_for_the_ramps_it_stands_for(fmus, dt):
     ref = sol.y[:, -1]
     assert np.abs(got - ref).max() <= 1e-9 * np.abs(ref).max(), (got, ref)
     assert np.abs(ref - s0).max() > 1e-3 * np.abs(ref).max()   # the step did move it
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_start_follows_the_inputs_until_the_first_step(fmus, version):
+    """start_on_inputs: inputs set at t0 after initialization, before the first doStep (libcosim
+    hands the loop's values around once more after leaving initialization), are the start's:
+    the first step equals, bit for bit, that of an instance initialized on them; later steps
+    ramp a mismatch out as before."""
+    u0 = scenario()[40]
+    u1 = u0.copy()
+    u1[:2] += (2e-4, -1e-4)
+    u1[2:4] += (3e-4, 0.0)
+    dt = 1e-3
+    late = SpringWheelset(fmus[version], version)
+    late.init(P0, u0, start_on_inputs=True)
+    late.set(INPUTS, u1)
+    late.fmu.doStep(0.0, dt)
+    fresh = SpringWheelset(fmus[version], version)
+    fresh.init(P0, u1, start_on_inputs=True)
+    fresh.fmu.doStep(0.0, dt)
+    assert np.array_equal(late.get(STATES), fresh.get(STATES))
+    assert np.array_equal(late.get(OUTPUTS), fresh.get(OUTPUTS))
+    # only the first step: a later mismatch is ramped out (test_cs_step_is_exact_for_the_ramps...)
+    late.set(INPUTS, u0)
+    fresh.set(INPUTS, u0)
+    late.fmu.doStep(dt, dt)
+    fresh.fmu.doStep(dt, dt)
+    assert np.array_equal(late.get(STATES), fresh.get(STATES))
 
 
 @pytest.mark.parametrize("kind", ["cs", "me"])

@@ -319,6 +319,7 @@ void model_reset(ModelInstance *comp) {
     memset(D->r_end, 0, sizeof D->r_end);
 #if WHEELSET_MOTION
     memset(D->w_end, 0, sizeof D->w_end);
+    D->restart = 0;
 #endif
     D->nDisc = D->nextDisc = 0;
 }
@@ -342,6 +343,11 @@ void model_initialize(ModelInstance *comp) {
     memset(D->r_end, 0, sizeof D->r_end);
 #if WHEELSET_MOTION
     memset(D->w_end, 0, sizeof D->w_end);
+    /* w is the plate's state: a master that hands the loop's start values around a fixed
+     * number of times (libcosim: once per component, then once more after leaving
+     * initialization) sets a w at t0 that differs from the one initialized on; the start
+     * then follows the inputs present at the first doStep (model_do_step) */
+    D->restart = V[vr_start_on_inputs] != 0.0;
 #endif
     if (V[vr_start_on_inputs] == 0.0) return;   /* at rest in the static equilibrium */
     /* riding the initial ramp r + dr t under Q (plate3dof.linear_system.LinearSystem.on_ramp):
@@ -424,6 +430,15 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
         if (D->nDisc < N_DISCRETISATIONS) D->nDisc++;
         d = slot;
     }
+#if WHEELSET_MOTION
+    ModelData before;   /* a refused first step leaves the instance as it was */
+    const bool restarted = D->restart != 0;
+    if (restarted) {   /* the start on the inputs at t0 as they are now (same inputs: same state) */
+        before = *D;
+        model_initialize(comp);
+        D->restart = 0;
+    }
+#endif
     const Inputs u = inputs(comp);
     double sp[4], F0[2], F1[2], s_new[4], r_new[2];
     post_jump(&D->m, D->s, D->r_end, u.r, sp);
@@ -456,6 +471,9 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
 #endif
     }
     if (!finite) {   /* s, r_end untouched */
+#if WHEELSET_MOTION
+        if (restarted) *D = before;
+#endif
         snprintf(failure, len, "the new state would not be finite (overflow)");
         return Error;
     }
@@ -477,6 +495,8 @@ bool model_check_data(const ModelData *d, char *why, size_t len) {
            check_finite(d->r_end, 2, "r_end", why, len)
 #if WHEELSET_MOTION
            && check_finite(d->w_end, 2, "w_end", why, len)
+           && (d->restart == 0 || d->restart == 1 || (snprintf(why, len, "restart flag %d "
+               "is neither 0 nor 1", d->restart), false))
 #endif
         ;
 }

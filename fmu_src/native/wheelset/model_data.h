@@ -57,6 +57,8 @@ typedef struct {
 #if WHEELSET_MOTION
     double w_end[2];          /* where the last step's ramp of w ended (a mismatch with the new
                                  w is ramped out over the next step, no jump) */
+    int restart;              /* 1 from initialization to the first doStep: start_on_inputs
+                                 takes the inputs present then (model_do_step) */
 #endif
     WheelsetDiscretisation disc[N_DISCRETISATIONS];
     int nDisc, nextDisc;      /* valid entries; the slot the next new step size takes */
