@@ -7,7 +7,9 @@ validation. This shell only keeps the FMI bookkeeping: parameter values, the las
 cached output vector, the FMU state and the error reporting.
 
 Outputs at a communication point are right-continuous: computed from the state just after the
-inputs set for that time have acted (stepper.post_jump(h)), with those h and dh.
+inputs set for that time have acted (stepper.post_jump(h)), with those h and dh. With
+continuous_inputs the step is plate3dof.motion_coupling.step_spread and the outputs those of the
+state before any jump (as the native plate).
 
 Errors never raise out of a callback (pythonfmu 0.7.0 turns a Python exception into fmi2Fatal and
 leaves the instance unusable): they are logged through the FMI logger with status error and
@@ -122,7 +124,8 @@ class Plate3dofPlate(Fmi2Slave):
         self._params = p
         self._flagged_steps = set()
         model = PlateModel(p)
-        self._plate = AffinePlate(OutputMap(model, xA, yA))   # the state self._x[:10] stays
+        self._plate = AffinePlate(OutputMap(model, xA, yA),   # the state self._x[:10] stays
+                                  continuous=bool(vals[self._vr["continuous_inputs"]]))
         for i, q in zip(self._q0, model.static_loads):
             vals[i] = float(q)
 

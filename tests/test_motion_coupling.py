@@ -83,3 +83,37 @@ def test_continuous_inputs_ramp_out_a_mismatch():
     jumped = post_jump_continuous(st, u2, cont)
     assert np.allclose(jumped - s0, sy.Bdu @ (u2 - h_end), rtol=1e-14, atol=0)
     assert np.abs(jumped[2:] - s0[2:]).max() > 1e-3
+
+
+def test_spread_step_is_exact_for_the_input_it_stands_for():
+    """step_spread (the plate FMU's continuous_inputs): from a state whose hold ended at h_end,
+    new samples u, du give no velocity jump; the step is solve_ivp (DOP853, rtol 1e-12) on the
+    plate with its springs on u + du tau and its dampers on the rate du + (u - h_end) / dt,
+    within 1e-9 of the peak; the hold ends at u + du dt."""
+    from plate3dof.model import PlateModel
+    from plate3dof.motion_coupling import step_spread
+    from plate3dof.scenarios import lab_plate
+    from plate3dof.stepper import ExactStepper, StepperState
+
+    sy = PlateModel(lab_plate("M5")).system
+    st = ExactStepper(lab_plate("M5"))
+    rng = np.random.default_rng(7)
+    s0 = rng.normal(scale=1e-3, size=6)
+    h_end = rng.normal(scale=1e-2, size=4)
+    u = h_end + rng.normal(scale=1e-4, size=4)     # the master's samples miss the extrapolation
+    du = rng.normal(scale=0.1, size=4)
+    dt = 2e-3
+    st.set_state(StepperState(s0.copy(), h_end.copy()))
+    got = step_spread(st, u, du, dt)
+    rate = du + (u - h_end) / dt
+    sol = solve_ivp(lambda t, s: sy.A @ s + sy.Bu @ (u + du * t) + sy.Bdu @ rate, (0.0, dt), s0,
+                    method="DOP853", rtol=1e-12, atol=1e-16)
+    ref = sol.y[:, -1]
+    assert np.abs(got - ref).max() <= 1e-9 * np.abs(ref).max()
+    assert np.array_equal(st.h_end, u + du * dt)
+    # the jump rule's step from the same state: the same damper impulse, given at t_k rather
+    # than over the step, so it ends near, not on, the spread step's state
+    st.set_state(StepperState(s0.copy(), h_end.copy()))
+    jumped = st.step(u, du, dt)
+    gap = np.abs(jumped - got)[3:].max() / np.abs(got[3:]).max()
+    assert 1e-4 < gap < 1e-2, gap

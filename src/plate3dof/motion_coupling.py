@@ -91,3 +91,23 @@ def step_continuous(stepper, u: np.ndarray, du: np.ndarray, dt: float, continuou
     start = _start(stepper, u, c)
     rate = np.where(c, (u + du * dt - start) / dt, du)
     return stepper.step(start, rate, dt)
+
+
+def step_spread(stepper, u: np.ndarray, du: np.ndarray, dt: float) -> np.ndarray:
+    """One exact first-order-hold step for inputs that are another component's continuous
+    states sampled by a master (the plate FMU's `continuous_inputs`): the springs see the new
+    samples u + du (t - t_k), the dampers the rate du + J / dt, J = u - h_end the mismatch with
+    where the last step's hold ended. The damper's impulse Fdu J is spread over the step rather
+    than a velocity jump at t_k (the dampers' total impulse stays Fdu times the total travel,
+    as with the jump rule), so the state is continuous and a generic master reads the motion
+    right after the step. The springs take the samples, not a ramp from h_end (what
+    `step_continuous` does): an axle box ringing at 190 Hz would reach them with a lag of
+    O(omega^2 dt^2) of that motion. The hold ends at u + du dt."""
+    u = np.asarray(u, dtype=float)
+    du = np.asarray(du, dtype=float)
+    sysm, d = stepper.system, stepper.cache(dt)
+    F0 = sysm.Fu @ u + sysm.Fdu @ (du + (u - stepper.h_end) / dt)
+    F1 = sysm.Fu @ du
+    stepper.s = d.Phi @ stepper.s + d.Gamma0 @ F0 + d.Gamma1 @ F1
+    stepper.h_end = u + du * dt
+    return stepper.s

@@ -95,6 +95,14 @@ def _plate_table() -> tuple[Variable, ...]:
                  "the paper's Heaviside); true = at rest in equilibrium on the initial inputs "
                  "(a road profile starts without a jump)", type="Boolean", start=False,
                  variability="fixed"),
+        Variable("continuous_inputs", "parameter", "1",
+                 "co-simulation input interpretation: false = a mismatch between new inputs and "
+                 "where the last step's hold h + dh (t - t_k) ended is a true step of h (the "
+                 "damper-jump rule); true = the inputs are another component's continuous states "
+                 "(a closed loop): over each step h ramps from where the last step ended to h + dh "
+                 "dt with no damper jump, so w, dw and the accelerations depend on no input and "
+                 "a generic master reads them right after doStep (model exchange: no effect)",
+                 type="Boolean", start=False, variability="fixed"),
     ]
     table += [Variable(f"Q0_{j}", "calculatedParameter", "N",
                        f"static load of support {j} (compression positive; the four sum to m g)")

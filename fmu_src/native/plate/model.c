@@ -3,6 +3,10 @@
  * Co-simulation: doStep is plate_step (exact first-order hold with the damper-jump rule) with a
  * cached discretisation for the step size; outputs are right-continuous (the state just after
  * the inputs of the current time have acted: plate_post_jump), as in the pythonfmu plate.
+ * With continuous_inputs (closed loops: h, dh another component's states) a mismatch between
+ * new inputs and where the last hold ended is the master's sampling, not a step of h: it is
+ * ramped out over the step with no jump (continuous_step) and the outputs are those of the
+ * state before any jump, so w, dw depend on no input (as the spring wheelset's h, dh).
  * Model exchange: states s = (w, phi_x, phi_y, dw, dphi_x, dphi_y), derivatives from
  * plate_derivatives, outputs from the state with no jump: a host solver sees a step of h
  * without the damper impulse unless dh carries it. */
@@ -19,6 +23,11 @@ static const unsigned Q0_VR[4] = {vr_Q0_1, vr_Q0_2, vr_Q0_3, vr_Q0_4};
 
 #define D (&comp->st.data)
 #define V (comp->st.values)
+
+/* continuous_inputs: co-simulation inputs are another component's continuous states */
+static bool continuous_inputs(const ModelInstance *comp) {
+    return comp->type == CoSimulation && comp->st.values[vr_continuous_inputs] != 0.0;
+}
 
 static void inputs(const ModelInstance *comp, double h[4], double dh[4]) {
     for (int j = 0; j < 4; j++) {
@@ -72,8 +81,9 @@ void model_initialize(ModelInstance *comp) {
 void model_outputs(ModelInstance *comp) {
     double h[4], dh[4], s[6], y[N_OUT];
     inputs(comp, h, dh);
-    if (comp->type == CoSimulation) plate_post_jump(&D->m, D->s, D->h_end, h, s);
-    else memcpy(s, D->s, sizeof s);
+    if (comp->type == CoSimulation && !continuous_inputs(comp))
+        plate_post_jump(&D->m, D->s, D->h_end, h, s);
+    else memcpy(s, D->s, sizeof s);   /* continuous inputs, model exchange: no jump */
     plate_outputs(&D->m, s, h, dh, y);
     for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = y[i];
     V[vr_liftoff] = plate_liftoff(y) ? 1.0 : 0.0;
@@ -104,6 +114,47 @@ static double highest_frequency(const PlateModel *m) {
     return sqrt(lam) / (2.0 * 3.14159265358979323846);
 }
 
+/* continuous_inputs: one exact step in which the springs see the new samples, h + dh (t - t_k),
+ * and the dampers the rate dh + J / dt, J = h - h_end the mismatch with where the last hold
+ * ended: the damper's impulse b J is spread over the step instead of a jump at t_k (the
+ * dampers' total impulse stays b times the total travel, as with the jump rule), so the state
+ * is continuous at t_k and the outputs w, dw depend on no input. Springs on the samples, not
+ * on a ramp from h_end: the axle boxes ring at 190 Hz, and a ramp from the extrapolation would
+ * hand the springs a lag of O(omega^2 dt^2) of that motion. (plate3dof.motion_coupling.step_spread) */
+static int continuous_step(const PlateModel *m, const PlateDiscretisation *d, double s[6],
+                           double h_end[4], const double h[4], const double dh[4]) {
+    const double *k = m->p + PAR_k1, *b = m->p + PAR_b1;
+    double F0[3], F1[3], s_new[6], end[4];
+    int finite = 1;
+    for (int a = 0; a < 3; a++) {   /* F = G (k h + b rate): support by support, as plate_step */
+        double f0 = 0.0, f1 = 0.0;
+        for (int j = 0; j < 4; j++) {
+            double rate = dh[j] + (h[j] - h_end[j]) / d->dt;
+            f0 += (m->G[a][j] * k[j]) * h[j] + (m->G[a][j] * b[j]) * rate;
+            f1 += (m->G[a][j] * k[j]) * dh[j];
+        }
+        F0[a] = f0;
+        F1[a] = f1;
+    }
+    for (int i = 0; i < 6; i++) {
+        double u = 0.0, v = 0.0, w = 0.0;
+        for (int c = 0; c < 6; c++) u += d->Phi[i][c] * s[c];
+        for (int a = 0; a < 3; a++) v += d->Gamma0[i][a] * F0[a];
+        for (int a = 0; a < 3; a++) w += d->Gamma1[i][a] * F1[a];
+        s_new[i] = (u + v) + w;
+        if (fabs(s_new[i]) < 1e-250) s_new[i] = 0.0;   /* plate_step's STATE_FLUSH */
+        finite &= isfinite(s_new[i]) != 0;
+    }
+    for (int j = 0; j < 4; j++) {
+        end[j] = h[j] + dh[j] * d->dt;
+        finite &= isfinite(end[j]) != 0;
+    }
+    if (!finite) return 1;
+    memcpy(s, s_new, sizeof s_new);
+    memcpy(h_end, end, sizeof end);
+    return 0;
+}
+
 Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) {
     const PlateDiscretisation *d = NULL;
     for (int i = 0; i < D->nDisc; i++)
@@ -126,7 +177,10 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     }
     double h[4], dh[4];
     inputs(comp, h, dh);
-    if (plate_step(&D->m, d ? d : &fresh, D->s, D->h_end, h, dh) != 0) {   /* s, h_end untouched */
+    int bad = continuous_inputs(comp)
+        ? continuous_step(&D->m, d ? d : &fresh, D->s, D->h_end, h, dh)
+        : plate_step(&D->m, d ? d : &fresh, D->s, D->h_end, h, dh);
+    if (bad) {   /* s, h_end untouched */
         snprintf(failure, len, "the new state would not be finite (overflow)");
         return Error;
     }
@@ -185,7 +239,9 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
             for (int k = 0; k < 6; k++) sum += d->m.C[i][k] * s_eq[k];
             *value = sum;
         } else {
-            *value = comp->type == CoSimulation ? d->Jh[i][j] : d->m.Dh[i][j];
+            /* co-simulation: through the jump rule, unless the inputs are continuous */
+            *value = comp->type == CoSimulation && !continuous_inputs(comp) ? d->Jh[i][j]
+                                                                             : d->m.Dh[i][j];
         }
         return true;
     }

@@ -6,6 +6,8 @@ the 18 unit vectors; OutputMap.matrices composed with the sampled post-jump map)
 re-derived, so the physics stays in plate3dof.stepper and plate3dof.outputs; what changes is
 only the cost per step: one 10x18 and one n_out x 18 matrix product instead of some thirty
 small numpy calls. The results agree with the library to rounding (tests: <= 1e-12 relative).
+With continuous=True (the FMU's continuous_inputs) the step is plate3dof.motion_coupling's
+step_spread and the outputs are those of the state before any jump.
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from ..motion_coupling import step_spread
 from ..outputs import OutputMap
 from ..stepper import ExactStepper, StepperState
 
@@ -23,16 +26,17 @@ S, H_END, H, DH = slice(0, 6), slice(6, 10), slice(10, 14), slice(14, 18)
 class AffinePlate:
     """z_next = step_matrix(dt) @ x  (z = x[:10] = (s, h_end));  y = W @ x + y0."""
 
-    def __init__(self, omap: OutputMap, maxsize: int = 16):
+    def __init__(self, omap: OutputMap, maxsize: int = 16, continuous: bool = False):
         self.omap = omap
         self.stepper = ExactStepper(omap.model)
         self.maxsize = maxsize
+        self.continuous = continuous
         self._steps: OrderedDict[float, np.ndarray] = OrderedDict()
         eye = np.eye(N_X)
         post = np.empty((6, N_X))  # post_jump: the state just after the inputs h have acted
         for i in range(N_X):
             self.stepper.set_state(StepperState(eye[i, S], eye[i, H_END]))
-            post[:, i] = self.stepper.post_jump(eye[i, H])
+            post[:, i] = eye[i, S] if continuous else self.stepper.post_jump(eye[i, H])
         C, Dh, Dr, y0 = omap.matrices
         W = C @ post
         W[:, H] += Dh
@@ -49,7 +53,8 @@ class AffinePlate:
         m = np.empty((10, N_X))
         for i in range(N_X):
             self.stepper.set_state(StepperState(eye[i, S], eye[i, H_END]))
-            m[:6, i] = self.stepper.step(eye[i, H], eye[i, DH], dt)
+            m[:6, i] = (step_spread(self.stepper, eye[i, H], eye[i, DH], dt) if self.continuous
+                        else self.stepper.step(eye[i, H], eye[i, DH], dt))
             m[6:, i] = self.stepper.h_end
         self._steps[dt] = m
         if len(self._steps) > self.maxsize:

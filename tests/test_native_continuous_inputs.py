@@ -1,0 +1,201 @@
+"""The native plate's `continuous_inputs` (issue 18: the plate in a closed loop, read by a generic
+master) against independent values:
+- the library's plate3dof.motion_coupling.step_spread on ExactStepper (numpy's matrix exponential;
+  its own test holds it to solve_ivp) and OutputMap for the outputs of the state with no jump;
+- the FMU's own outputs: the motions read right after doStep do not move when new inputs are set
+  (the property a generic master needs), while with the default they do (the jump rule);
+- central finite differences of the FMU's outputs for its co-simulation directional derivatives.
+The default (false) is the exact damper-jump rule, held bit for bit by the existing exact tests.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+from plate3dof.model import PlateModel
+from plate3dof.motion_coupling import step_spread
+from plate3dof.outputs import OUTPUT_NAMES, OutputMap
+from plate3dof.scenarios import lab_plate
+from plate3dof.stepper import ExactStepper
+from plate3dof.variables import INPUT_NAMES
+
+P5 = lab_plate("M5")   # mass asymmetry, damped
+XA, YA = 0.12, -0.07
+DT = 1e-3
+N = 200
+# the body's motion: states only (no spring or damper force, no acceleration)
+MOTIONS = ("w", "phi_x", "phi_y", "dw", "dphi_x", "dphi_y", "w1", "w2", "w3", "w4",
+           "dw1", "dw2", "dw3", "dw4", "wA", "dwA")
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory) -> dict[int, str]:
+    from plate3dof.cosim.native import build_native
+
+    built = build_native(tmp_path_factory.mktemp("plate_ci"), model="plate", platforms="host")
+    return {2: str(built["Plate3dofNative2"]), 3: str(built["Plate3dofNative3"])}
+
+
+class Plate:
+    def __init__(self, path: str, version: int):
+        self.version = version
+        d, md = extract(path), read_model_description(path)
+        cls = FMU2Slave if version == 2 else FMU3Slave
+        self.fmu = cls(guid=md.guid, unzipDirectory=d,
+                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plate")
+        self.fmu.instantiate()
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.t = 0.0
+
+    def get(self, names) -> np.ndarray:
+        vrs = [self.vr[n] for n in names]
+        return np.array(self.fmu.getReal(vrs) if self.version == 2 else self.fmu.getFloat64(vrs))
+
+    def set(self, names, values) -> None:
+        vrs, values = [self.vr[n] for n in names], [float(v) for v in values]
+        self.fmu.setReal(vrs, values) if self.version == 2 else self.fmu.setFloat64(vrs, values)
+
+    def init(self, h0, continuous: bool) -> None:
+        if self.version == 2:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        else:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        params = {**P5.as_dict(), "xA": XA, "yA": YA}
+        self.set(list(params), list(params.values()))
+        self.fmu.setBoolean([self.vr["start_on_inputs"]], [True])
+        self.fmu.setBoolean([self.vr["continuous_inputs"]], [continuous])
+        self.set(INPUT_NAMES, [*h0, 0, 0, 0, 0])
+        self.fmu.exitInitializationMode()
+
+    def step(self) -> None:
+        self.fmu.doStep(self.t, DT)
+        self.t += DT
+
+
+def samples() -> tuple[np.ndarray, np.ndarray]:
+    """Another component's smooth motion as a master samples it: h and its exact rate at t_k (the
+    hold h + dh dt misses the next sample by O(dt^2): every step has a mismatch), four phases."""
+    t = np.arange(N) * DT
+    om = 2 * np.pi * np.array([3.1, 7.3, 23.0, 41.0])
+    ph = np.array([0.3, 1.1, 2.0, 2.9])
+    a = np.array([4e-3, 2e-3, 1e-3, 5e-4])
+    h = a * np.sin(om * t[:, None] + ph)
+    dh = a * om * np.cos(om * t[:, None] + ph)
+    return h, dh
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_cs_is_the_librarys_spread_step_within_1e_12(fmus, version):
+    """200 steps of sampled inputs: every output at every communication point within 1e-12 of
+    its peak of the library's step_spread on ExactStepper, outputs those of the state before
+    any jump (OutputMap with the current h, dh)."""
+    h, dh = samples()
+    model = PlateModel(P5)
+    C, Dh, Dr, y0 = OutputMap(model, XA, YA).matrices
+    st = ExactStepper(model)
+    st.set_state(st.on_inputs(h[0]))
+    fmu = Plate(fmus[version], version)
+    fmu.init(h[0], continuous=True)
+    got, ref = np.empty((N, len(OUTPUT_NAMES))), np.empty((N, len(OUTPUT_NAMES)))
+    for k in range(N):
+        fmu.set(INPUT_NAMES, [*h[k], *dh[k]])
+        got[k] = fmu.get(OUTPUT_NAMES)
+        ref[k] = C @ st.s + Dh @ h[k] + Dr @ dh[k] + y0
+        if k < N - 1:
+            fmu.step()
+            step_spread(st, h[k], dh[k], DT)
+    peak = np.abs(ref).max(axis=0)
+    peak[peak == 0] = 1.0
+    assert np.all(np.abs(got - ref) <= 1e-12 * peak), np.abs(got - ref).max(axis=0) / peak
+    assert np.abs(ref[:, OUTPUT_NAMES.index("dw1")]).max() > 1e-3   # it moved
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_motions_read_after_dostep_do_not_move_when_inputs_are_set(fmus, version):
+    """What a generic master (read every output after doStep, then set every input) needs: with
+    continuous_inputs the plate's motions at t_k+1 are the same before and after the new h, dh
+    are set; with the default the damper-jump rule moves the rates (a mismatch J jumps dw by
+    M^-1 G b J), and the displacements stay."""
+    h, dh = samples()
+    moved = {}
+    for continuous in (True, False):
+        fmu = Plate(fmus[version], version)
+        fmu.init(h[0], continuous)
+        gap = np.zeros(len(MOTIONS))
+        peak = np.zeros(len(MOTIONS))
+        for k in range(1, 60):
+            fmu.set(INPUT_NAMES, [*h[k - 1], *dh[k - 1]])
+            fmu.step()
+            before = fmu.get(MOTIONS)
+            fmu.set(INPUT_NAMES, [*h[k], *dh[k]])
+            after = fmu.get(MOTIONS)
+            gap = np.maximum(gap, np.abs(after - before))
+            peak = np.maximum(peak, np.abs(after))
+        moved[continuous] = gap / peak
+    assert np.all(moved[True] == 0.0), dict(zip(MOTIONS, moved[True]))
+    rates = [i for i, n in enumerate(MOTIONS) if n.startswith("d")]
+    assert moved[False][rates].max() > 1e-3
+    assert np.all(moved[False][[i for i in range(len(MOTIONS)) if i not in rates]] == 0.0)
+
+
+@pytest.mark.parametrize("continuous", [True, False])
+def test_cs_directional_derivatives_are_finite_differences(fmus, continuous):
+    """At a communication point after a few steps: d y / d h_j and d y / d dh_j from
+    fmi2GetDirectionalDerivative against central differences of the outputs (the jump rule's
+    C Br + Dh by default, Dh with continuous inputs: the motions then depend on no input)."""
+    h, dh = samples()
+    fmu = Plate(fmus[2], 2)
+    fmu.init(h[0], continuous)
+    for k in range(5):
+        fmu.set(INPUT_NAMES, [*h[k], *dh[k]])
+        fmu.step()
+    u = np.concatenate([h[5], dh[5]])
+    out = [fmu.vr[n] for n in OUTPUT_NAMES]
+    for i, name in enumerate(INPUT_NAMES):
+        eps = 1e-6 if i < 4 else 1e-4
+        ys = []
+        for sign in (1, -1):
+            v = u.copy()
+            v[i] += sign * eps
+            fmu.set(INPUT_NAMES, v)
+            ys.append(fmu.get(OUTPUT_NAMES))
+        fd = (ys[0] - ys[1]) / (2 * eps)
+        fmu.set(INPUT_NAMES, u)
+        dd = np.array(fmu.fmu.getDirectionalDerivative(out, [fmu.vr[name]], [1.0]))
+        scale = np.abs(fd).max()
+        assert np.abs(dd - fd).max() <= 1e-6 * scale, name
+        dw1 = OUTPUT_NAMES.index("dw1")
+        if continuous:
+            assert dd[dw1] == 0.0
+        elif i < 4:
+            assert abs(fd[dw1]) > 1.0   # 1/s: the jump rule, a step of h moves dw at once (b/m)
+
+
+def test_pythonfmu_plate_agrees_with_the_native_one(fmu_dir, fmus):
+    """The pythonfmu plate (numpy: AffinePlate sampled from step_spread) and the native one (C)
+    with continuous_inputs: every output within 1e-12 of its peak over the 200 sampled steps."""
+    from fmu_support import Slave, plate_fmu
+
+    h, dh = samples()
+    py = Slave(plate_fmu(fmu_dir))
+    py.init({**P5.as_dict(), "xA": XA, "yA": YA, "start_on_inputs": True,
+             "continuous_inputs": True}, h[0])
+    c = Plate(fmus[2], 2)
+    c.init(h[0], continuous=True)
+    got, ref = np.empty((N, len(OUTPUT_NAMES))), np.empty((N, len(OUTPUT_NAMES)))
+    for k in range(N):
+        py.set_inputs(h[k], dh[k])
+        c.set(INPUT_NAMES, [*h[k], *dh[k]])
+        got[k], ref[k] = py.y(), c.get(OUTPUT_NAMES)
+        if k < N - 1:
+            py.step(DT)
+            c.step()
+    peak = np.abs(ref).max(axis=0)
+    peak[peak == 0] = 1.0
+    assert np.all(np.abs(got - ref) <= 1e-12 * peak), np.abs(got - ref).max(axis=0) / peak
