@@ -219,7 +219,8 @@ def spring_forces(res, plate: dict) -> dict[int, np.ndarray]:
 def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp):
     """Same variants as the force package, XSD-valid, native FMUs only (Python-free), and one
     spring per support: each wheelset's k_L, k_R, b_L, b_R are the plate's k_j, b_j above it,
-    its Q0, y those of the force package's wheelset (checked against the statics above)."""
+    its Q0, y those of the force package's wheelset (checked against the statics above). The
+    plate is the force package's with continuous_inputs (its h, dh are the wheelsets' states)."""
     with zipfile.ZipFile(motion_ssp) as zf:
         names = zf.namelist()
         xml = [n for n in names if n.endswith((".ssd", ".ssv"))]
@@ -234,8 +235,10 @@ def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp
         comps = {n: values for n, (_, values) in resolve(motion_ssp, run.name).components.items()}
         forced = {n: values for n, (_, values) in resolve(ssp, run.name).components.items()}
         p = comps["plate"]
-        assert p == forced["plate"] and comps["track"] == forced["track"]
-        assert p["start_on_inputs"] is True
+        assert {k: v for k, v in p.items() if k != "continuous_inputs"} == forced["plate"]
+        assert comps["track"] == forced["track"]
+        assert p["start_on_inputs"] is True and p["continuous_inputs"] is True
+        assert "continuous_inputs" not in forced["plate"]   # the force package: the exact rule
         for ws, _, (left, right) in AXLES:
             w = comps[ws]
             assert (w["k_L"], w["k_R"], w["b_L"], w["b_R"]) == (
@@ -244,11 +247,12 @@ def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp
             assert {k: v for k, v in w.items() if k not in ("k_L", "k_R", "b_L", "b_R")} == forced[ws]
 
 
-@pytest.mark.parametrize("dt", [1e-4, 1e-3, 1.5e-3, 1e-2])
+@pytest.mark.parametrize("dt", [1e-4, 2e-4, 5e-4, 1e-3, 1.4e-3, 1.5e-3, 2e-3, 3e-3, 5e-3, 1e-2])
 def test_motion_package_is_stable_in_libcosim(motion_ssp, dt):
     """libcosim on the dipped joint, 3 s: the springs' forces (from the recorded motions, and
     the plate's S_j as libcosim records them) decay to the static level (S_j = 0) after the
-    joint, at 0.1, 1, 1.5 ms (inside the force-coupled package's unstable window) and 10 ms."""
+    joint, on the grid of benchmarks/vehicle_ssp.py from 0.1 to 10 ms (1.4 to 2 ms: the
+    force-coupled package's unstable window)."""
     run = vehicle_run("dipped_joint_100kmh")
     plate = resolve(motion_ssp, run.name).components["plate"][1]
     lc = run_ssp_libcosim(motion_ssp, run.name, outputs=MOTIONS + [f"plate.S{j}" for j in range(1, 5)],
@@ -302,6 +306,17 @@ def test_motion_package_displacements_in_libcosim_within_the_goal_at_1ms(motion_
 
 
 @pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
+def test_motion_package_forces_in_libcosim_within_the_goal_at_1ms(motion_errors, variant):
+    """The issue's force goal in libcosim at 1 ms: the springs' forces from libcosim's recorded
+    motions within 0.2 % of the peak, second order (measured 0.10 % on FRA 4 at 120 km/h, 0.15 %
+    on German low at 160 km/h; 0.50 / 0.56 % with the plate's exact jump rule and the wheelsets
+    ramping out libcosim's last start values, a floor that did not fall with dt)."""
+    e = motion_errors[variant]
+    assert e["libcosim", 1e-3][1] < 2e-3
+    assert math.log2(e["libcosim", 1e-3][1] / e["libcosim", 5e-4][1]) > 1.7
+
+
+@pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
 def test_motion_package_forces_in_the_project_master_within_the_goal_at_1ms(motion_errors, variant):
     """The same package in the project's master (Jacobi): the springs' forces within 0.2 %,
     second order."""
@@ -331,21 +346,19 @@ def test_libcosim_records_the_direct_feedthrough_forces_one_step_stale(motion_ss
     assert np.abs(lc["plate.S1"][1:] - fresh).max() > 1e-3 * peak   # the staleness is visible
 
 
-def test_libcosim_steps_the_generic_order_but_records_the_plates_rates_before_the_jump(motion_ssp):
-    """Why libcosim's forces miss the goal while its displacements meet it: on the flat start
-    (dipped joint) libcosim's states equal the project's master in the generic order
-    (exchange='generic') to rounding, h, dh and w alike; but the plate's dw_j it records are
-    those right after doStep, before setting the new h_j, dh_j applies the plate's damper-jump
-    rule (their mismatch with its extrapolation), several per cent of the peak off the values
-    after the inputs are set, which the project's master records."""
-    name, dt, stop = "dipped_joint_100kmh", 1e-3, 0.5
-    with SSPRunner(motion_ssp) as runner:
-        gen = runner.run(name, stop_time=stop, step_size=dt, outputs=MOTIONS, scheme="jacobi",
-                         exchange="generic")
-    lc = run_ssp_libcosim(motion_ssp, name, outputs=MOTIONS, stop_time=stop, step_size=dt)
-    for c in MOTIONS:
-        d = np.abs(lc[c] - gen[c][1:]).max() / np.abs(gen[c]).max()
-        if ".dw" in c:
-            assert d > 1e-2, c
-        else:
-            assert d < 1e-12, c
+def test_libcosim_records_the_states_the_project_master_records(motion_ssp):
+    """On the flat start (dipped joint) libcosim's recorded motions equal the project's master
+    in the generic order (exchange='generic') to rounding, the plate's rates dw_j included: with
+    continuous_inputs nothing the plate outputs moves when libcosim sets the new h_j, dh_j after
+    recording (with the exact jump rule dw_j moved by several per cent of the peak). On a random
+    track libcosim's start is off the project master's converged one by its finite exchanges
+    (at most 3e-5 of the peak: the plate's start is on the wheelsets' h of the last pass)."""
+    dt, stop = 1e-3, 0.5
+    for name, tol in (("dipped_joint_100kmh", 1e-12), ("fra4_120kmh", 3e-5)):
+        with SSPRunner(motion_ssp) as runner:
+            gen = runner.run(name, stop_time=stop, step_size=dt, outputs=MOTIONS, scheme="jacobi",
+                             exchange="generic")
+        lc = run_ssp_libcosim(motion_ssp, name, outputs=MOTIONS, stop_time=stop, step_size=dt)
+        for c in MOTIONS:
+            d = np.abs(lc[c] - gen[c][1:]).max() / np.abs(gen[c]).max()
+            assert d < tol, (name, c, d)
