@@ -27,6 +27,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from plate3dof.model import PlateModel
+from plate3dof.motion_coupling import step_spread
 from plate3dof.profiles.base import Vehicle
 from plate3dof.profiles.random_track import rail_track
 from plate3dof.stepper import ExactStepper, StepperState
@@ -102,7 +103,9 @@ class Wheelset:
 
 
 class Plate:
-    """The plate's exact stepper with an input interpretation: "exact" or "continuous"."""
+    """The plate's exact stepper with an input interpretation: "exact", "continuous" (a ramp
+    from where h ended) or "spread" (the FMU's continuous_inputs: springs on the samples, the
+    mismatch's damper impulse spread over the step, motion_coupling.step_spread)."""
 
     def __init__(self, mdl: PlateModel, mode: str):
         self.mdl, self.mode = mdl, mode
@@ -116,6 +119,8 @@ class Plate:
         st = self.st
         if self.mode == "exact":
             st.step(self.h, self.dh, dt)
+        elif self.mode == "spread":
+            step_spread(st, self.h, self.dh, dt)
         else:  # continuous: ramp from where h ended to h_k + dh_k dt, no impulse
             end = self.h + self.dh * dt
             st.step(st.h_end, (end - st.h_end) / dt, dt, jump_rule=False)
@@ -125,6 +130,8 @@ class Plate:
         G = self.mdl.G
         if self.mode == "exact":
             s, h = self.st.post_jump(self.h), self.h
+        elif self.mode == "spread":
+            s, h = self.st.s, self.h
         else:
             s, h = self.st.s, self.st.h_end
         return -self.k * (G.T @ s[:3] - h) - self.b * (G.T @ s[3:] - self.dh)
@@ -588,6 +595,7 @@ CASES = {  # name: (loop factory given the model, scheme)
     "form 2 (forces in), generic": (lambda m: Loop2(m), "generic"),
     "motion both ways exact, generic": (lambda m: Loop3(m, "exact"), "generic"),
     "motion both ways cont., generic": (lambda m: Loop3(m, "continuous"), "generic"),
+    "motion both ways spread, generic": (lambda m: Loop3(m, "spread"), "generic"),
 }
 
 
@@ -626,7 +634,8 @@ def main(argv: list[str]) -> int:
                 if c.startswith("form 2"):
                     tt, q, S = cosim2(mdl, track, stop, dt)
                 elif c.startswith("motion"):
-                    tt, q, S = cosim3(mdl, "exact" if "exact" in c else "continuous", track, stop, dt)
+                    mode = "exact" if "exact" in c else "spread" if "spread" in c else "continuous"
+                    tt, q, S = cosim3(mdl, mode, track, stop, dt)
                 else:
                     tt, q, S = cosim(mdl, make(mdl).plate.mode, scheme, track, stop, dt)
                 ew, eS = errors(mdl, tt, q, S, t_ref, X_ref, S_ref)
