@@ -131,7 +131,9 @@ class Plate3dofPlate(Fmi2Slave):
 
     def _initial_state(self) -> np.ndarray:
         on_inputs = bool(self._values[self._vr["start_on_inputs"]])
-        return self._plate.initial_state(on_inputs, np.array(self._values[self._h]))
+        ramp = bool(self._values[self._vr["start_on_ramp"]])
+        dh0 = np.array(self._values[self._h.stop:self._in.stop]) if ramp else None
+        return self._plate.initial_state(on_inputs, np.array(self._values[self._h]), dh0)
 
     # --- outputs: one OutputMap evaluation per change of inputs or state ------------------------
     def _refresh(self) -> None:

@@ -60,7 +60,7 @@ class Plate:
         vrs, values = [self.vr[n] for n in names], [float(v) for v in values]
         self.fmu.setReal(vrs, values) if self.version == 2 else self.fmu.setFloat64(vrs, values)
 
-    def init(self, h0, continuous: bool) -> None:
+    def init(self, h0, continuous: bool, ramp: bool = False, dh0=(0.0,) * 4) -> None:
         if self.version == 2:
             self.fmu.setupExperiment(startTime=0.0)
             self.fmu.enterInitializationMode()
@@ -70,7 +70,8 @@ class Plate:
         self.set(list(params), list(params.values()))
         self.fmu.setBoolean([self.vr["start_on_inputs"]], [True])
         self.fmu.setBoolean([self.vr["continuous_inputs"]], [continuous])
-        self.set(INPUT_NAMES, [*h0, 0, 0, 0, 0])
+        self.fmu.setBoolean([self.vr["start_on_ramp"]], [ramp])
+        self.set(INPUT_NAMES, [*h0, *dh0])
         self.fmu.exitInitializationMode()
 
     def step(self) -> None:
@@ -177,17 +178,19 @@ def test_cs_directional_derivatives_are_finite_differences(fmus, continuous):
             assert abs(fd[dw1]) > 1.0   # 1/s: the jump rule, a step of h moves dw at once (b/m)
 
 
-def test_pythonfmu_plate_agrees_with_the_native_one(fmu_dir, fmus):
-    """The pythonfmu plate (numpy: AffinePlate sampled from step_spread) and the native one (C)
-    with continuous_inputs: every output within 1e-12 of its peak over the 200 sampled steps."""
+@pytest.mark.parametrize("ramp", [False, True])
+def test_pythonfmu_plate_agrees_with_the_native_one(fmu_dir, fmus, ramp):
+    """The pythonfmu plate (numpy: AffinePlate sampled from step_spread, FOHStepper.on_inputs)
+    and the native one (C) with continuous_inputs, at rest or riding the initial ramp: every
+    output within 1e-12 of its peak over the 200 sampled steps."""
     from fmu_support import Slave, plate_fmu
 
     h, dh = samples()
     py = Slave(plate_fmu(fmu_dir))
     py.init({**P5.as_dict(), "xA": XA, "yA": YA, "start_on_inputs": True,
-             "continuous_inputs": True}, h[0])
+             "start_on_ramp": ramp, "continuous_inputs": True}, h[0], dh[0])
     c = Plate(fmus[2], 2)
-    c.init(h[0], continuous=True)
+    c.init(h[0], continuous=True, ramp=ramp, dh0=dh[0])
     got, ref = np.empty((N, len(OUTPUT_NAMES))), np.empty((N, len(OUTPUT_NAMES)))
     for k in range(N):
         py.set_inputs(h[k], dh[k])
@@ -199,3 +202,77 @@ def test_pythonfmu_plate_agrees_with_the_native_one(fmu_dir, fmus):
     peak = np.abs(ref).max(axis=0)
     peak[peak == 0] = 1.0
     assert np.all(np.abs(got - ref) <= 1e-12 * peak), np.abs(got - ref).max(axis=0) / peak
+
+
+# --- start_on_ramp: riding the initial ramp ------------------------------------------------------
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("continuous", [False, True])
+def test_ramp_start_rides_a_ramp_without_transient(fmus, version, continuous):
+    """start_on_inputs with start_on_ramp on inputs that follow the ramp h0 + dh0 t exactly: the
+    plate moves as q0 + qd t with K qd = G k dh0 and K q0 = G (k h0 + b dh0) - B qd, solved here
+    with numpy from the matrices of plate3dof.model; every output of the body's motion within
+    1e-12 of its peak at every point, no transient. At rest on h0 (start_on_ramp false) the
+    dampers see dh0 at once and the plate leaves that line by more than 1 % of the peak."""
+    model = PlateModel(P5)
+    K, B, G, k, b = model.K, model.B, model.G, P5.k, P5.b
+    h0 = np.array([3e-3, -1e-3, 2e-3, 4e-3])
+    dh0 = np.array([0.05, -0.02, 0.11, 0.03])    # a twisting ramp (not a plane of the supports)
+    qd = np.linalg.solve(K, G @ (k * dh0))
+    q0 = np.linalg.solve(K, G @ (k * h0 + b * dh0) - B @ qd)
+    idx = [OUTPUT_NAMES.index(n) for n in MOTIONS if n not in ("wA", "dwA")]
+    gap = {}
+    for ramp in (True, False):
+        fmu = Plate(fmus[version], version)
+        if version == 2:
+            fmu.fmu.setupExperiment(startTime=0.0)
+            fmu.fmu.enterInitializationMode()
+        else:
+            fmu.fmu.enterInitializationMode(startTime=0.0)
+        fmu.set(list(P5.as_dict()), list(P5.as_dict().values()))
+        for name, value in (("start_on_inputs", True), ("start_on_ramp", ramp),
+                            ("continuous_inputs", continuous)):
+            fmu.fmu.setBoolean([fmu.vr[name]], [value])
+        fmu.set(INPUT_NAMES, [*h0, *dh0])
+        fmu.fmu.exitInitializationMode()
+        got, ref = [], []
+        for kk in range(300):
+            t = kk * DT
+            fmu.set(INPUT_NAMES, [*(h0 + dh0 * t), *dh0])
+            got.append(fmu.get(OUTPUT_NAMES)[idx])
+            q, v = q0 + qd * t, qd
+            w = G.T @ q
+            dw = G.T @ v
+            ref.append(np.concatenate([q, v, w, dw]))
+            fmu.step()
+        got, ref = np.array(got), np.array(ref)
+        gap[ramp] = (np.abs(got - ref) / np.abs(ref).max(axis=0)).max()
+    assert gap[True] <= 1e-12, gap
+    assert gap[False] > 1e-2, gap
+
+
+def test_ramp_start_directional_derivatives_in_initialization_are_finite_differences(fmus):
+    """In initialization mode with start_on_ramp the outputs follow the initial state, which
+    moves with h and dh: fmi2GetDirectionalDerivative against central differences there."""
+    fmu = Plate(fmus[2], 2)
+    fmu.fmu.setupExperiment(startTime=0.0)
+    fmu.fmu.enterInitializationMode()
+    params = {**P5.as_dict(), "xA": XA, "yA": YA}
+    fmu.set(list(params), list(params.values()))
+    for name in ("start_on_inputs", "start_on_ramp"):
+        fmu.fmu.setBoolean([fmu.vr[name]], [True])
+    u = np.array([3e-3, -1e-3, 2e-3, 4e-3, 0.05, -0.02, 0.11, 0.03])
+    out = [fmu.vr[n] for n in OUTPUT_NAMES]
+    for i, name in enumerate(INPUT_NAMES):
+        eps = 1e-6 if i < 4 else 1e-4
+        ys = []
+        for sign in (1, -1):
+            v = u.copy()
+            v[i] += sign * eps
+            fmu.set(INPUT_NAMES, v)
+            ys.append(fmu.get(OUTPUT_NAMES))
+        fd = (ys[0] - ys[1]) / (2 * eps)
+        fmu.set(INPUT_NAMES, u)
+        dd = np.array(fmu.fmu.getDirectionalDerivative(out, [fmu.vr[name]], [1.0]))
+        assert np.abs(dd - fd).max() <= 1e-6 * np.abs(fd).max(), name
+        if i >= 4:   # the initial rates move with dh: a ramp start, not a start at rest
+            assert abs(fd[OUTPUT_NAMES.index("dw")]) > 1e-3

@@ -623,3 +623,16 @@ void plate_equilibrium(const PlateModel *m, const double h[4], double s[6])
     solve3((const double (*)[3])m->K, F, s);
     s[3] = s[4] = s[5] = 0.0;
 }
+
+void plate_on_ramp(const PlateModel *m, const double h[4], const double dh[4], double s[6])
+{
+    double F1[3], qd[3], Fk[3], Fb[3], f[3];
+    gen_force(m, m->p + PAR_k1, dh, F1);
+    solve3((const double (*)[3])m->K, F1, qd);
+    gen_force(m, m->p + PAR_k1, h, Fk);
+    gen_force(m, m->p + PAR_b1, dh, Fb);
+    for (int a = 0; a < 3; a++)
+        f[a] = (Fk[a] + Fb[a]) - (m->B[a][0] * qd[0] + m->B[a][1] * qd[1] + m->B[a][2] * qd[2]);
+    solve3((const double (*)[3])m->K, f, s);
+    for (int i = 0; i < 3; i++) s[3 + i] = qd[i];
+}

@@ -86,4 +86,8 @@ void plate_derivatives(const PlateModel *m, const double s[6], const double h[4]
 /* At rest in equilibrium on constant heights h: K q = G diag(k) h, qd = 0. */
 void plate_equilibrium(const PlateModel *m, const double h[4], double s[6]);
 
+/* The steady response to the ramp h + dh t at t = 0 (plate3dof.linear_system.on_ramp):
+ * q = q0 + qd t with K qd = G k dh, K q0 + B qd = G (k h + b dh); s = (q0, qd). */
+void plate_on_ramp(const PlateModel *m, const double h[4], const double dh[4], double s[6]);
+
 #endif

@@ -95,6 +95,11 @@ def _plate_table() -> tuple[Variable, ...]:
                  "the paper's Heaviside); true = at rest in equilibrium on the initial inputs "
                  "(a road profile starts without a jump)", type="Boolean", start=False,
                  variability="fixed"),
+        Variable("start_on_ramp", "parameter", "1",
+                 "with start_on_inputs: riding the initial ramp h(t0) + dh(t0) (t - t0) (the "
+                 "steady response to it, no transient) instead of at rest on h(t0); for moving "
+                 "rails, where the wheelsets start so too (false: at rest)",
+                 type="Boolean", start=False, variability="fixed"),
         Variable("continuous_inputs", "parameter", "1",
                  "co-simulation input interpretation: false = a mismatch between new inputs and "
                  "where the last step's hold h + dh (t - t_k) ended is a true step of h (the "

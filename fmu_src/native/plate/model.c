@@ -69,7 +69,10 @@ bool model_parameters(ModelInstance *comp, char *failure, size_t len) {
 void model_initialize(ModelInstance *comp) {
     double h[4], dh[4];
     inputs(comp, h, dh);
-    if (V[vr_start_on_inputs] != 0.0) {   /* at rest in equilibrium on h(t0): no jump at t0 */
+    if (V[vr_start_on_inputs] != 0.0 && V[vr_start_on_ramp] != 0.0) {
+        plate_on_ramp(&D->m, h, dh, D->s);   /* riding h(t0) + dh(t0) t: no jump, no transient */
+        memcpy(D->h_end, h, sizeof h);
+    } else if (V[vr_start_on_inputs] != 0.0) {   /* at rest in equilibrium on h(t0): no jump at t0 */
         plate_equilibrium(&D->m, h, D->s);
         memcpy(D->h_end, h, sizeof h);
     } else {                               /* at rest on h = 0: h(t0) != 0 acts as a Heaviside */
@@ -226,7 +229,19 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
     if (i < 0) return false;
     int j = index_of(IN_VR, N_IN, known);
     if (j >= 0) {
-        if (j >= IN_dh1) {
+        const bool ramp = comp->st.state == StateInitializationMode &&
+                          comp->st.values[vr_start_on_inputs] != 0.0 &&
+                          comp->st.values[vr_start_on_ramp] != 0.0;
+        if (ramp) {
+            /* the initial state rides the ramp of (h, dh) (model_initialize), linear in both:
+             * d y / d u_j = C s_ramp(e_j) + (Dh | Dr) */
+            double e[8] = {0, 0, 0, 0, 0, 0, 0, 0}, s0[6];
+            e[j] = 1.0;
+            plate_on_ramp(&d->m, e, e + 4, s0);
+            double sum = j >= IN_dh1 ? d->m.Dr[i][j - IN_dh1] : d->m.Dh[i][j];
+            for (int k = 0; k < 6; k++) sum += d->m.C[i][k] * s0[k];
+            *value = sum;
+        } else if (j >= IN_dh1) {
             *value = d->m.Dr[i][j - IN_dh1];
         } else if (comp->st.state == StateInitializationMode &&
                    comp->st.values[vr_start_on_inputs] != 0.0) {

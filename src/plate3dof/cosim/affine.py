@@ -64,7 +64,8 @@ class AffinePlate:
     def outputs(self, x: np.ndarray) -> np.ndarray:
         return self.W @ x + self.y0
 
-    def initial_state(self, on_inputs: bool, h0: np.ndarray) -> np.ndarray:
-        """z = (s, h_end) at rest: in the h = 0 equilibrium, or in equilibrium on h0."""
-        st = self.stepper.on_inputs(h0) if on_inputs else ExactStepper.at_rest()
+    def initial_state(self, on_inputs: bool, h0: np.ndarray, dh0: np.ndarray | None = None) -> np.ndarray:
+        """z = (s, h_end) at rest: in the h = 0 equilibrium, or in equilibrium on h0; with dh0
+        (and on_inputs) riding the ramp h0 + dh0 t instead."""
+        st = self.stepper.on_inputs(h0, dh0) if on_inputs else ExactStepper.at_rest()
         return np.concatenate([st.s, st.h_end])
