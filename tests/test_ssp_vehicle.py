@@ -220,7 +220,8 @@ def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp
     """Same variants as the force package, XSD-valid, native FMUs only (Python-free), and one
     spring per support: each wheelset's k_L, k_R, b_L, b_R are the plate's k_j, b_j above it,
     its Q0, y those of the force package's wheelset (checked against the statics above). The
-    plate is the force package's with continuous_inputs (its h, dh are the wheelsets' states)."""
+    plate is the force package's with continuous_inputs (its h, dh are the wheelsets' states)
+    and start_on_ramp (it starts riding the initial ramp, as the wheelsets do)."""
     with zipfile.ZipFile(motion_ssp) as zf:
         names = zf.namelist()
         xml = [n for n in names if n.endswith((".ssd", ".ssv"))]
@@ -235,10 +236,11 @@ def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp
         comps = {n: values for n, (_, values) in resolve(motion_ssp, run.name).components.items()}
         forced = {n: values for n, (_, values) in resolve(ssp, run.name).components.items()}
         p = comps["plate"]
-        assert {k: v for k, v in p.items() if k != "continuous_inputs"} == forced["plate"]
+        own = ("continuous_inputs", "start_on_ramp")
+        assert {k: v for k, v in p.items() if k not in own} == forced["plate"]
         assert comps["track"] == forced["track"]
-        assert p["start_on_inputs"] is True and p["continuous_inputs"] is True
-        assert "continuous_inputs" not in forced["plate"]   # the force package: the exact rule
+        assert p["start_on_inputs"] is True and all(p[k] is True for k in own)
+        assert not set(own) & set(forced["plate"])   # the force package: the exact rule, at rest
         for ws, _, (left, right) in AXLES:
             w = comps[ws]
             assert (w["k_L"], w["k_R"], w["b_L"], w["b_R"]) == (
@@ -268,11 +270,35 @@ def test_motion_package_is_stable_in_libcosim(motion_ssp, dt):
         assert peak[-n // 5:].max() < peak[-2 * n // 5:-n // 5].max()   # still decaying
 
 
+def ramp_state(name: str) -> np.ndarray:
+    """The 7-DOF wagon's steady response to the rails' initial ramp r0 + dr0 t (its on_ramp)."""
+    from vehicle_ssp import profile
+
+    prof = profile(vehicle_run(name))
+    return wagon_system().system.on_ramp(prof.h(np.zeros(1))[0], prof.dh(np.zeros(1))[0])
+
+
+@pytest.mark.parametrize("name", ["fra4_120kmh", "german_low_160kmh"])
+def test_motion_package_starts_in_the_vehicles_steady_state_on_the_moving_rails(motion_ssp, name):
+    """Issue 18's initialization on a random track, whose rails move at t0: every component
+    starting on its inputs' ramp (the plate with start_on_ramp, the wheelsets), the project's
+    master's loop converged, the start is the 7-DOF model's steady response to the rails' ramp
+    (LinearSystem.on_ramp of the whole vehicle, solved in one piece) within 1e-9 of each
+    coordinate's and each rate's largest magnitude. (Measured: 1e-12 m, 1e-12 m/s.)"""
+    with SSPRunner(motion_ssp) as runner:
+        own = runner.run(name, stop_time=2e-3, step_size=1e-3, outputs=STATE)
+    got = np.array([own[c][0] for c in STATE])
+    x = ramp_state(name)
+    assert np.abs(got - x)[:7].max() <= 1e-9 * np.abs(x[:7]).max()
+    assert np.abs(got - x)[7:].max() <= 1e-9 * np.abs(x[7:]).max()
+    assert np.abs(x[7:]).max() > 1e-2   # the rails do move (m/s): at rest would not be this
+
+
 @pytest.fixture(scope="module")
 def motion_errors(motion_ssp):
     """{variant: {dt: (w error, S error from motions), 'own': S error of the project's master}}
-    against the 7-DOF model on the same rail samples, from the co-simulation's state at t0
-    (the project's master's on this package), 0.5 s."""
+    against the 7-DOF model on the same rail samples, started in its steady state on the rails'
+    initial ramp (ramp_state; the co-simulation starts there, test above), 0.5 s."""
     out = {}
     with SSPRunner(motion_ssp) as runner:
         for name in ("fra4_120kmh", "german_low_160kmh"):
@@ -281,7 +307,7 @@ def motion_errors(motion_ssp):
             out[name] = {}
             for dt in (1e-3, 5e-4):
                 own = runner.run(name, stop_time=0.5, step_size=dt, outputs=STATE + MOTIONS)
-                ref = reference(run, dt, 0.5, np.array([own[c][0] for c in STATE]))
+                ref = reference(run, dt, 0.5, ramp_state(name))
                 lc = run_ssp_libcosim(motion_ssp, name, outputs=STATE + MOTIONS[8:] + [
                     f"plate.w{j}" for j in range(1, 5)] + [f"plate.dw{j}" for j in range(1, 5)],
                     stop_time=0.5, step_size=dt)
@@ -299,7 +325,7 @@ def motion_errors(motion_ssp):
 @pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
 def test_motion_package_displacements_in_libcosim_within_the_goal_at_1ms(motion_errors, variant):
     """The issue's displacement goal in libcosim at 1 ms: within 2e-4 of the peak, second order
-    (measured 7.2e-5 on FRA 4 at 120 km/h, 1.1e-4 on German low at 160 km/h)."""
+    (measured 8.7e-5 on FRA 4 at 120 km/h, 1.7e-4 on German low at 160 km/h)."""
     e = motion_errors[variant]
     assert e["libcosim", 1e-3][0] < 2e-4
     assert math.log2(e["libcosim", 1e-3][0] / e["libcosim", 5e-4][0]) > 1.7
@@ -308,7 +334,7 @@ def test_motion_package_displacements_in_libcosim_within_the_goal_at_1ms(motion_
 @pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
 def test_motion_package_forces_in_libcosim_within_the_goal_at_1ms(motion_errors, variant):
     """The issue's force goal in libcosim at 1 ms: the springs' forces from libcosim's recorded
-    motions within 0.2 % of the peak, second order (measured 0.10 % on FRA 4 at 120 km/h, 0.15 %
+    motions within 0.2 % of the peak, second order (measured 0.11 % on FRA 4 at 120 km/h, 0.13 %
     on German low at 160 km/h; 0.50 / 0.56 % with the plate's exact jump rule and the wheelsets
     ramping out libcosim's last start values, a floor that did not fall with dt)."""
     e = motion_errors[variant]

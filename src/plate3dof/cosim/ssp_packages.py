@@ -307,9 +307,11 @@ def vehicle_motion_ssp_system(run: WagonRun) -> System:
     spec = {"obstacles": OBSTACLES, "rail": RAIL}[run.source]
     ps = wagon_set(run)
     # the plate's h, dh are the wheelsets' states: continuous inputs (no damper jump on the
-    # master's O(dt^2) sampling mismatch), so its w, dw are read right after doStep
-    ps = ParameterSet(ps.name, {**ps.values, "continuous_inputs": True},
-                      ps.description + "; the plate's inputs continuous (closed loop)")
+    # master's O(dt^2) sampling mismatch), so its w, dw are read right after doStep; it starts
+    # riding the initial ramp as the wheelsets do (one steady state of the whole vehicle)
+    ps = ParameterSet(ps.name, {**ps.values, "continuous_inputs": True, "start_on_ramp": True},
+                      ps.description + "; the plate's inputs continuous (closed loop), riding "
+                      "the initial ramp")
     comps = [Component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
     for (name, _, _), ws in zip(AXLES, spring_wheelset_sets()):
         comps.append(Component(name, fmu_file("wheelset_spring"), SPRING_WHEELSET_VARIABLES, ws))
