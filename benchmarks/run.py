@@ -27,9 +27,10 @@
      (a random-track source of 2048 harmonics) / on the wedge (an obstacle source), per step
      (goal <= 2x: the random source's phasor recurrence, docs/native_sources.md).
   12. the vehicle-system SSP (vehicle_system_native.ssp, FRA 4 at 120 km/h, 1 ms) per simulated
-     second: in the project's master (each scheme), in libcosim, and the monolithic 7-DOF model
-     (plate3dof.vehicle_system's exact stepper on the same rail samples), side by side; the
-     ratio is the project's master (Jacobi) / libcosim.
+     second: in the project's master (each scheme), in libcosim (this package and the motion-
+     coupled one recommended for it), and the monolithic 7-DOF model (plate3dof.vehicle_system's
+     exact stepper on the same rail samples: the Python loop, and the batch solver per run),
+     side by side; the ratio is the project's master (Jacobi) / libcosim.
 
     python benchmarks/run.py                 # full sizes
     python benchmarks/run.py --quick         # small sizes (CI: it must run, speed is not asserted)
@@ -669,18 +670,23 @@ def item12(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
     its start-up (process, FMU loading) is taken out by timing a run of 1 % of the length too
     and dividing the difference by the difference of simulated time. The project's master
     reuses its instances (SSPRunner); the monolithic model's time includes sampling the rails
-    (numpy, vectorised) and its Python loop over the steps (plate3dof.linear_system.march)."""
+    (numpy, vectorised) and its Python loop over the steps (plate3dof.linear_system.march);
+    the batch solver (linear_system.march_many, as vehicle_ride.vehicle_monte_carlo uses it)
+    marches BATCH runs at once, its time per run. libcosim runs both packages: the force-coupled
+    one and the motion-coupled one the docs recommend for it."""
     from plate3dof.cosim.ssp import SSPRunner, pack_ssp, run_ssp_libcosim
     from plate3dof.cosim.ssp_packages import NATIVE, packages, vehicle_run, wagon_set
     from plate3dof.profiles.tables import SOURCES
     from plate3dof.vehicle_system import simulate_vehicle, wagon_system
 
     title = "vehicle SSP per simulated second, project master (Jacobi) / libcosim"
-    (pkg,) = [p for p in packages((NATIVE,)) if p.name == "vehicle_system_native"]
+    pkgs = {p.name: p for p in packages((NATIVE,))}
+    pkg, mot = pkgs["vehicle_system_native"], pkgs["vehicle_system_motion_native"]
     fmus = {p.name: p for p in Path(fmu_dir).glob("*.fmu")}
-    if not {c.fmu for c in pkg.default.components} <= set(fmus):
+    if not {c.fmu for q in (pkg, mot) for c in q.default.components} <= set(fmus):
         return Item(12, title, None, "report", "skipped: the native FMUs were not built")
     ssp = pack_ssp(tmp / "ssp12" / pkg.file_name, pkg.default, fmus, dict(pkg.variants))
+    ssp_motion = pack_ssp(tmp / "ssp12" / mot.file_name, mot.default, fmus, dict(mot.variants))
     variant, dt = "fra4_120kmh", 1e-3
     stop = 0.2 if quick else 2.0
     short = round(stop / 100, 3) or dt
@@ -698,6 +704,20 @@ def item12(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
         t = dt * np.arange(round(stop / dt) + 1)
         simulate_vehicle(vs, prof.h(t), prof.dh(t), dt, on_inputs=True)
 
+    BATCH = 16
+
+    def batch() -> None:   # BATCH runs of the same track in one march_many, outputs w_j, S_j
+        from plate3dof.linear_system import march_many
+
+        t = dt * np.arange(round(stop / dt) + 1)
+        r, dr = np.broadcast_to(prof.h(t), (BATCH, len(t), 4)), np.broadcast_to(prof.dh(t), (BATCH, len(t), 4))
+        sy = vs.system
+        s0 = np.broadcast_to(sy.on_ramp(r[0, 0], dr[0, 0]), (BATCH, 2 * sy.n))
+        s = march_many(sy, r, dr, dt, s0, r[:, 0])
+        C, Du, Ddu, y0 = vs.output_matrices
+        rows = [vs.output_index[f"{n}{j}"] for n in ("w", "S") for j in range(1, 5)]
+        _ = s @ C[rows].T + r @ Du[rows].T + dr @ Ddu[rows].T + y0[rows]
+
     per_s = {}
     with SSPRunner(ssp) as runner:
         for scheme in ("jacobi", "gauss-seidel", "iterative"):
@@ -708,20 +728,24 @@ def item12(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
                                     repeat) / stop
     import subprocess
 
-    best_lc, t_short = float("inf"), float("nan")
-    for _ in range(repeat):   # a fresh process each time: a short run, then the long one
-        r = subprocess.run([sys.executable, "-c", LIBCOSIM_TIMER, str(ssp), variant, repr(short),
-                            repr(stop), repr(dt), json.dumps(outs)],
-                           capture_output=True, text=True, timeout=1800)
-        parts = r.stdout.split()
-        if len(parts) < 2:
-            return Item(12, title, None, "report", f"failed: libcosim: {r.stderr.strip()[-300:]}")
-        t_short, t_long = float(parts[-2]), float(parts[-1])
-        # quick (CI: it must run): runs too short for the difference to beat the timer's noise
-        # (it came out negative), so the whole run's time, start-up included
-        best_lc = min(best_lc, t_long / stop if quick else (t_long - t_short) / (stop - short))
-    per_s["libcosim"] = best_lc
+    motion_outs = [f"plate.{n}{j}" for n in ("w", "dw") for j in range(1, 5)] + [
+        f"{ws}.{n}_{side}" for ws in ("front", "rear") for n in ("h", "dh") for side in ("L", "R")]
+    for label, path, cols in (("libcosim", ssp, outs), ("libcosim motion", ssp_motion, motion_outs)):
+        best_lc, t_short = float("inf"), float("nan")
+        for _ in range(repeat):   # a fresh process each time: a short run, then the long one
+            r = subprocess.run([sys.executable, "-c", LIBCOSIM_TIMER, str(path), variant,
+                                repr(short), repr(stop), repr(dt), json.dumps(cols)],
+                               capture_output=True, text=True, timeout=1800)
+            parts = r.stdout.split()
+            if len(parts) < 2:
+                return Item(12, title, None, "report", f"failed: {label}: {r.stderr.strip()[-300:]}")
+            t_short, t_long = float(parts[-2]), float(parts[-1])
+            # quick (CI: it must run): runs too short for the difference to beat the timer's
+            # noise (it came out negative), so the whole run's time, start-up included
+            best_lc = min(best_lc, t_long / stop if quick else (t_long - t_short) / (stop - short))
+        per_s[label] = best_lc
     per_s["monolithic"] = best_of(monolithic, repeat) / stop
+    per_s["monolithic batch, per run"] = best_of(batch, repeat) / stop / BATCH
     return Item(12, title, per_s["jacobi"] / per_s["libcosim"], "report (< 1: ours faster)",
                 ", ".join(f"{k} {v:.3f} s" for k, v in per_s.items())
                 + f" wall per simulated second ({variant}, steps of {dt * 1e3:g} ms, "
