@@ -6,6 +6,14 @@ displacement errors at 1 and 0.5 ms, and the decay of the plate's S_j after the 
 (inside the force-coupled package's unstable window) and at 10 ms.
 
     PYTHONPATH=src python benchmarks/vehicle_ssp_motion.py NATIVE_FMU_DIR
+    PYTHONPATH=src python benchmarks/vehicle_ssp_motion.py NATIVE_FMU_DIR table
+
+`table`: every variant of the package, libcosim and the project's master (Jacobi), dt = 4, 2,
+1, 0.5, 0.25 ms, 1 s (the dipped joint 1.5 s): the largest error of the displacements w_j and of
+the springs' forces from the recorded motions, k_j (h_j - w_j) + b_j (dh_j - dw_j), relative to
+the peak, against the 7-DOF model on the same rail samples started in its steady state on the
+rails' initial ramp (the co-simulation starts there); and the observed order between
+neighbouring step sizes (benchmarks/vehicle_ssp_motion_results.txt).
 """
 import sys
 import tempfile
@@ -45,5 +53,55 @@ def main() -> None:
                   f"last fifth {S[-n // 5:].max():.0f} N")
 
 
+def table() -> None:
+    import math
+
+    from plate3dof.cosim.ssp import SSPRunner, resolve
+    from plate3dof.cosim.ssp_packages import AXLES, VEHICLE_RUNS, packages
+    from plate3dof.vehicle_system import wagon_system
+    from vehicle_ssp import profile
+
+    mot = [f"plate.{n}{j}" for n in ("w", "dw") for j in range(1, 5)] + [
+        f"{ws}.{n}_{side}" for ws, _, _ in AXLES for n in ("h", "dh") for side in ("L", "R")]
+    (pkg,) = [p for p in packages() if p.name == "vehicle_system_motion_native"]
+    vs = wagon_system()
+    dts = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4)
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = {q.name: q for q in Path(sys.argv[1]).glob("*.fmu")}
+        ssp = pack_ssp(Path(tmp) / pkg.file_name, pkg.default, fmus, dict(pkg.variants))
+        print("variant, master, dt [ms]: w error, S error (of the peak); order w / S from the "
+              "next larger dt")
+        with SSPRunner(ssp) as runner:
+            for run in VEHICLE_RUNS:
+                stop = 1.5 if run.name.startswith("dipped") else 1.0
+                plate = resolve(ssp, run.name).components["plate"][1]
+                prof = profile(run)
+                x0 = vs.system.on_ramp(prof.h(np.zeros(1))[0], prof.dh(np.zeros(1))[0])
+                last = {}
+                for dt in dts:
+                    ref = reference(run, dt, stop, x0)
+                    own = runner.run(run.name, stop_time=stop, step_size=dt, outputs=mot)
+                    lc = run_ssp_libcosim(ssp, run.name, outputs=mot, stop_time=stop, step_size=dt)
+                    for master, res, first in (("libcosim", lc, 1), ("jacobi", own, 0)):
+                        n = len(res)
+                        ew = max(np.abs(res[f"plate.w{j}"] - ref[f"w{j}"][first:first + n]).max()
+                                 / np.abs(ref[f"w{j}"]).max() for j in range(1, 5))
+                        eS = 0.0
+                        for ws, _, (left, right) in AXLES:
+                            for side, j in (("L", left), ("R", right)):
+                                S = (plate[f"k{j}"] * (res[f"{ws}.h_{side}"] - res[f"plate.w{j}"])
+                                     + plate[f"b{j}"] * (res[f"{ws}.dh_{side}"] - res[f"plate.dw{j}"]))
+                                r = ref[f"S{j}"][first:first + n]
+                                eS = max(eS, np.abs(S - r).max() / np.abs(ref[f"S{j}"]).max())
+                        order = ""
+                        if master in last:
+                            pw, pS, pdt = last[master]
+                            k = math.log(pdt / dt)
+                            order = f"  order {math.log(pw / ew) / k:.1f} / {math.log(pS / eS) / k:.1f}"
+                        last[master] = (ew, eS, dt)
+                        print(f"{run.name:20s} {master:8s} {dt * 1e3:5.2f}: w {ew:.2e}  S {eS * 100:.3g} %"
+                              + order, flush=True)
+
+
 if __name__ == "__main__":
-    main()
+    table() if sys.argv[2:] == ["table"] else main()
