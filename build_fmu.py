@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from plate3dof.cosim.build import build_all
+from plate3dof.fmu_build.build import build_all
 from plate3dof.paths import build_dir
 
 if __name__ == "__main__":

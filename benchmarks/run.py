@@ -430,7 +430,7 @@ def item4(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
 def native_fmus(fmu_dir: Path, tmp: Path) -> dict[str, Path]:
     """The native plate (FMI 2.0) from fmu_dir if built there, else built here, and the native
     copy-only FMU with the same variables (fmu_src/native/copy), this machine's binary only."""
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
 
     plate = fmu_dir / "Plate3dofNative2.fmu" if fmu_dir else None
     if plate is None or not plate.exists():
@@ -832,7 +832,7 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tmpdir)
         fmu_dir = Path(args.fmu_dir) if args.fmu_dir else None
         if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9, 11, 12}:
-            from plate3dof.cosim.build import build_all
+            from plate3dof.fmu_build.build import build_all
 
             fmu_dir = tmp / "fmu"
             build_all(fmu_dir)

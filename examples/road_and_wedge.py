@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from plate3dof import PlateModel, lab_plate, simulate_exact
-from plate3dof.cosim.build import build_all
+from plate3dof.fmu_build.build import build_all
 from plate3dof.cosim.master import run_plate_with_source
 from plate3dof.outputs import OUTPUT_NAMES
 from plate3dof.profiles import ISO8608, OBSTACLES

@@ -60,7 +60,7 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from plate3dof.cosim.build import build_all
+    from plate3dof.fmu_build.build import build_all
 
     out = tmp_path_factory.mktemp("fmu")
     built = cached_build("fmu-host", lambda d: build_all(d, native="host"), fallback=out)

@@ -1,9 +1,9 @@
 """Build and run the FMI fuzzer (tests/fuzz/fmi_fuzz.c) against a native model's own sources.
 
 `build_fuzzer(model, version, out)` writes the model's flat sources folder exactly as it goes
-into the FMU (plate3dof.cosim.native.source_tree: glue, model.c, physics, generated config.h)
+into the FMU (plate3dof.fmu_build.native.source_tree: glue, model.c, physics, generated config.h)
 and compiles it with the fuzzer by the system gcc with AddressSanitizer and
-UndefinedBehaviorSanitizer. Any model of plate3dof.cosim.native.MODELS can be named: a new
+UndefinedBehaviorSanitizer. Any model of plate3dof.fmu_build.native.MODELS can be named: a new
 native model (its folder and registry entry) is fuzzed by adding its name to FUZZ_MODELS.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from plate3dof.cosim.native import MODELS, source_tree
+from plate3dof.fmu_build.native import MODELS, source_tree
 
 FUZZER_C = Path(__file__).resolve().parent / "fuzz" / "fmi_fuzz.c"
 # the plate, the copy FMU and every track source; "wheelset" joins once it is registered

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from plate3dof.cosim.native_config import config_header
+from plate3dof.fmu_build.native_config import config_header
 from plate3dof.model import PlateModel
 from plate3dof.outputs import OUTPUT_NAMES, OutputMap
 from plate3dof.params import PARAMETER_NAMES, PlateParams
@@ -83,9 +83,9 @@ def _ptr(a: np.ndarray):
 
 
 def compiler() -> list[str]:
-    """The project's host compiler (plate3dof.cosim.native.host_compiler), saying so when it is
+    """The project's host compiler (plate3dof.fmu_build.native.host_compiler), saying so when it is
     the system's because the ziglang package is missing."""
-    from plate3dof.cosim.native import have_zig, host_compiler
+    from plate3dof.fmu_build.native import have_zig, host_compiler
 
     cmd = host_compiler()
     if not have_zig():

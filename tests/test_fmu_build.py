@@ -12,8 +12,8 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from fmu_support import PLATE, Slave, plate_fmu
-from plate3dof.cosim.build import build_all
-from plate3dof.cosim.model_description import base_units
+from plate3dof.fmu_build.build import build_all
+from plate3dof.fmu_build.model_description import base_units
 from plate3dof.outputs import OUTPUT_NAMES
 from plate3dof.scenarios import lab_plate
 from plate3dof.variables import DEFAULT_PARAMS, INPUT_NAMES, PLATE_VARIABLES, by_name
@@ -125,7 +125,7 @@ def test_build_after_running_a_pythonfmu_fmu_in_the_process_keeps_the_binaries(f
         "s = Slave(sys.argv[1])\n"
         "copy = 'resources' in Path(sys.modules['pythonfmu'].__file__).parts or "
         "not (Path(sys.modules['pythonfmu'].__file__).parent / 'resources' / 'binaries').is_dir()\n"
-        "from plate3dof.cosim.build import build_fmu\n"
+        "from plate3dof.fmu_build.build import build_fmu\n"
         "fmu = build_fmu(Path(sys.argv[4]), Path(sys.argv[2]))\n"
         "names = zipfile.ZipFile(fmu).namelist()\n"
         "print(copy, sorted(n for n in names if n.startswith('binaries/')))\n")

@@ -213,7 +213,7 @@ def test_model_description_from_the_table(fmu_dir, version):
 
 
 def test_build_is_deterministic(tmp_path):
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
     a = build_native(tmp_path / "a", fmi_versions=(2,), platforms="host")["Plate3dofNative2"]
     b = build_native(tmp_path / "b", fmi_versions=(2,), platforms="host")["Plate3dofNative2"]
     assert a.read_bytes() == b.read_bytes()
@@ -632,7 +632,7 @@ def _exports(path: Path) -> set[str]:
 
 def _header_functions(version: int) -> set[str]:
     import re
-    from plate3dof.cosim.native import fmi_headers_dir
+    from plate3dof.fmu_build.native import fmi_headers_dir
     text = (fmi_headers_dir() / f"fmi{version}Functions.h").read_text()
     return set(re.findall(rf"FMI{version}_Export\s+fmi{version}\w+TYPE\s+(fmi{version}\w+);", text))
 
@@ -641,7 +641,7 @@ def test_all_platforms_build(tmp_path):
     """The default build: every platform's binary in the folders FMI 2 and FMI 3 define, of the
     right format and architecture, exporting every function of the standard's header."""
     import shutil
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
     fmus = build_native(tmp_path, platforms="all")
     folders = {2: {"linux64": [("elf", "x86_64")], "aarch64-linux": [("elf", "aarch64")],
                    "win64": [("pe", "x86_64")], "darwin64": [("macho", "x86_64"), ("macho", "aarch64")]},
@@ -674,7 +674,7 @@ def test_all_platforms_build(tmp_path):
 
 def test_copy_fmu(tmp_path):
     """The benchmark's copy FMU: the plate's variables, output i = input i mod 8, no physics."""
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
     build_native(tmp_path, model="copy", platforms="host")
     u = np.arange(1.0, 9.0)
     for version in (2, 3):
@@ -694,7 +694,7 @@ def test_copy_fmu(tmp_path):
 def test_rebuild_from_shipped_sources(fmu_dir, tmp_path, version):
     """The files the FMU lists (FMI 2 SourceFiles, FMI 3 buildDescription.xml), compiled with
     the system compiler and nothing but the sources folder, give an FMU that runs as the library."""
-    from plate3dof.cosim.native import host_platform
+    from plate3dof.fmu_build.native import host_platform
     src = tmp_path / "src"
     with zipfile.ZipFile(fmu_path(fmu_dir, version)) as z:
         files = {n: z.read(n) for n in z.namelist()}
@@ -735,7 +735,7 @@ def test_rebuild_from_shipped_sources(fmu_dir, tmp_path, version):
 def test_without_ziglang_host_only_with_the_system_compiler(tmp_path, monkeypatch):
     """No ziglang: the default build warns which platforms are missing and builds the host's
     with the system compiler; asking for another platform says what is missing."""
-    from plate3dof.cosim import native
+    from plate3dof.fmu_build import native
     monkeypatch.setattr(native, "have_zig", lambda: False)
     with pytest.warns(UserWarning, match="ziglang package is not installed.*aarch64-linux"):
         fmus = native.build_native(tmp_path, fmi_versions=(2,))

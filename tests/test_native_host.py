@@ -21,7 +21,7 @@ import pytest
 
 from host_support import HostFmu, build_host, fmi_headers, read_csv, run_host, write_inputs
 from plate3dof import lab_plate, simulate_exact
-from plate3dof.cosim.native import build_native
+from plate3dof.fmu_build.native import build_native
 from support.cache import cached_build
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
 from plate3dof.params import PARAMETER_NAMES

@@ -22,7 +22,7 @@ import pytest
 
 from host_support import HostFmu, build_host, read_csv, run_host, write_inputs
 from plate3dof import lab_plate, simulate_exact
-from plate3dof.cosim.native import DEFAULT_MODELS, build_native, fmu_file
+from plate3dof.fmu_build.native import DEFAULT_MODELS, build_native, fmu_file
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
 from plate3dof.params import PARAMETER_NAMES, PlateParams
 from plate3dof.profiles.tables import OUTPUT_VARIABLES

@@ -28,7 +28,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from plate3dof.cosim.native import fmu_file
+from plate3dof.fmu_build.native import fmu_file
 from plate3dof.cosim.ssp import SSPRunner, list_variants, run_ssp_libcosim
 from plate3dof.cosim.ssp_packages import NATIVE, PYTHONFMU, build_ssps, packages
 from native_support import FMULogs

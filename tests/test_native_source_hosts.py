@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from host_support import HostFmu, build_host, read_csv, run_host
-from plate3dof.cosim.native import build_native, fmu_file
+from plate3dof.fmu_build.native import build_native, fmu_file
 from support.cache import cached_build
 from plate3dof.profiles import SOURCES
 from test_native_source_fmus import OUTS, peak_errors, rtol_source

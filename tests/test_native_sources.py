@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from plate3dof.cosim.master import time_points
-from plate3dof.cosim.native_sources import (NativeSource, NativeSourceError, library,
+from plate3dof.fmu_build.native_sources import (NativeSource, NativeSourceError, library,
                                             parameter_values, source_tables_header)
 from plate3dof.params import ParameterError
 from plate3dof.profiles import SOURCES, example_csv_path
@@ -284,7 +284,7 @@ def test_header_follows_the_tables():
 _SANITIZED = r'''
 import os, sys, tempfile
 import numpy as np
-from plate3dof.cosim.native_sources import NativeLibrary, NativeSource, NativeSourceError
+from plate3dof.fmu_build.native_sources import NativeLibrary, NativeSource, NativeSourceError
 from test_native_sources import BAD, PARAMETER_SETS, RESOURCES
 lib = NativeLibrary(sys.argv[1])
 t = np.linspace(-1, 12, 300)
@@ -321,7 +321,7 @@ def test_sanitizer_build_runs_every_case_clean(tmp_path):
     import subprocess
     import sys
 
-    from plate3dof.cosim.native_sources import NATIVE_DIR, SOURCES_C, write_tables
+    from plate3dof.fmu_build.native_sources import NATIVE_DIR, SOURCES_C, write_tables
 
     gcc = require_tool("gcc")
     write_tables(tmp_path)

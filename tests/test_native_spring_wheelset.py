@@ -45,7 +45,7 @@ WS_NAMES = ("m_ws", "J_ws", "e0", "y_L", "y_R", "k_c", "b_c", "Q0_L", "Q0_R", "g
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[int, str]:
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
 
     out = tmp_path_factory.mktemp("spring_wheelset")
     built = build_native(out, model="wheelset_spring", platforms="host")

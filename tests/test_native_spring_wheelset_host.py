@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from host_support import HostFmu, build_host, read_csv, run_host, wine_command, write_inputs
-from plate3dof.cosim.native import build_native
+from plate3dof.fmu_build.native import build_native
 from plate3dof.wheelset_variables import SPRING_WHEELSET_INPUTS as INPUTS
 from plate3dof.wheelset_variables import SPRING_WHEELSET_OUTPUTS as OUTPUTS
 from test_native_spring_wheelset import P0, library_run, scenario

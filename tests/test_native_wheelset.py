@@ -54,7 +54,7 @@ DERIVS = ("dz", "dtheta", "ddz", "ddtheta")
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[int, str]:
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
 
     out = tmp_path_factory.mktemp("wheelset")
     built = build_native(out, model="wheelset", platforms="host")
@@ -609,7 +609,7 @@ def test_two_wheelset_fmus_and_the_plate_fmu_converge_to_the_monolithic_wagon(fm
     held over a step; halving dt halves their errors). This checks the conventions the issue lists as traps: the
     wheelset takes the plate's Q_j (its share of the static load), the axle boxes at +-ly from
     C, N0 holding the wheelsets' weight."""
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
     from plate3dof.params import PARAMETER_NAMES
     from plate3dof.vehicle_system import simulate_vehicle, wagon_system
     from plate3dof.vehicles import wagon, wagon_wheelsets

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from host_support import HostFmu, build_host, read_csv, run_host, wine_command, write_inputs
-from plate3dof.cosim.native import TARGETS, build_native
+from plate3dof.fmu_build.native import TARGETS, build_native
 from plate3dof.wheelset_variables import WHEELSET_INPUTS, WHEELSET_OUTPUTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,7 +82,7 @@ def host_run(exe: Path, fmu: HostFmu, work: Path, tag: str, *, platform: str = "
 def test_build_all_builds_the_wheelset_for_every_platform(native, version):
     """build_all's model list holds the wheelset; its FMUs carry every platform's binary and
     their sources (the shared linalg.c among them)."""
-    from plate3dof.cosim.native import DEFAULT_MODELS
+    from plate3dof.fmu_build.native import DEFAULT_MODELS
 
     assert "wheelset" in DEFAULT_MODELS
     want = {2: {"linux64", "aarch64-linux", "win64", "darwin64"},

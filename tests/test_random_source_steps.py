@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plate3dof.cosim.native_sources import NativeSource, library
+from plate3dof.fmu_build.native_sources import NativeSource, library
 from plate3dof.profiles import SOURCES
 
 RTOL = 1e-12
@@ -117,7 +117,7 @@ def test_same_times_same_numbers_in_fresh_sources(lib):
 def test_plain_c_path_gives_the_vector_path_bits(lib, tmp_path):
     """sources.c without the GCC/Clang vector types (-DSOURCES_SCALAR, what another compiler
     builds from the FMU's sources) does the same operations lane by lane: the same bits."""
-    from plate3dof.cosim.native_sources import NativeLibrary, compile_library
+    from plate3dof.fmu_build.native_sources import NativeLibrary, compile_library
 
     plain = NativeLibrary(compile_library(tmp_path, ["-DSOURCES_SCALAR"]))
     t = accumulated(np.full(3000, 1e-3))

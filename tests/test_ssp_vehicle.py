@@ -35,7 +35,7 @@ NATIVE_MODELS = ("plate", "source_rail", "source_obstacles", "wheelset", "wheels
 @pytest.fixture(scope="module")
 def native_fmus(tmp_path_factory) -> dict[str, Path]:
     """The host's native FMUs (built here: no pythonfmu needed), by file name."""
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
 
     fmu_dir = tmp_path_factory.mktemp("vehicle_fmu")
     fmus = {}

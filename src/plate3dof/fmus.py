@@ -22,7 +22,7 @@ from .paths import SCRIPT_GLOB, build_dir, fmu_src
 
 def _scripts() -> dict[str, Path]:
     """{model name: FMU script}: the one top-level class of each fmu_src/plate3dof_*.py (its name
-    is the model name, plate3dof.cosim.build), read without importing the script."""
+    is the model name, plate3dof.fmu_build.build), read without importing the script."""
     out = {}
     for script in sorted(fmu_src().glob(SCRIPT_GLOB)):
         classes = [n.name for n in ast.parse(script.read_text()).body if isinstance(n, ast.ClassDef)]
@@ -33,7 +33,7 @@ def _scripts() -> dict[str, Path]:
 
 def _native() -> dict[str, tuple[str, int]]:
     """{model identifier: (native model, FMI version)}."""
-    from .cosim.native import MODELS
+    from .fmu_build.native import MODELS
 
     return {ident: (model, version) for model, spec in MODELS.items()
             for version, ident in spec.identifiers.items()}
@@ -47,7 +47,7 @@ def names() -> list[str]:
 def path(name: str, fmu_dir: Path | str | None = None,
          platforms: str | Iterable[str] = "host") -> Path:
     """The FMU `name` in fmu_dir (default build_dir()/fmu), built there first when absent.
-    platforms: for a native FMU, "host" (default), "all" or a list (plate3dof.cosim.native)."""
+    platforms: for a native FMU, "host" (default), "all" or a list (plate3dof.fmu_build.native)."""
     scripts, native = _scripts(), _native()
     if name not in scripts and name not in native:
         raise ValueError(f"name = {name!r} breaks the rule: one of {', '.join(names())}")
@@ -60,11 +60,11 @@ def path(name: str, fmu_dir: Path | str | None = None,
     # processes building the same one at once both end with a whole file
     with tempfile.TemporaryDirectory(prefix=f".{name}_", dir=folder) as tmp:
         if name in scripts:
-            from .cosim.build import build_fmu
+            from .fmu_build.build import build_fmu
 
             built = build_fmu(scripts[name], Path(tmp))
         else:
-            from .cosim.native import build_native
+            from .fmu_build.native import build_native
 
             model, version = native[name]
             built = build_native(Path(tmp), model, (version,), platforms=platforms)[name]

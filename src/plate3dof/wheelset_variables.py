@@ -1,8 +1,8 @@
 """The variable table of the wheelset FMU (one rigid wheelset with its two axle boxes on the
 rail: bounce z and roll theta), built with the plate's `Variable` type.
 
-It feeds the native wheelset FMU's config.h (plate3dof.cosim.native_config), its
-modelDescriptions (plate3dof.cosim.native) and the docs (docs/native_wheelset.md): no other
+It feeds the native wheelset FMU's config.h (plate3dof.fmu_build.native_config), its
+modelDescriptions (plate3dof.fmu_build.native) and the docs (docs/native_wheelset.md): no other
 place lists these variables. The physics is that of the vehicle-system spec (issue 18): the
 axle-box springs push the wheelset down with Q_L at +y_L and Q_R at -y_R, the rail pushes it up
 with N_L at +e0 and N_R at -e0 through a Kelvin element per wheel (k_c, b_c), gravity -m_ws g;

@@ -9,7 +9,7 @@ from . import DEFAULT_BUILD, UsageError
 
 # --- build ----------------------------------------------------------------------------------------
 def cmd_build(args) -> int:
-    from ..cosim.build import build_all
+    from ..fmu_build.build import build_all
 
     out = Path(args.out)
     fmus = build_all(out / "fmu", Path(args.fmu_src) if args.fmu_src else None,
@@ -31,7 +31,7 @@ def cmd_build(args) -> int:
 
 def _native_platforms(text: str) -> str | list[str] | None:
     """--native all | host | none | a comma-separated platform list (as build_native takes)."""
-    from ..cosim.native import TARGETS
+    from ..fmu_build.native import TARGETS
 
     if text in ("all", "host"):
         return text

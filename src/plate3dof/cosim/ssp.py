@@ -214,7 +214,7 @@ def _value_text(vtype: str, val: Value) -> str:
 
 
 def _units_element(ns: str, units: Iterable[str]) -> etree._Element | None:
-    from .model_description import base_units   # the one unit grammar of the project
+    from ..fmu_build.model_description import base_units   # the one unit grammar of the project
 
     units = sorted(set(units))
     if not units:

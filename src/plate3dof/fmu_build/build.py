@@ -1,5 +1,5 @@
 """Build every FMU of the project: each fmu_src/plate3dof_*.py script, one Fmi2Slave class each,
-and the native plate FMUs of fmu_src/native/ (plate3dof.cosim.native).
+and the native plate FMUs of fmu_src/native/ (plate3dof.fmu_build.native).
 
 For each script: pythonfmu builds the FMU with the plate3dof package bundled in its resources
 (so it runs wherever numpy and scipy import), then `model_description.fix_fmu` completes the
@@ -97,7 +97,7 @@ def build_fmu(script: Path, out_dir: Path) -> Path:
 def build_all(out_dir: Path = Path("build/fmu"), fmu_src: Path | None = None,
               native: str | None = "all") -> dict[str, Path]:
     """Build every fmu_src/plate3dof_*.py script and the native plate and source FMUs (FMI 2.0
-    and 3.0, plate3dof.cosim.native) for `native` = "all" platforms, "host" only, or None (not at all);
+    and 3.0, plate3dof.fmu_build.native) for `native` = "all" platforms, "host" only, or None (not at all);
     returns {model name: FMU path}."""
     fmu_src = Path(fmu_src) if fmu_src is not None else default_fmu_src()
     scripts = sorted(fmu_src.glob(SCRIPT_GLOB))
