@@ -34,9 +34,9 @@ def fmi_headers() -> Path:
 
 
 def target_cc(platform_name: str) -> list[str]:
-    """The FMUs' compiler for one platform (plate3dof.fmu_build.native.compiler_command): the host is
+    """The FMUs' compiler for one platform (plate3dof.fmu_build.toolchain.compiler_command): the host is
     built by the command the FMUs are built by."""
-    from plate3dof.fmu_build.native import compiler_command
+    from plate3dof.fmu_build.toolchain import compiler_command
 
     return compiler_command(platform_name)
 

@@ -83,9 +83,9 @@ def _ptr(a: np.ndarray):
 
 
 def compiler() -> list[str]:
-    """The project's host compiler (plate3dof.fmu_build.native.host_compiler), saying so when it is
+    """The project's host compiler (plate3dof.fmu_build.toolchain.host_compiler), saying so when it is
     the system's because the ziglang package is missing."""
-    from plate3dof.fmu_build.native import have_zig, host_compiler
+    from plate3dof.fmu_build.toolchain import have_zig, host_compiler
 
     cmd = host_compiler()
     if not have_zig():

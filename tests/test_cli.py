@@ -166,7 +166,7 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     from plate3dof.profiles import SOURCES
     from plate3dof.variables import PLATE_VARIABLES
 
-    from plate3dof.fmu_build.native import host_platform
+    from plate3dof.fmu_build.toolchain import host_platform
 
     # --native takes a platform list as build_native does (here the host's name)
     out = cli("build", "--out", tmp_path / "b", "--native", host_platform()).stdout

@@ -632,7 +632,7 @@ def _exports(path: Path) -> set[str]:
 
 def _header_functions(version: int) -> set[str]:
     import re
-    from plate3dof.fmu_build.native import fmi_headers_dir
+    from plate3dof.fmu_build.toolchain import fmi_headers_dir
     text = (fmi_headers_dir() / f"fmi{version}Functions.h").read_text()
     return set(re.findall(rf"FMI{version}_Export\s+fmi{version}\w+TYPE\s+(fmi{version}\w+);", text))
 
@@ -694,7 +694,7 @@ def test_copy_fmu(tmp_path):
 def test_rebuild_from_shipped_sources(fmu_dir, tmp_path, version):
     """The files the FMU lists (FMI 2 SourceFiles, FMI 3 buildDescription.xml), compiled with
     the system compiler and nothing but the sources folder, give an FMU that runs as the library."""
-    from plate3dof.fmu_build.native import host_platform
+    from plate3dof.fmu_build.toolchain import host_platform
     src = tmp_path / "src"
     with zipfile.ZipFile(fmu_path(fmu_dir, version)) as z:
         files = {n: z.read(n) for n in z.namelist()}
@@ -735,8 +735,8 @@ def test_rebuild_from_shipped_sources(fmu_dir, tmp_path, version):
 def test_without_ziglang_host_only_with_the_system_compiler(tmp_path, monkeypatch):
     """No ziglang: the default build warns which platforms are missing and builds the host's
     with the system compiler; asking for another platform says what is missing."""
-    from plate3dof.fmu_build import native
-    monkeypatch.setattr(native, "have_zig", lambda: False)
+    from plate3dof.fmu_build import native, toolchain
+    monkeypatch.setattr(toolchain, "have_zig", lambda: False)
     with pytest.warns(UserWarning, match="ziglang package is not installed.*aarch64-linux"):
         fmus = native.build_native(tmp_path, fmi_versions=(2,))
     with zipfile.ZipFile(fmus["Plate3dofNative2"]) as z:

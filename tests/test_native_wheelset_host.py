@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from host_support import HostFmu, build_host, read_csv, run_host, wine_command, write_inputs
-from plate3dof.fmu_build.native import TARGETS, build_native
+from plate3dof.fmu_build.native import build_native
+from plate3dof.fmu_build.toolchain import TARGETS
 from plate3dof.wheelset_variables import WHEELSET_INPUTS, WHEELSET_OUTPUTS
 
 ROOT = Path(__file__).resolve().parents[1]

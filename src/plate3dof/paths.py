@@ -4,7 +4,7 @@ the default build folder, in a checkout and in an installed wheel alike.
 In a checkout (src/plate3dof beside pyproject.toml and fmu_src/) the top-level fmu_src/ is the
 source. An installed wheel carries a copy of it as package data, plate3dof/_fmu_src/, made by
 setup.py's build_py from the top-level folder when the wheel is built (no second copy in the
-repository). The compile command lives in plate3dof.fmu_build.native (compiler_command).
+repository). The compile command lives in plate3dof.fmu_build.toolchain (compiler_command).
 """
 from __future__ import annotations
 

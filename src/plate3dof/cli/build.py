@@ -31,7 +31,7 @@ def cmd_build(args) -> int:
 
 def _native_platforms(text: str) -> str | list[str] | None:
     """--native all | host | none | a comma-separated platform list (as build_native takes)."""
-    from ..fmu_build.native import TARGETS
+    from ..fmu_build.toolchain import TARGETS
 
     if text in ("all", "host"):
         return text

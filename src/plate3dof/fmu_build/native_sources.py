@@ -33,6 +33,7 @@ from ..profiles.heaviside import CASES
 from ..profiles.measured import EXAMPLE_CSV
 from ..profiles.tables import SOURCES, SourceSpec
 from ..scenarios import EXCITATION_CASES
+from .toolchain import host_compiler
 
 NATIVE_DIR = native_dir()   # fmu_src/native of the checkout, or the wheel's copy (plate3dof.paths)
 SOURCES_C = NATIVE_DIR / "sources.c"
@@ -133,8 +134,6 @@ def compile_library(out_dir: Path, extra_flags: Sequence[str] = ()) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     write_tables(out_dir)
     lib = out_dir / ("sources.dll" if os.name == "nt" else "libsources.so")
-    from .native import host_compiler   # here: native imports this module when it loads
-
     cmd = [*host_compiler(), "-std=c11", "-O2", "-ffp-contract=off", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
            f"-I{out_dir}", f"-I{NATIVE_DIR}", str(SOURCES_C), "-o", str(lib), "-lm", *extra_flags]
     res = subprocess.run(cmd, capture_output=True, text=True)
