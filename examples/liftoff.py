@@ -19,7 +19,7 @@ import numpy as np
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.report import plot_panels, write_table
 from plate3dof.stepper import StepperState
-from plate3dof.unilateral import liftoff_table
+from plate3dof.liftoff import liftoff_table
 
 ROOT = Path(__file__).resolve().parents[1]
 J = range(1, 5)

@@ -141,7 +141,8 @@ def import_graph(root: Path = PACKAGE) -> dict[str, set[str]]:
                     elif target in modules:
                         edges.add(target)
             elif _is_dynamic_submodule_import(node) and path.name == "__init__.py":
-                edges |= {m for m in modules if m.rpartition(".")[0] == name}
+                edges |= {m for m in modules if m.rpartition(".")[0] == name
+                          and not m.endswith(".__main__")}   # run by -m, never imported
         edges.discard(name)
         graph[name] = edges
     return graph
@@ -217,3 +218,39 @@ def test_the_graph_sees_the_project_imports():
     assert "plate3dof.fmu_build.model_description" in graph["plate3dof.fmu_build.native"]
     assert "plate3dof.fmu_build.native" in graph["plate3dof.cosim.ssp_packages"]   # deferred
     assert "plate3dof.cli.run" in graph["plate3dof.cli"]                           # by name
+
+
+def test_every_module_imports_alone():
+    """Each module in a fresh interpreter, nothing imported before it: an import that works
+    only after another module was loaded first (the mark of a circle papered over) fails here.
+    The modules that need an optional package the environment lacks are named, not hidden."""
+    names = [n for n in _modules() if not n.endswith("__main__")]
+    code = ("import importlib, json, subprocess, sys\n"
+            "from concurrent.futures import ThreadPoolExecutor\n"
+            f"names = {names!r}\n"
+            "def one(n):\n"
+            "    r = subprocess.run([sys.executable, '-c', 'import ' + n], capture_output=True, text=True)\n"
+            "    return n, r.returncode, r.stderr.strip().splitlines()[-1:] \n"
+            "with ThreadPoolExecutor(2) as pool:\n"
+            "    print(json.dumps(list(pool.map(one, names))))\n")
+    proc = _python(code)
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads(proc.stdout)
+    assert len(results) == len(names) >= 60
+    failed = {n: err for n, rc, err in results if rc != 0}
+    assert failed == {}
+
+
+def test_moved_study_names_say_where_they_went():
+    """The lift-off study left plate3dof.unilateral (it runs plate3dof.vehicle_system, which
+    runs unilateral): the old names raise, naming the new home; the new home gives them."""
+    proc = _python("from plate3dof.unilateral import liftoff_table")
+    assert proc.returncode != 0
+    assert ("ImportError: plate3dof.unilateral.liftoff_table moved to "
+            "plate3dof.liftoff.liftoff_table") in proc.stderr
+    proc = _python("import plate3dof.unilateral as u, plate3dof.liftoff as l, plate3dof.simulate as s, "
+                   "plate3dof.results as r, plate3dof.vehicle_system as v, plate3dof\n"
+                   "print(callable(l.liftoff_table), s.Result is r.Result is plate3dof.Result, "
+                   "v.VehicleResult is r.VehicleResult, hasattr(u, 'simulate_unilateral'))")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True"] * 4

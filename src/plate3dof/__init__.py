@@ -25,7 +25,7 @@ __version__ = "0.1.0"
 # name -> submodule, imported on first access (none of these names is also a submodule's)
 _LAZY = {
     "ExactStepper": "stepper", "StepperState": "stepper",
-    "Result": "simulate", "simulate_closed_form": "simulate", "simulate_exact": "simulate",
+    "Result": "results", "simulate_closed_form": "simulate", "simulate_exact": "simulate",
     "simulate_ivp": "simulate", "time_grid": "simulate",
 }
 

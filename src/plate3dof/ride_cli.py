@@ -8,7 +8,8 @@ Prints one row per speed and point A (RMS and weighted RMS at A, comfort label, 
 wheel's expected largest dQ/Q0 over --duration and the probability that it exceeds --limit),
 optionally writes it as CSV, and plots the output PSDs at one speed (spectral line; with
 --welch SEED the Welch estimate of a time-domain run over it) and the comfort value against
-speed. Registered in cli.py by `add_parser`.
+speed. Registered by plate3dof.cli.ride through `add_parser`; its shared helpers come from
+plate3dof.cli.common (never from plate3dof.cli, which imports the commands: no circle).
 """
 from __future__ import annotations
 
@@ -129,7 +130,7 @@ def print_table(rows: list[dict[str, object]]) -> None:
 def cmd_series(args) -> int:
     """Weighted RMS, VDV, crest factor and the comfort label of one column of a results CSV."""
     from . import comfort
-    from .cli import UsageError, _read_csv
+    from .cli.common import UsageError, _read_csv
 
     header, data = _read_csv(Path(args.series))
     for col in ("time", args.column):
@@ -163,7 +164,7 @@ def _option_value(name: str, value: float, rule: str, ok: bool) -> None:
 
 
 def cmd_ride(args) -> int:
-    from .cli import UsageError, _assignments, _params, _where
+    from .cli.common import UsageError, _assignments, _params, _where
     from .params import ParameterError
     if args.series:
         return cmd_series(args)
@@ -189,7 +190,7 @@ def cmd_ride(args) -> int:
     print(f"ride on {spec_name}, {len(speeds)} speed(s), limit dQ/Q0 = {args.limit}, "
           f"duration {args.duration:g} s (one-sided PSDs, Gaussian statistics)")
     print_table(rows)
-    from .cli import _warn_rows
+    from .cli.common import _warn_rows
 
     _warn_rows([{**r, "run": f"{r['v_kmh']:g} km/h, {r['point']}"} for r in rows], _where(args))
     if args.csv:

@@ -7,7 +7,6 @@ All start at rest in the h = 0 equilibrium unless s0 is given.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -16,46 +15,13 @@ from scipy.integrate import solve_ivp
 from .closed_form import ClosedForm
 from .excitation import Excitation
 from .model import PlateModel
-from .outputs import OUTPUT_INDEX, OUTPUT_NAMES, OutputMap, lift_off
+from .outputs import OutputMap
 from .params import ParameterError, PlateParams
+from .results import Result  # noqa: F401  (its home before results.py: simulate.Result)
 from .stepper import ExactStepper, StepperState
 
 Inputs = Callable[[np.ndarray], np.ndarray]
 PROGRESS_EVERY = 10_000   # points between two progress callbacks of simulate_exact
-
-
-@dataclass
-class Result:
-    """Time series of one run. y[:, i] is output OUTPUT_NAMES[i]."""
-
-    t: np.ndarray   # (N,)
-    s: np.ndarray   # (N, 6) states just after the inputs at t were applied
-    h: np.ndarray   # (N, 4)
-    dh: np.ndarray  # (N, 4)
-    y: np.ndarray   # (N, n_outputs)
-    # unilateral runs (plate3dof.unilateral): contact1..4, F1..4, n_liftoff1..4, t_flight1..4
-    extra: dict[str, np.ndarray] = field(default_factory=dict)
-    events: tuple = ()   # unilateral runs: the ContactEvents in time order
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        if name in self.extra:
-            return self.extra[name]
-        return self.y[:, OUTPUT_INDEX[name]]
-
-    @property
-    def liftoff(self) -> np.ndarray:
-        return lift_off(self.y)
-
-    def as_structured(self) -> np.ndarray:
-        """numpy structured array with 'time' and every output (fmpy's result layout)."""
-        dtype = [("time", float)] + [(n, float) for n in (*OUTPUT_NAMES, *self.extra)]
-        out = np.empty(len(self.t), dtype=dtype)
-        out["time"] = self.t
-        for i, n in enumerate(OUTPUT_NAMES):
-            out[n] = self.y[:, i]
-        for n, v in self.extra.items():
-            out[n] = v
-        return out
 
 
 def _model(params: PlateParams | PlateModel) -> PlateModel:

@@ -38,6 +38,7 @@ from .linear_system import FOHStepper, LinearSystem, SystemState, march
 from .model import PlateModel
 from .outputs import OUTPUTS as PLATE_OUTPUTS
 from .params import ParameterError, PlateParams, check_point
+from .results import VehicleResult  # noqa: F401  (also vehicle_system.VehicleResult, as before)
 from .wheelset import WheelsetParams
 
 N_SUPPORTS = 4
@@ -455,26 +456,6 @@ def wagon_system(damped: bool = True, xA: float = 0.0, yA: float = 0.0, **wheels
 
 
 # --- runs -----------------------------------------------------------------------------------------
-@dataclass
-class VehicleResult:
-    """Time series of one run: y[:, i] is output names[i]; s right after the inputs at t acted."""
-
-    t: np.ndarray
-    s: np.ndarray
-    r: np.ndarray
-    dr: np.ndarray
-    y: np.ndarray
-    names: tuple[str, ...]
-    # unilateral runs (plate3dof.unilateral): contact1.., F1.., n_liftoff1.., t_flight1..
-    extra: dict[str, np.ndarray] = field(default_factory=dict)
-    events: tuple = ()
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        if name in self.extra:
-            return self.extra[name]
-        return self.y[:, self.names.index(name)]
-
-
 def simulate_vehicle(vs: VehicleSystem, r: np.ndarray, dr: np.ndarray, dt: float, t0: float = 0.0,
                      state: SystemState | None = None, on_inputs: bool = False,
                      unilateral: bool = False) -> VehicleResult:

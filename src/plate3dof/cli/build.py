@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from . import DEFAULT_BUILD, UsageError
+from .common import DEFAULT_BUILD, UsageError
 
 
 # --- build ----------------------------------------------------------------------------------------

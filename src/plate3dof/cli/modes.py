@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 
-from . import _params, _plate_args, _where
+from .common import _params, _plate_args, _where
 
 
 # --- modes -----------------------------------------------------------------------------------------

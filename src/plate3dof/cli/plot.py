@@ -5,8 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import UsageError, _read_csv
-from .run import _plate_columns
+from .common import UsageError, _plate_columns, _read_csv
 
 
 # --- plot -------------------------------------------------------------------------------------------

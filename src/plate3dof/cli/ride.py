@@ -6,6 +6,6 @@ from ..ride_cli import cmd_ride, cmd_series  # noqa: F401
 
 def add_parser(sub) -> None:
     from ..ride_cli import add_parser as add
-    from . import _plate_args
+    from .common import _plate_args
 
     add(sub, _plate_args)

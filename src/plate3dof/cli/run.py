@@ -5,8 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import (DEFAULT_BUILD, UsageError, _assignments, _base_plate, _overrides, _params,
-               _plate_args, _print_figures, _where, _write_csv)
+from .common import (DEFAULT_BUILD, UsageError, _assignments, _base_plate, _overrides, _params,
+                     _plate_args, _plate_columns, _print_figures, _where, _write_csv)
 
 
 # --- run --------------------------------------------------------------------------------------------
@@ -166,19 +166,6 @@ def _run_ssp(args) -> tuple[dict[str, np.ndarray], list]:
     res = run_ssp(path, args.variant, stop_time=args.stop_ssp, step_size=args.dt_ssp,
                   start_values=start_values)
     return {n: res[n] for n in res.dtype.names}, flags
-
-
-def _plate_columns(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
-    """The plate's output columns, with an SSP instance prefix ('plate.w') removed."""
-    from ..outputs import OUTPUT_NAMES
-
-    if all(n in columns for n in OUTPUT_NAMES):
-        return {n: columns[n] for n in OUTPUT_NAMES}
-    prefixes = {c.rpartition(".")[0] for c in columns if "." in c}
-    for pre in sorted(prefixes):
-        if all(f"{pre}.{n}" in columns for n in ("w", "w1", "w2", "w3", "w4")):
-            return {n: columns[f"{pre}.{n}"] for n in OUTPUT_NAMES if f"{pre}.{n}" in columns}
-    return None
 
 
 def add_parser(sub) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from . import DEFAULT_BUILD, PROG, UsageError, _warn_rows, _where, _one_line
+from .common import DEFAULT_BUILD, PROG, UsageError, _warn_rows, _where, _one_line
 
 
 # --- sweep -----------------------------------------------------------------------------------------
