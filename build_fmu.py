@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Build every FMU of the project (fmu_src/plate3dof_*.py, and the native plate FMUs of
-fmu_src/native/ for every platform) into build/fmu/ (or --out DIR), then the SSP packages into
-the sibling folder ssp/ (build/ssp/ by default)."""
+"""Build every FMU of the project (fmu_src/plate3dof_*.py, the generated source scripts, and
+the native FMUs of fmu_src/native/ for every platform) into build/fmu/ (or --out DIR), then the
+SSP packages into the sibling folder ssp/ (build/ssp/ by default)."""
 from __future__ import annotations
 
 import argparse

@@ -1,7 +1,7 @@
 """Shared fixtures and the system-tool marker.
 
-`fmu_dir`: every FMU of the project (fmu_src/plate3dof_*.py and the native plate FMUs, these for
-the host platform only: the all-platform build has its own test), built once for all of the
+`fmu_dir`: every FMU of the project (fmu_src/plate3dof_*.py, the generated source scripts and
+the native FMUs, these for the host platform only: the all-platform build has its own test), built once for all of the
 session's workers (tests/support/cache.py: keyed by a digest of the sources) and copied into a
 temporary folder; returns that folder (files <model name>.fmu).
 

@@ -138,3 +138,39 @@ def test_build_after_running_a_pythonfmu_fmu_in_the_process_keeps_the_binaries(f
     last = r.stdout.strip().splitlines()[-1]
     assert last.startswith("True"), last   # the FMU's copy of pythonfmu was the one imported
     assert "binaries/linux64/Plate3dofPlate.so" in last and "binaries/win64/Plate3dofPlate.dll" in last
+
+
+def test_source_scripts_come_from_one_definition_with_distinct_module_names(tmp_path):
+    """The six source shells are generated (build.SOURCE_SCRIPT), none kept in fmu_src/: one
+    script per profiles.SOURCES entry, each file (= the FMU's Python module) named apart
+    (pythonfmu issue 228: two FMUs whose modules share a name cannot live in one process), each
+    defining the one class the build takes, named after its SourceSpec and carrying it."""
+    from plate3dof.fmu_build.build import _slave_class, script_models, write_source_scripts
+    from plate3dof.paths import fmu_src
+    from plate3dof.profiles.tables import SOURCES
+
+    assert sorted(p.name for p in fmu_src().glob("plate3dof_*.py")) == ["plate3dof_plate.py"]
+    scripts = write_source_scripts(tmp_path)
+    assert sorted(scripts) == sorted(s.model_name for s in SOURCES.values())
+    assert sorted(p.name for p in scripts.values()) == sorted(f"plate3dof_src_{k}.py" for k in SOURCES)
+    for kind, spec in SOURCES.items():
+        cls = _slave_class(scripts[spec.model_name])
+        assert cls.__name__ == spec.model_name and cls.SPEC is spec
+        assert cls.VARIABLES == spec.variables and cls.description == spec.description
+    assert script_models() == ["Plate3dofPlate", *(s.model_name for s in SOURCES.values())]
+
+
+def test_every_source_fmu_is_built_from_its_generated_script(fmu_dir):
+    """The built source FMUs carry the generated script as their module (resources/ and
+    pythonfmu's slavemodule.txt) under the class of their spec."""
+    from plate3dof.profiles.tables import SOURCES
+
+    for kind, spec in SOURCES.items():
+        fmu = fmu_dir / f"{spec.model_name}.fmu"
+        with zipfile.ZipFile(fmu) as z:
+            script = z.read(f"resources/plate3dof_src_{kind}.py").decode()
+            module = z.read("resources/slavemodule.txt").decode().split()
+        assert f"class {spec.model_name}(SourceSlave):" in script
+        assert f"SPEC = SOURCES[{kind!r}]" in script
+        assert module[0] == f"plate3dof_src_{kind}"
+        assert read_model_description(str(fmu)).modelName == spec.model_name

@@ -11,24 +11,20 @@ already in the folder is returned as it is: delete it (or the folder) to rebuild
 """
 from __future__ import annotations
 
-import ast
 import os
 import tempfile
 from pathlib import Path
 from typing import Iterable
 
-from .paths import SCRIPT_GLOB, build_dir, fmu_src
+from .paths import build_dir
 
 
-def _scripts() -> dict[str, Path]:
-    """{model name: FMU script}: the one top-level class of each fmu_src/plate3dof_*.py (its name
-    is the model name, plate3dof.fmu_build.build), read without importing the script."""
-    out = {}
-    for script in sorted(fmu_src().glob(SCRIPT_GLOB)):
-        classes = [n.name for n in ast.parse(script.read_text()).body if isinstance(n, ast.ClassDef)]
-        if len(classes) == 1:
-            out[classes[0]] = script
-    return out
+def _scripts() -> list[str]:
+    """The pythonfmu FMUs' model names: fmu_src's scripts and the generated source scripts
+    (plate3dof.fmu_build.build), read without importing a script."""
+    from .fmu_build.build import script_models
+
+    return script_models()
 
 
 def _native() -> dict[str, tuple[str, int]]:
@@ -60,9 +56,9 @@ def path(name: str, fmu_dir: Path | str | None = None,
     # processes building the same one at once both end with a whole file
     with tempfile.TemporaryDirectory(prefix=f".{name}_", dir=folder) as tmp:
         if name in scripts:
-            from .fmu_build.build import build_fmu
+            from .fmu_build.build import build_script_fmu
 
-            built = build_fmu(scripts[name], Path(tmp))
+            built = build_script_fmu(name, Path(tmp))
         else:
             from .fmu_build.native import build_native
 

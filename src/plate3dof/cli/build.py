@@ -47,10 +47,11 @@ def _native_platforms(text: str) -> str | list[str] | None:
 
 def add_parser(sub) -> None:
     b = sub.add_parser("build", help="build the FMUs (and the SSP packages)",
-                       description="Build every fmu_src/plate3dof_*.py and the native (C) FMUs of "
+                       description="Build every fmu_src/plate3dof_*.py, the source FMUs and the native (C) FMUs of "
                        "fmu_src/native into OUT/fmu and the SSP packages into OUT/ssp.")
     b.add_argument("--out", default=str(DEFAULT_BUILD), help="output folder (default build/)")
-    b.add_argument("--fmu-src", help="folder of the FMU scripts (default: the project's fmu_src/)")
+    b.add_argument("--fmu-src", help="folder of the FMU scripts (default: the project's fmu_src/; the "
+                   "source FMUs' scripts are generated, whatever the folder)")
     b.add_argument("--native", default="all", metavar="all|host|none|PLATFORM,...",
                    help="native (C) FMUs for every platform (default), for this machine only, "
                    "none, or a comma-separated list (x86_64-linux, aarch64-linux, "
