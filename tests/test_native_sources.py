@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+import plate3dof
 from plate3dof.cosim.master import time_points
 from plate3dof.fmu_build.native_sources import (NativeSource, NativeSourceError, library,
-                                            parameter_values, source_tables_header)
+                                               parameter_values, source_tables_header)
 from plate3dof.params import ParameterError
 from plate3dof.profiles import SOURCES, example_csv_path
 from plate3dof.profiles.measured import MeasuredTrack
@@ -333,7 +334,11 @@ def test_sanitizer_build_runs_every_case_clean(tmp_path):
     preload = ":".join(subprocess.run([gcc, f"-print-file-name={n}"], capture_output=True, text=True,
                                       check=True).stdout.strip() for n in ("libasan.so", "libubsan.so"))
     env = {**__import__("os").environ, "LD_PRELOAD": preload, "ASAN_OPTIONS": "detect_leaks=0",
-           "PYTHONPATH": __import__("os").pathsep.join(sys.path)}
+           # this process's plate3dof first: sys.path may start with the resources folder of a
+           # pythonfmu FMU run earlier in the session (its script puts it there), whose bundled
+           # plate3dof has no fmu_src
+           "PYTHONPATH": __import__("os").pathsep.join([str(Path(plate3dof.__file__).parents[1]),
+                                                        *sys.path])}
     r = subprocess.run([sys.executable, "-c", _SANITIZED, str(lib)], capture_output=True, text=True,
                        env=env, timeout=600, cwd=str(Path(__file__).parent))
     assert r.returncode == 0 and "ran" in r.stdout, r.stderr[-3000:]
