@@ -1,13 +1,13 @@
 #!/usr/bin/env python3
-"""Build every FMU of the project (fmu_src/plate3dof_*.py, and the native plate FMUs of
-fmu_src/native/ for every platform) into build/fmu/ (or --out DIR), then the SSP packages into
-the sibling folder ssp/ (build/ssp/ by default)."""
+"""Build every FMU of the project (fmu_src/plate3dof_*.py, the generated source scripts, and
+the native FMUs of fmu_src/native/ for every platform) into build/fmu/ (or --out DIR), then the
+SSP packages into the sibling folder ssp/ (build/ssp/ by default)."""
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from plate3dof.cosim.build import build_all
+from plate3dof.fmu_build.build import build_all
 from plate3dof.paths import build_dir
 
 if __name__ == "__main__":

@@ -143,7 +143,7 @@ def ensure_env() -> subprocess.Popen | None:
         log = ROOT / "build" / "warm-compiler.log"
         log.parent.mkdir(exist_ok=True)
         warm = subprocess.Popen(
-            [str(PY), "-c", "from plate3dof.cosim.native import warm_compiler_cache as w; w()"],
+            [str(PY), "-c", "from plate3dof.fmu_build.toolchain import warm_compiler_cache as w; w()"],
             env={**tool_env(), "PYTHONPATH": str(ROOT / "src")}, cwd=ROOT,
             stdout=log.open("w"), stderr=subprocess.STDOUT)
     print("tasks: installing plate3dof[all] into .venv", flush=True)

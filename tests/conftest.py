@@ -1,7 +1,7 @@
 """Shared fixtures and the system-tool marker.
 
-`fmu_dir`: every FMU of the project (fmu_src/plate3dof_*.py and the native plate FMUs, these for
-the host platform only: the all-platform build has its own test), built once for all of the
+`fmu_dir`: every FMU of the project (fmu_src/plate3dof_*.py, the generated source scripts and
+the native FMUs, these for the host platform only: the all-platform build has its own test), built once for all of the
 session's workers (tests/support/cache.py: keyed by a digest of the sources) and copied into a
 temporary folder; returns that folder (files <model name>.fmu).
 
@@ -60,7 +60,7 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from plate3dof.cosim.build import build_all
+    from plate3dof.fmu_build.build import build_all
 
     out = tmp_path_factory.mktemp("fmu")
     built = cached_build("fmu-host", lambda d: build_all(d, native="host"), fallback=out)

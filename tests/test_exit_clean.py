@@ -55,14 +55,20 @@ def test_the_first_binary_stays_loaded_and_its_state_is_released(fmu_dir):
     assert released[0]["ptr"] == released[0]["ctrl"] == 0 and released[0]["use"] is None
 
 
-def test_the_crashing_pattern_exits_cleanly_100_times(fmu_dir):
-    """100 child processes (two at a time), each the pattern that aborted at exit without the
+#: child runs of the pattern in the suite: the deterministic check above is the proof; these
+#: show the whole process exiting cleanly with the same results. The rate itself (0 of 500 with
+#: the release, 3 of 500 without) is measured by benchmarks/exit_crash.py, 0.8 CPU-s a run.
+CHILD_RUNS = 20
+
+
+def test_the_crashing_pattern_exits_cleanly_in_child_processes(fmu_dir):
+    """Child processes (two at a time), each the pattern that aborted at exit without the
     release in 6 of 600 runs ("corrupted double-linked list", exit status 134 = SIGABRT: 3 of a
     first 100, 3 of 500; docs/native_hosts.md). Every one must exit 0 and print the same results."""
     with ThreadPoolExecutor(max_workers=2) as pool:
-        runs = list(pool.map(lambda _: _child(fmu_dir), range(100)))
+        runs = list(pool.map(lambda _: _child(fmu_dir), range(CHILD_RUNS)))
     bad = [(r.returncode, r.stderr.strip().splitlines()[-1:]) for r in runs if r.returncode != 0]
-    assert bad == [], f"{len(bad)} of 100 exited abnormally: {bad[:5]}"
+    assert bad == [], f"{len(bad)} of {CHILD_RUNS} exited abnormally: {bad[:5]}"
     outputs = {r.stdout for r in runs}
     assert len(outputs) == 1 and len(outputs.pop().split()) == 4
 

@@ -11,29 +11,25 @@ already in the folder is returned as it is: delete it (or the folder) to rebuild
 """
 from __future__ import annotations
 
-import ast
 import os
 import tempfile
 from pathlib import Path
 from typing import Iterable
 
-from .paths import SCRIPT_GLOB, build_dir, fmu_src
+from .paths import build_dir
 
 
-def _scripts() -> dict[str, Path]:
-    """{model name: FMU script}: the one top-level class of each fmu_src/plate3dof_*.py (its name
-    is the model name, plate3dof.cosim.build), read without importing the script."""
-    out = {}
-    for script in sorted(fmu_src().glob(SCRIPT_GLOB)):
-        classes = [n.name for n in ast.parse(script.read_text()).body if isinstance(n, ast.ClassDef)]
-        if len(classes) == 1:
-            out[classes[0]] = script
-    return out
+def _scripts() -> list[str]:
+    """The pythonfmu FMUs' model names: fmu_src's scripts and the generated source scripts
+    (plate3dof.fmu_build.build), read without importing a script."""
+    from .fmu_build.build import script_models
+
+    return script_models()
 
 
 def _native() -> dict[str, tuple[str, int]]:
     """{model identifier: (native model, FMI version)}."""
-    from .cosim.native import MODELS
+    from .fmu_build.native import MODELS
 
     return {ident: (model, version) for model, spec in MODELS.items()
             for version, ident in spec.identifiers.items()}
@@ -47,7 +43,7 @@ def names() -> list[str]:
 def path(name: str, fmu_dir: Path | str | None = None,
          platforms: str | Iterable[str] = "host") -> Path:
     """The FMU `name` in fmu_dir (default build_dir()/fmu), built there first when absent.
-    platforms: for a native FMU, "host" (default), "all" or a list (plate3dof.cosim.native)."""
+    platforms: for a native FMU, "host" (default), "all" or a list (plate3dof.fmu_build.native)."""
     scripts, native = _scripts(), _native()
     if name not in scripts and name not in native:
         raise ValueError(f"name = {name!r} breaks the rule: one of {', '.join(names())}")
@@ -60,11 +56,11 @@ def path(name: str, fmu_dir: Path | str | None = None,
     # processes building the same one at once both end with a whole file
     with tempfile.TemporaryDirectory(prefix=f".{name}_", dir=folder) as tmp:
         if name in scripts:
-            from .cosim.build import build_fmu
+            from .fmu_build.build import build_script_fmu
 
-            built = build_fmu(scripts[name], Path(tmp))
+            built = build_script_fmu(name, Path(tmp))
         else:
-            from .cosim.native import build_native
+            from .fmu_build.native import build_native
 
             model, version = native[name]
             built = build_native(Path(tmp), model, (version,), platforms=platforms)[name]

@@ -4,12 +4,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from . import DEFAULT_BUILD, UsageError
+from .common import DEFAULT_BUILD, UsageError
 
 
 # --- build ----------------------------------------------------------------------------------------
 def cmd_build(args) -> int:
-    from ..cosim.build import build_all
+    from ..fmu_build.build import build_all
 
     out = Path(args.out)
     fmus = build_all(out / "fmu", Path(args.fmu_src) if args.fmu_src else None,
@@ -31,7 +31,7 @@ def cmd_build(args) -> int:
 
 def _native_platforms(text: str) -> str | list[str] | None:
     """--native all | host | none | a comma-separated platform list (as build_native takes)."""
-    from ..cosim.native import TARGETS
+    from ..fmu_build.toolchain import TARGETS
 
     if text in ("all", "host"):
         return text
@@ -47,10 +47,11 @@ def _native_platforms(text: str) -> str | list[str] | None:
 
 def add_parser(sub) -> None:
     b = sub.add_parser("build", help="build the FMUs (and the SSP packages)",
-                       description="Build every fmu_src/plate3dof_*.py and the native (C) FMUs of "
+                       description="Build every fmu_src/plate3dof_*.py, the source FMUs and the native (C) FMUs of "
                        "fmu_src/native into OUT/fmu and the SSP packages into OUT/ssp.")
     b.add_argument("--out", default=str(DEFAULT_BUILD), help="output folder (default build/)")
-    b.add_argument("--fmu-src", help="folder of the FMU scripts (default: the project's fmu_src/)")
+    b.add_argument("--fmu-src", help="folder of the FMU scripts (default: the project's fmu_src/; the "
+                   "source FMUs' scripts are generated, whatever the folder)")
     b.add_argument("--native", default="all", metavar="all|host|none|PLATFORM,...",
                    help="native (C) FMUs for every platform (default), for this machine only, "
                    "none, or a comma-separated list (x86_64-linux, aarch64-linux, "
