@@ -35,7 +35,7 @@ MOTIONS = ("w", "phi_x", "phi_y", "dw", "dphi_x", "dphi_y", "w1", "w2", "w3", "w
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[int, str]:
-    from plate3dof.cosim.native import build_native
+    from plate3dof.fmu_build.native import build_native
 
     built = build_native(tmp_path_factory.mktemp("plate_ci"), model="plate", platforms="host")
     return {2: str(built["Plate3dofNative2"]), 3: str(built["Plate3dofNative3"])}
