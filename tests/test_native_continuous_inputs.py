@@ -9,13 +9,9 @@ The default (false) is the exact damper-jump rule, held bit for bit by the exist
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
 
 from plate3dof.model import PlateModel
 from plate3dof.motion_coupling import step_spread
@@ -23,6 +19,7 @@ from plate3dof.outputs import OUTPUT_NAMES, OutputMap
 from plate3dof.scenarios import lab_plate
 from plate3dof.stepper import ExactStepper
 from plate3dof.variables import INPUT_NAMES
+from support.fmu_instance import FMUInstance
 
 P5 = lab_plate("M5")   # mass asymmetry, damped
 XA, YA = 0.12, -0.07
@@ -41,24 +38,9 @@ def fmus(tmp_path_factory) -> dict[int, str]:
     return {2: str(built["Plate3dofNative2"]), 3: str(built["Plate3dofNative3"])}
 
 
-class Plate:
+class Plate(FMUInstance):
     def __init__(self, path: str, version: int):
-        self.version = version
-        d, md = extract(path), read_model_description(path)
-        cls = FMU2Slave if version == 2 else FMU3Slave
-        self.fmu = cls(guid=md.guid, unzipDirectory=d,
-                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plate")
-        self.fmu.instantiate()
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.t = 0.0
-
-    def get(self, names) -> np.ndarray:
-        vrs = [self.vr[n] for n in names]
-        return np.array(self.fmu.getReal(vrs) if self.version == 2 else self.fmu.getFloat64(vrs))
-
-    def set(self, names, values) -> None:
-        vrs, values = [self.vr[n] for n in names], [float(v) for v in values]
-        self.fmu.setReal(vrs, values) if self.version == 2 else self.fmu.setFloat64(vrs, values)
+        super().__init__(path, version, instance_name="plate")
 
     def init(self, h0, continuous: bool, ramp: bool = False, dh0=(0.0,) * 4) -> None:
         if self.version == 2:

@@ -11,18 +11,15 @@ from __future__ import annotations
 
 import ctypes
 import math
-from functools import lru_cache
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Model, FMU2Slave
-from fmpy.fmi3 import FMU3Model, FMU3Slave
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from native_support import FMULogs
+from support.fmu_instance import FMUInstance
 from plate3dof.linear_system import FOHStepper
 from plate3dof.motion_coupling import spring_wheelset_system, step_continuous, support_forces
 from plate3dof.vehicle_system import wagon_system
@@ -52,33 +49,12 @@ def fmus(tmp_path_factory) -> dict[int, str]:
     return {2: str(built["Plate3dofWheelsetSpring2"]), 3: str(built["Plate3dofWheelsetSpring3"])}
 
 
-@lru_cache(maxsize=None)
-def _unzipped(path: str):
-    return extract(path), read_model_description(path)
-
-
-class SpringWheelset:
+class SpringWheelset(FMUInstance):
     """One instance of the FMU (FMI 2 or 3, CS or ME) with its own message log."""
 
     def __init__(self, path: str, version: int, kind: str = "cs"):
-        self.version, self.kind = version, kind
-        self.dir, self.md = _unzipped(path)
-        ident = (self.md.coSimulation if kind == "cs" else self.md.modelExchange).modelIdentifier
-        cls = {(2, "cs"): FMU2Slave, (2, "me"): FMU2Model, (3, "cs"): FMU3Slave,
-               (3, "me"): FMU3Model}[version, kind]
-        self.fmu = cls(guid=self.md.guid, unzipDirectory=self.dir, modelIdentifier=ident,
-                       instanceName="ws")
-        self.logs = FMULogs(self.fmu, version)
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        super().__init__(path, version, kind, instance_name="ws")
         self.t = 0.0
-
-    def get(self, names) -> np.ndarray:
-        vrs = [self.vr[n] for n in names]
-        return np.array(self.fmu.getReal(vrs) if self.version == 2 else self.fmu.getFloat64(vrs))
-
-    def set(self, names, values) -> None:
-        vrs, values = [self.vr[n] for n in names], [float(v) for v in values]
-        self.fmu.setReal(vrs, values) if self.version == 2 else self.fmu.setFloat64(vrs, values)
 
     def enter_init(self, params: dict | None = None, start_on_inputs: bool = False) -> None:
         if self.version == 2:

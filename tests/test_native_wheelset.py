@@ -11,19 +11,16 @@ from __future__ import annotations
 import ctypes
 import importlib.util
 import math
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Model, FMU2Slave
-from fmpy.fmi3 import FMU3Model, FMU3Slave
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from native_support import FMULogs
+from support.fmu_instance import FMUInstance
 from plate3dof.linear_system import FOHStepper, march
 from plate3dof.params import ParameterError
 from plate3dof.wheelset import WheelsetModel, WheelsetParams
@@ -61,35 +58,14 @@ def fmus(tmp_path_factory) -> dict[int, str]:
     return {2: str(built["Plate3dofWheelset2"]), 3: str(built["Plate3dofWheelset3"])}
 
 
-@lru_cache(maxsize=None)
-def _unzipped(path: str):
-    return extract(path), read_model_description(path)
-
-
-class Wheelset:
+class Wheelset(FMUInstance):
     """One instance of the wheelset FMU (FMI 2 or 3, CS or ME) with its own message log."""
 
     def __init__(self, path: str, version: int, kind: str = "cs"):
-        self.version, self.kind = version, kind
-        self.dir, self.md = _unzipped(path)
-        ident = (self.md.coSimulation if kind == "cs" else self.md.modelExchange).modelIdentifier
-        cls = {(2, "cs"): FMU2Slave, (2, "me"): FMU2Model, (3, "cs"): FMU3Slave,
-               (3, "me"): FMU3Model}[version, kind]
-        self.fmu = cls(guid=self.md.guid, unzipDirectory=self.dir, modelIdentifier=ident,
-                       instanceName="ws")
-        self.logs = FMULogs(self.fmu, version)
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        super().__init__(path, version, kind, instance_name="ws")
         self.inputs = [self.vr[n] for n in WHEELSET_INPUTS]
         self.outputs = [self.vr[n] for n in WHEELSET_OUTPUTS]
         self.t = 0.0
-
-    def get(self, names) -> np.ndarray:
-        vrs = [self.vr[n] for n in names]
-        return np.array(self.fmu.getReal(vrs) if self.version == 2 else self.fmu.getFloat64(vrs))
-
-    def set(self, names, values) -> None:
-        vrs, values = [self.vr[n] for n in names], [float(v) for v in values]
-        self.fmu.setReal(vrs, values) if self.version == 2 else self.fmu.setFloat64(vrs, values)
 
     def lost(self) -> bool:
         return bool(self.fmu.getBoolean([self.vr["contact_lost"]])[0])
@@ -633,15 +609,8 @@ def test_two_wheelset_fmus_and_the_plate_fmu_converge_to_the_monolithic_wagon(fm
         n = int(round(T_END / dt)) + 1
         t = np.arange(n) * dt
         r, dr = rails(t)
-        plate = Wheelset.__new__(Wheelset)   # the same thin fmpy driver, the plate's names
-        plate.version, plate.kind = 2, "cs"
-        plate.dir, plate.md = _unzipped(plate_fmu)
-        plate.fmu = FMU2Slave(guid=plate.md.guid, unzipDirectory=plate.dir,
-                              modelIdentifier=plate.md.coSimulation.modelIdentifier,
-                              instanceName="plate")
-        plate.fmu.instantiate()
-        plate.vr = {v.name: v.valueReference for v in plate.md.modelVariables}
-        plate.t = 0.0
+        plate = Wheelset.__new__(Wheelset)   # the wheelset's thin driver, the plate's names
+        FMUInstance.__init__(plate, plate_fmu, 2, instance_name="plate")
         pp = plate_p.as_dict()
         wss = [Wheelset(fmus[2], 2), Wheelset(fmus[2], 2)]
         sides = [(0, 3), (1, 2)]   # (left, right) support of each wheelset
