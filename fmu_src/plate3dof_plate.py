@@ -71,6 +71,12 @@ class Plate3dofPlate(Fmi2Slave):
         self._q0 = [vr[f"Q0_{j}"] for j in range(1, 5)]
         self._Q = slice(vr["Q1"], vr["Q4"] + 1)
         self._liftoff = vr["liftoff"]
+        # lift-off (the native plate's parameter unilateral): this FMU has the linear model only
+        self._unilateral = vr["unilateral"]
+        self._contact = [vr[f"contact{j}"] for j in range(1, 5)]
+        self._F = slice(vr["F1"], vr["F4"] + 1)
+        self._linear_extras = [(vr[f"{n}{j}"], x) for n, x in (("n_liftoff", 0.0), ("t_flight", 0.0),
+                                                               ("z", 1.0)) for j in range(1, 5)]
         kinds = {v.name: v for v in self.VARIABLES}
         self._real_vrs = frozenset(vr[n] for n, v in kinds.items() if v.type == "Real")
         self._bool_vrs = frozenset(vr[n] for n, v in kinds.items() if v.type == "Boolean")
@@ -112,6 +118,10 @@ class Plate3dofPlate(Fmi2Slave):
         try:
             p = PlateParams(**{n: float(vals[i]) for n, i in self._par_vr})
             xA, yA = check_point(float(vals[self._vr["xA"]]), float(vals[self._vr["yA"]]))
+            if vals[self._unilateral]:
+                raise ParameterError("unilateral", True, "this FMU has the linear model only "
+                                     "(lift-off: the native plate FMU or "
+                                     "plate3dof.simulate_exact(unilateral=True))")
         except ParameterError as e:
             self._failure = str(e)      # the library's message, numbers as the C core prints them
             self._plate = None
@@ -138,6 +148,7 @@ class Plate3dofPlate(Fmi2Slave):
         if self._plate is None:
             vals[self._out] = [math.nan] * (self._out.stop - self._out.start)
             vals[self._liftoff] = False
+            vals[self._F] = [math.nan] * 4
         else:
             x = self._x
             if not self._initialized:  # initialization mode: outputs from the initial state
@@ -145,6 +156,11 @@ class Plate3dofPlate(Fmi2Slave):
             x[10:] = vals[self._in]
             vals[self._out] = self._plate.outputs(x).tolist()
             vals[self._liftoff] = min(vals[self._Q]) < 0
+            vals[self._F] = vals[self._Q]          # the linear model transmits Q_j
+        for i in self._contact:
+            vals[i] = True
+        for i, x in self._linear_extras:
+            vals[i] = x
         self._stale = False
 
     def _get(self, vr: int):

@@ -192,7 +192,14 @@ def test_model_description_from_the_table(fmu_dir, version):
         else:
             assert caps["providesDirectionalDerivatives"] == caps["providesAdjointDerivatives"] == "true"
         assert caps["canBeInstantiatedOnlyOncePerProcess"] == "false"
-    assert md.numberOfEventIndicators in (0, None)
+    # the four supports' contact indicators z1..z4 (lift-off, issue 19; FMI 3: EventIndicator)
+    assert md.numberOfEventIndicators == 4
+    if version == 3:
+        with zipfile.ZipFile(fmu_path(fmu_dir, version)) as z:
+            ms = ET.fromstring(z.read("modelDescription.xml")).find("ModelStructure")
+        vr_of = {x.name: x.valueReference for x in md.modelVariables}
+        assert [int(e.get("valueReference")) for e in ms.findall("EventIndicator")] == \
+            [vr_of[f"z{j}"] for j in range(1, 5)]
     v = {x.name: x for x in md.modelVariables}
     # each derivative points at its state: der(w) = dw, der(dw) = ddw
     for s, d in zip(STATES, DERIVATIVES):
@@ -543,8 +550,9 @@ def dh_harmonic(t):
 @VERSIONS
 def test_me_cvode_agrees_with_solve_ivp(fmu_dir, version):
     """fmpy's CVode on the ME interface, the inputs h(t), dh(t) set at every right-hand-side
-    evaluation (fmpy's simulate_fmu would hold them over its output interval: the FMU has no
-    event indicators, so fmpy applies inputs only between solver steps)."""
+    evaluation (fmpy's simulate_fmu would hold them over its output interval: the FMU's
+    event indicators stay constant with unilateral = false, so fmpy applies inputs only between
+    solver steps)."""
     from fmpy.sundials import CVodeSolver
 
     p = P5

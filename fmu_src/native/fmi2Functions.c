@@ -267,7 +267,8 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     Status s = inst_update_discrete_states(COMP, "fmi2NewDiscreteStates");
     if (s == OK && !eventInfo) s = inst_unsupported(COMP, "fmi2NewDiscreteStates", "NULL eventInfo");
     if (s != OK) return (fmi2Status)s;
-    eventInfo->newDiscreteStatesNeeded = fmi2False;   /* no discrete states, no events */
+    /* a state event switches the model without a jump of the continuous states */
+    eventInfo->newDiscreteStatesNeeded = fmi2False;
     eventInfo->terminateSimulation = fmi2False;
     eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
     eventInfo->valuesOfContinuousStatesChanged = fmi2False;

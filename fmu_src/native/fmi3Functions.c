@@ -531,7 +531,8 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
     const char *fn = "fmi3UpdateDiscreteStates";
     Status s = inst_update_discrete_states(COMP, fn);
     if (s != OK) return (fmi3Status)s;
-    /* no discrete states, no events; FMI 3 allows NULL for the flags a host ignores */
+    /* a state event switches the model without a jump of the continuous states (and with
+     * nothing left to iterate); FMI 3 allows NULL for the flags a host ignores */
     if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = fmi3False;
@@ -604,7 +605,7 @@ fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventI
     CHECK(fmi3GetNumberOfEventIndicators);
     Status s = inst_check_arrays(COMP, "fmi3GetNumberOfEventIndicators", ANY_STATE, 1,
                                  nEventIndicators, nEventIndicators);
-    if (s == OK) *nEventIndicators = 0;
+    if (s == OK) *nEventIndicators = N_EVENT_INDICATORS;
     return (fmi3Status)s;
 }
 

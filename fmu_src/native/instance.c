@@ -598,7 +598,16 @@ Status inst_enter_continuous_time_mode(ModelInstance *comp, const char *fn) {
 }
 
 Status inst_update_discrete_states(ModelInstance *comp, const char *fn) {
-    return me_check(comp, fn, StateEventMode);   /* the model has no discrete states */
+    Status s = me_check(comp, fn, StateEventMode);
+#if N_EVENT_INDICATORS > 0   /* a state event: the model switches (no state jump) */
+    if (s != OK) return s;
+    refresh(comp);
+    if (!comp->st.parametersValid) return fail(comp, fn, "%s", comp->st.failure);
+    char why[256];
+    if (!inputs_finite(comp, why, sizeof why)) return fail(comp, fn, "%s", why);
+    if (model_update_discrete_states(comp)) comp->st.dirty = true;
+#endif
+    return s;
 }
 
 Status inst_completed_integrator_step(ModelInstance *comp, const char *fn) {
@@ -689,8 +698,18 @@ Status inst_get_nominals(ModelInstance *comp, const char *fn, double x[], size_t
 
 Status inst_get_event_indicators(ModelInstance *comp, const char *fn, double z[], size_t nz) {
     Status s = me_check(comp, fn, AFTER_INSTANTIATION);
-    if (s == OK) s = check_nx(comp, fn, nz, 0, "event indicators");
+    if (s == OK) s = check_nx(comp, fn, nz, N_EVENT_INDICATORS, "event indicators");
+#if N_EVENT_INDICATORS > 0
+    if (s == OK) s = inst_check_arrays(comp, fn, ANY_STATE, nz, z, z);
+    if (s != OK) return s;
+    refresh(comp);   /* in initialization mode: the initial state */
+    if (!comp->st.parametersValid) return fail(comp, fn, "%s", comp->st.failure);
+    char why[256];
+    if (!inputs_finite(comp, why, sizeof why)) return fail(comp, fn, "%s", why);
+    model_get_event_indicators(comp, z);
+#else
     (void)z;
+#endif
     return s;
 }
 

@@ -159,6 +159,14 @@ bool check_step_cache(int count, int next, int capacity, const void *first_dt, s
                       char *why, size_t len);
 bool check_finite(const double *x, int n, const char *name, char *why, size_t len);
 
+/* Model exchange with N_EVENT_INDICATORS > 0 (config.h) only: the event indicators z[] at the
+ * current point (state events at their zero crossings), and the event-mode update after one
+ * (return true if the model switched something: the glue marks the outputs for recomputing). */
+#if N_EVENT_INDICATORS > 0
+void model_get_event_indicators(ModelInstance *comp, double z[]);
+bool model_update_discrete_states(ModelInstance *comp);
+#endif
+
 /* Freeing the instance: release comp->modelCache. Only models whose model_data.h defines
  * MODEL_HAS_CACHE implement it (the glue calls it only then). */
 void model_free(ModelInstance *comp);

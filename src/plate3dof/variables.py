@@ -107,7 +107,32 @@ def _plate_table() -> tuple[Variable, ...]:
     table.append(Variable("liftoff", "output", "1", "true while any wheel load Q_j < 0 (the linear "
                           "model keeps contact; this flags where a real wheel would lift)",
                           type="Boolean", variability="discrete", depends=INPUT_NAMES))
+    table += _unilateral_table(deps)
     return tuple(table)
+
+
+def _unilateral_table(deps: dict[str, tuple[str, ...]]) -> list[Variable]:
+    """Lift-off (issue 19, docs/liftoff.md): the switch and what the unilateral model adds.
+    Appended after the linear model's variables, so their value references stay as they were."""
+    table = [Variable("unilateral", "parameter", "1",
+                      "contact law: false = the linear model (a support can pull); true = each "
+                      "support transmits max(0, Q_j) and lifts off while Q_j < 0, with exact "
+                      "event times (plate3dof.unilateral)", type="Boolean", start=False,
+                      variability="fixed")]
+    table += [Variable(f"contact{j}", "output", "1", f"true while support {j} is closed (always "
+                       "true in the linear model)", type="Boolean", variability="discrete",
+                       depends=INPUT_NAMES) for j in SUPPORTS]
+    table += [Variable(f"F{j}", "output", "N", f"force transmitted by support {j}: Q{j} while "
+                       f"it is closed, 0 while open (the linear model: Q{j})",
+                       depends=deps[f"Q{j}"]) for j in SUPPORTS]
+    table += [Variable(f"n_liftoff{j}", "output", "1", f"number of lift-offs of support {j} so "
+                       "far", variability="discrete") for j in SUPPORTS]
+    table += [Variable(f"t_flight{j}", "output", "s", f"total time support {j} has been open so "
+                       "far") for j in SUPPORTS]
+    table += [Variable(f"z{j}", "local", "N", f"event indicator of support {j} (model exchange): "
+                       f"Q{j} with unilateral = true (its zero crossings are the contact events), "
+                       "1 otherwise (no events)") for j in SUPPORTS]
+    return table
 
 
 PLATE_VARIABLES: tuple[Variable, ...] = _plate_table()

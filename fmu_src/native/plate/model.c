@@ -5,7 +5,11 @@
  * the inputs of the current time have acted: plate_post_jump), as in the pythonfmu plate.
  * Model exchange: states s = (w, phi_x, phi_y, dw, dphi_x, dphi_y), derivatives from
  * plate_derivatives, outputs from the state with no jump: a host solver sees a step of h
- * without the damper impulse unless dh carries it. */
+ * without the damper impulse unless dh carries it.
+ * Parameter unilateral (lift-off, plate_contact.h): co-simulation steps through every contact
+ * event exactly (contact_step) and logs each under logEvents; model exchange has the event
+ * indicators z_j = Q_j and switches the contact set in event mode (no state jump). The
+ * unilateral code is in the functions named unilateral_* below. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -19,6 +23,13 @@ static const unsigned Q0_VR[4] = {vr_Q0_1, vr_Q0_2, vr_Q0_3, vr_Q0_4};
 
 #define D (&comp->st.data)
 #define V (comp->st.values)
+
+static bool unilateral(const ModelInstance *comp) { return comp->st.values[vr_unilateral] != 0.0; }
+static void unilateral_initialize(ModelInstance *comp, const double h[4], const double dh[4]);
+static void unilateral_outputs(ModelInstance *comp, const double h[4], const double dh[4],
+                               double y[N_OUT]);
+static Status unilateral_do_step(ModelInstance *comp, const PlateDiscretisation *d, double dt,
+                                 char *failure, size_t len);
 
 static void inputs(const ModelInstance *comp, double h[4], double dh[4]) {
     for (int j = 0; j < 4; j++) {
@@ -42,6 +53,7 @@ bool model_parameters(ModelInstance *comp, char *failure, size_t len) {
         return false;
     }
     for (int j = 0; j < 4; j++) V[Q0_VR[j]] = D->m.Q0[j];
+    contact_reset_sets(&D->m, &D->sets);   /* the contact sets belong to the old parameters */
     for (int j = 0; j < 4; j++)   /* plate3dof.validity.static_load_flags: the run goes on */
         if (!(D->m.Q0[j] > 0))
             logMessage(comp, Warning, LOG_STATUS_WARNING, "results outside the model's validity: "
@@ -67,6 +79,7 @@ void model_initialize(ModelInstance *comp) {
         memset(D->s, 0, sizeof D->s);
         memset(D->h_end, 0, sizeof D->h_end);
     }
+    unilateral_initialize(comp, h, dh);
 }
 
 void model_outputs(ModelInstance *comp) {
@@ -75,13 +88,18 @@ void model_outputs(ModelInstance *comp) {
     if (comp->type == CoSimulation) plate_post_jump(&D->m, D->s, D->h_end, h, s);
     else memcpy(s, D->s, sizeof s);
     plate_outputs(&D->m, s, h, dh, y);
-    for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = y[i];
     V[vr_liftoff] = plate_liftoff(y) ? 1.0 : 0.0;
+    unilateral_outputs(comp, h, dh, y);
+    for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = y[i];
 }
 
 void model_invalid_outputs(ModelInstance *comp) {
     for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = NAN;
     V[vr_liftoff] = 0.0;
+    for (int j = 0; j < 4; j++) {
+        V[vr_contact1 + j] = 1.0;
+        V[vr_F1 + j] = V[vr_n_liftoff1 + j] = V[vr_t_flight1 + j] = V[vr_z1 + j] = NAN;
+    }
 }
 
 /* The highest natural frequency [Hz]: the largest eigenvalue of Minv K (similar to a symmetric
@@ -126,7 +144,10 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     }
     double h[4], dh[4];
     inputs(comp, h, dh);
-    if (plate_step(&D->m, d ? d : &fresh, D->s, D->h_end, h, dh) != 0) {   /* s, h_end untouched */
+    if (unilateral(comp)) {
+        Status s = unilateral_do_step(comp, d ? d : &fresh, dt, failure, len);
+        if (s != OK) return s;
+    } else if (plate_step(&D->m, d ? d : &fresh, D->s, D->h_end, h, dh) != 0) {   /* s, h_end untouched */
         snprintf(failure, len, "the new state would not be finite (overflow)");
         return Error;
     }
@@ -138,11 +159,43 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     return OK;
 }
 
+/* the contact state and the sets' cache counters of a saved state (model_check_data) */
+static bool unilateral_check_data(const ModelData *d, char *why, size_t len) {
+    const ContactState *c = &d->contact;
+    for (int j = 0; j < 4; j++) {
+        if (c->closed[j] != 0 && c->closed[j] != 1) {
+            snprintf(why, len, "contact state of support %d holds %d (0 or 1 expected)", j + 1,
+                     c->closed[j]);
+            return false;
+        }
+        if (!(c->n_liftoff[j] >= 0 && c->n_liftoff[j] == floor(c->n_liftoff[j]) &&
+              c->n_liftoff[j] < 1e15)) {
+            snprintf(why, len, "lift-off count of support %d is %.17g (a whole number >= 0 "
+                     "expected)", j + 1, c->n_liftoff[j]);
+            return false;
+        }
+    }
+    if (!check_finite(c->t_flight, 4, "t_flight", why, len) ||
+        !check_finite(c->t_open, 4, "t_open", why, len))
+        return false;
+    for (int i = 0; i < CONTACT_SETS; i++) {
+        const ContactSet *st = &d->sets.set[i];
+        if (st->valid != 0 && st->valid != 1) {
+            snprintf(why, len, "contact set %d: flag valid holds %d (0 or 1 expected)", i, st->valid);
+            return false;
+        }
+        if (st->valid && !check_step_cache(st->nDisc, st->nextDisc, CONTACT_DISC_SLOTS,
+                                           &st->disc[0].dt, sizeof st->disc[0], why, len))
+            return false;
+    }
+    return true;
+}
+
 bool model_check_data(const ModelData *d, char *why, size_t len) {
     return check_step_cache(d->nDisc, d->nextDisc, N_DISCRETISATIONS, &d->disc[0].dt,
                             sizeof d->disc[0], why, len) &&
            check_finite(d->s, 6, "plate state", why, len) &&
-           check_finite(d->h_end, 4, "h_end", why, len);
+           check_finite(d->h_end, 4, "h_end", why, len) && unilateral_check_data(d, why, len);
 }
 
 void model_get_states(const ModelInstance *comp, double x[]) {
@@ -156,7 +209,8 @@ void model_set_states(ModelInstance *comp, const double x[]) {
 void model_get_derivatives(ModelInstance *comp, double dx[]) {
     double h[4], dh[4];
     inputs(comp, h, dh);
-    plate_derivatives(&D->m, D->s, h, dh, dx);
+    if (unilateral(comp)) contact_derivatives(&D->m, &D->sets, D->contact.closed, D->s, h, dh, dx);
+    else plate_derivatives(&D->m, D->s, h, dh, dx);
 }
 
 static int index_of(const unsigned *vrs, int n, ValueReference vr) {
@@ -195,4 +249,138 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
         return true;
     }
     return false;
+}
+
+/* ---- lift-off (parameter unilateral): plate_contact.h ------------------------------------------ */
+
+static void unilateral_initialize(ModelInstance *comp, const double h[4], const double dh[4]) {
+    ContactState *c = &D->contact;
+    memset(c, 0, sizeof *c);
+    double Q[4], zero[4] = {0, 0, 0, 0};
+    /* from the state before any jump at t0 (plate3dof.unilateral): on h_end at rest; inputs
+     * that differ at t0 switch at the first communication point (CS) or in the initial event
+     * iteration (ME) */
+    (void)h; (void)dh;
+    contact_Q(&D->m, D->s, D->h_end, zero, Q);
+    for (int j = 0; j < 4; j++) c->closed[j] = Q[j] >= 0;
+}
+
+static void unilateral_outputs(ModelInstance *comp, const double h[4], const double dh[4],
+                               double y[N_OUT]) {
+    if (!unilateral(comp)) {
+        for (int j = 0; j < 4; j++) {
+            V[vr_contact1 + j] = 1.0;
+            V[vr_F1 + j] = y[OUT_Q1 + j];
+            V[vr_n_liftoff1 + j] = V[vr_t_flight1 + j] = 0.0;
+            V[vr_z1 + j] = 1.0;
+        }
+        return;
+    }
+    ContactState c = D->contact;
+    if (comp->type == CoSimulation) {
+        /* the state just after the inputs of this time acted: the contact switches too */
+        double s[6], h_end[4];
+        memcpy(s, D->s, sizeof s);
+        memcpy(h_end, D->h_end, sizeof h_end);
+        contact_apply(&D->m, &D->sets, &c, s, h_end, h, dh, comp->st.time, NULL, NULL);
+        plate_outputs(&D->m, s, h, dh, y);
+        V[vr_liftoff] = plate_liftoff(y) ? 1.0 : 0.0;
+    }
+    double F[4];
+    contact_outputs(&D->m, c.closed, y, F);
+    for (int j = 0; j < 4; j++) {
+        V[vr_contact1 + j] = c.closed[j] ? 1.0 : 0.0;
+        V[vr_F1 + j] = F[j];
+        V[vr_n_liftoff1 + j] = c.n_liftoff[j];
+        V[vr_t_flight1 + j] = c.t_flight[j] +
+            (comp->type == ModelExchange && !c.closed[j] ? comp->st.time - c.t_open[j] : 0.0);
+        V[vr_z1 + j] = y[OUT_Q1 + j];
+    }
+}
+
+/* the events of one step, logged once the step has succeeded */
+#define EVENT_LOG_MAX 64
+typedef struct {
+    int n, dropped;
+    double t[EVENT_LOG_MAX];
+    int support[EVENT_LOG_MAX], closing[EVENT_LOG_MAX];
+} EventBuffer;
+
+static void buffer_event(void *ctx, double t, int support, int closing) {
+    EventBuffer *b = (EventBuffer *)ctx;
+    if (b->n == EVENT_LOG_MAX) { b->dropped++; return; }
+    b->t[b->n] = t;
+    b->support[b->n] = support;
+    b->closing[b->n] = closing;
+    b->n++;
+}
+
+static void log_events(ModelInstance *comp, const EventBuffer *b) {
+    for (int i = 0; i < b->n; i++)
+        logMessage(comp, OK, LOG_EVENTS, "contact event at t = %.17g s: support %d %s", b->t[i],
+                   b->support[i] + 1, b->closing[i] ? "closes (lands)" : "opens (lifts off)");
+    if (b->dropped)
+        logMessage(comp, OK, LOG_EVENTS, "... and %d more contact events in this step", b->dropped);
+}
+
+static Status unilateral_do_step(ModelInstance *comp, const PlateDiscretisation *d, double dt,
+                                 char *failure, size_t len) {
+    double h[4], dh[4], s[6], h_end[4];
+    inputs(comp, h, dh);
+    memcpy(s, D->s, sizeof s);
+    memcpy(h_end, D->h_end, sizeof h_end);
+    ContactState c = D->contact;
+    EventBuffer events = {0, 0, {0}, {0}, {0}};
+    const double t = comp->st.time;
+    contact_apply(&D->m, &D->sets, &c, s, h_end, h, dh, t, buffer_event, &events);
+    int r = contact_step(&D->m, &D->sets, d, &c, s, h_end, h, dh, t, dt, buffer_event, &events);
+    if (r == 2) {
+        snprintf(failure, len, "more than %d contact events inside the step [%.17g, %.17g] s: a "
+                 "chattering contact (the Zeno rule of plate3dof.unilateral)", CONTACT_MAX_EVENTS,
+                 t, t + dt);
+        return Error;
+    }
+    if (r != 0) {
+        snprintf(failure, len, "the new state would not be finite (overflow)");
+        return Error;
+    }
+    memcpy(D->s, s, sizeof s);
+    memcpy(D->h_end, h_end, sizeof h_end);
+    D->contact = c;
+    log_events(comp, &events);
+    return OK;
+}
+
+/* ---- model exchange events ---------------------------------------------------------------------- */
+
+void model_get_event_indicators(ModelInstance *comp, double z[]) {
+    double h[4], dh[4], Q[4];
+    inputs(comp, h, dh);
+    contact_Q(&D->m, D->s, h, dh, Q);
+    for (int j = 0; j < 4; j++) z[j] = unilateral(comp) ? Q[j] : 1.0;
+}
+
+bool model_update_discrete_states(ModelInstance *comp) {
+    if (!unilateral(comp)) return false;
+    double h[4], dh[4], Q[4];
+    inputs(comp, h, dh);
+    contact_Q(&D->m, D->s, h, dh, Q);
+    ContactState *c = &D->contact;
+    bool changed = false;
+    for (int j = 0; j < 4; j++) {
+        /* the sign of Q_j decides (a host locates the zero and hands the state just past it) */
+        bool open = c->closed[j] && Q[j] < 0, close = !c->closed[j] && Q[j] > 0;
+        if (!open && !close) continue;
+        c->closed[j] = close;
+        if (open) {
+            c->n_liftoff[j] += 1.0;
+            c->t_open[j] = comp->st.time;
+        } else {
+            c->t_flight[j] += comp->st.time - c->t_open[j];
+        }
+        changed = true;
+        logMessage(comp, OK, LOG_EVENTS, "contact event at t = %.17g s: support %d %s",
+                   comp->st.time, j + 1, close ? "closes (lands)" : "opens (lifts off)");
+    }
+    return changed;
 }

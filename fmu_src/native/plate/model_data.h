@@ -3,6 +3,7 @@
 #define PLATE3DOF_MODEL_DATA_H
 
 #include "plate_model.h"
+#include "plate_contact.h"
 
 /* discretisations kept per instance, keyed by the step size: a master with a few step sizes
  * (a last shorter step, a variable-step master) pays the matrix exponential a few times only */
@@ -18,6 +19,10 @@ typedef struct {
     double Jh[N_OUT][4];       /* co-simulation d y / d h through the jump rule: C Br + Dh */
     PlateDiscretisation disc[N_DISCRETISATIONS];
     int nDisc, nextDisc;       /* valid entries; the slot the next new step size takes */
+    /* lift-off (parameter unilateral, plate_contact.h): the contact state, and the contact
+     * sets' matrices and exponentials (derived from the parameters, rebuilt with them) */
+    ContactState contact;
+    ContactSets sets;
 } ModelData;
 
 #endif

@@ -97,6 +97,9 @@ class NativeModel:
     # model exchange: each output's direct dependencies on the states and inputs (None: the
     # plate's, read off its generic output map)
     me_dependencies: Callable[[], dict[str, tuple[str, ...]]] | None = None
+    # model exchange: the variables whose values are the event indicators (FMI 2's
+    # numberOfEventIndicators, FMI 3's EventIndicator elements; config.h's N_EVENT_INDICATORS)
+    event_indicators: tuple[str, ...] = ()
 
 
 MODELS: dict[str, NativeModel] = {
@@ -105,8 +108,9 @@ MODELS: dict[str, NativeModel] = {
         "Rigid plate on four spring-damper supports, 3 DOF (bounce w, roll phi_x, pitch phi_y), "
         "with mass, support and excitation asymmetry; co-simulation: exact first-order-hold "
         "step with the damper-jump rule; model exchange: the continuous model (plate3dof, "
-        "native C)", ("plate_model.c", "linalg.c", "pyrepr.c"),
-        ("plate_model.h", "linalg.h", "pyrepr.h"), PLATE_STATES),
+        "native C)", ("plate_model.c", "plate_contact.c", "linalg.c", "pyrepr.c"),
+        ("plate_model.h", "plate_contact.h", "linalg.h", "pyrepr.h"), PLATE_STATES,
+        event_indicators=tuple(f"z{j}" for j in range(1, 5))),
     "copy": NativeModel(
         "copy", {2: "Plate3dofCopy2", 3: "Plate3dofCopy3"},
         "The plate's variables with no physics: output i is a copy of input i mod 8 (the floor "
@@ -317,6 +321,10 @@ def _me_dependencies(table: Sequence[Variable], states: Sequence[tuple[str, str]
         out[name] = tuple([s for k, s in enumerate(state_names) if C[i, k] != 0] +
                           [f"h{j + 1}" for j in range(4) if Dh[i, j] != 0] +
                           [f"dh{j + 1}" for j in range(4) if Dr[i, j] != 0])
+    names = {v.name for v in table}
+    for j in range(1, 5):   # the force transmitted: Q_j's (or 0 while open)
+        if f"F{j}" in names:
+            out[f"F{j}"] = out[f"Q{j}"]
     return out
 
 
@@ -352,7 +360,7 @@ def model_description(model: NativeModel, fmi_version: int, guid: str,
         root = ET.Element("fmiModelDescription", {
             "fmiVersion": "2.0", "modelName": ident, "guid": guid, "description": model.description,
             "generationTool": "plate3dof", "variableNamingConvention": "flat",
-            "numberOfEventIndicators": "0"})
+            "numberOfEventIndicators": str(len(model.event_indicators))})
 
         def files(parent: ET.Element) -> None:
             sf = ET.SubElement(parent, "SourceFiles")
@@ -449,6 +457,8 @@ def model_description(model: NativeModel, fmi_version: int, guid: str,
                           dependencies=" ".join(map(ref, sorted(me_deps[d], key=vr.get))))
         for n in initial:
             ET.SubElement(ms, "InitialUnknown", valueReference=ref(n))
+        for z in model.event_indicators:
+            ET.SubElement(ms, "EventIndicator", valueReference=ref(z))
     return root
 
 
@@ -497,7 +507,8 @@ def source_tree(model: NativeModel, fmi_version: int, guid: str) -> dict[str, by
     src["config.h"] = config_header(model.table, model_identifier=model.identifiers[fmi_version],
                                     guid=guid, states=model.states, parameters=model.parameters,
                                     outputs=model.outputs, inputs=model.inputs,
-                                    defines=model.defines).encode()
+                                    defines=model.defines,
+                                    event_indicators=model.event_indicators).encode()
     for name, text in model.generated:
         src[name] = text().encode()
     return src

@@ -57,15 +57,18 @@ def config_header(table: Sequence[Variable] = PLATE_VARIABLES, *,
                   outputs: Sequence[str] = OUTPUT_NAMES,
                   inputs: Sequence[str] = INPUT_NAMES,
                   states: Sequence[tuple[str, str]] = (),
-                  defines: Sequence[tuple[str, str]] = ()) -> str:
+                  defines: Sequence[tuple[str, str]] = (),
+                  event_indicators: Sequence[str] = ()) -> str:
     """The text of config.h for one FMU. Value reference = index in the table.
 
     states: (state, derivative) name pairs of the continuous states for model exchange (none:
     the FMU is co-simulation only). defines: further (name, value) macros of one model (the
-    source FMUs: SOURCE_KIND). String variables (the sources' text parameters) are held by the
+    source FMUs: SOURCE_KIND). event_indicators: the variables whose values are the model-exchange
+    event indicators (the plate's z1..z4), N_EVENT_INDICATORS of them. String variables (the sources' text parameters) are held by the
     glue in STRING_LEN-byte buffers, string_index into InstanceState.strings."""
     vr = {v.name: i for i, v in enumerate(table)}
-    missing = [n for n in (*parameters, *outputs, *inputs, *(n for p in states for n in p))
+    missing = [n for n in (*parameters, *outputs, *inputs, *(n for p in states for n in p),
+                           *event_indicators)
                if n not in vr]
     if missing:
         raise ValueError(f"names not in the variable table: {missing}")
@@ -98,6 +101,10 @@ def config_header(table: Sequence[Variable] = PLATE_VARIABLES, *,
           f"#define HAS_MODEL_EXCHANGE {int(n_states > 0)}", f"#define N_STATES {n_states}",
           f"#define STATE_VRS {{{', '.join(str(vr[s]) for s, _ in states) or '0'}}}",
           f"#define DERIVATIVE_VRS {{{', '.join(str(vr[d]) for _, d in states) or '0'}}}", ""]
+    L += ["/* model exchange: the variables that are event indicators (value references) */",
+          f"#define N_EVENT_INDICATORS {len(event_indicators)}",
+          f"#define EVENT_INDICATOR_VRS {{{', '.join(str(vr[z]) for z in event_indicators) or '0'}}}",
+          ""]
     strings = [v.name for v in table if v.type == "String"]
     L += ["/* String variables: held as text by the glue, at most STRING_LEN - 1 bytes each */",
           f"#define N_STRINGS {len(strings)}", f"#define STRING_LEN {4096 if strings else 1}", ""]

@@ -1,0 +1,543 @@
+/* plate_contact.c: the plate on unilateral supports (see plate_contact.h; the library's
+ * plate3dof.unilateral, docs/liftoff.md). C11, no globals, no heap, libm only. */
+#include "plate_contact.h"
+#include "linalg.h"
+
+#include <math.h>
+#include <string.h>
+
+#ifdef __clang__
+#pragma STDC FP_CONTRACT OFF   /* no fused multiply-add: the same bits on every target */
+#endif
+
+#define ROOT_XTOL 1e-14        /* s: plate3dof.unilateral.ROOT_XTOL */
+#define SIMULTANEOUS 1e-12     /* s: zeros closer than this switch together */
+#ifndef STATE_FLUSH
+#define STATE_FLUSH 1e-250     /* as plate_step */
+#endif
+
+int contact_index(const int closed[4])
+{
+    return (closed[0] ? 1 : 0) | (closed[1] ? 2 : 0) | (closed[2] ? 4 : 0) | (closed[3] ? 8 : 0);
+}
+
+void contact_reset_sets(const PlateModel *m, ContactSets *cs)
+{
+    double big = 0.0;
+    for (int j = 0; j < 4; j++) big = fmax(big, fabs(m->Q0[j]));
+    cs->tol = CONTACT_ZENO_TOL * big;
+    for (int i = 0; i < CONTACT_SETS; i++) cs->set[i].valid = 0;
+}
+
+/* the largest eigenvalue of Minv X (X symmetric positive semi-definite: Minv X is similar to a
+ * symmetric PSD matrix) by power iteration */
+static double largest_eig(const double Minv[3][3], const double X[3][3])
+{
+    double A[3][3], v[3] = {1.0, 0.7, 0.3}, lam = 0.0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            A[i][j] = 0.0;
+            for (int k = 0; k < 3; k++) A[i][j] += Minv[i][k] * X[k][j];
+        }
+    for (int it = 0; it < 500; it++) {
+        double w[3], n = 0.0;
+        for (int i = 0; i < 3; i++) w[i] = A[i][0] * v[0] + A[i][1] * v[1] + A[i][2] * v[2];
+        for (int i = 0; i < 3; i++) n = fmax(n, fabs(w[i]));
+        if (!(n > 0)) return 0.0;
+        lam = n / fmax(fmax(fabs(v[0]), fabs(v[1])), fabs(v[2]));
+        for (int i = 0; i < 3; i++) v[i] = w[i] / n;
+    }
+    return lam;
+}
+
+/* sum_j c_j g_j g_j^T support by support (plate_model.c's support_sum) */
+static void support_sum(const double G[3][4], const double c[4], double S[3][3])
+{
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++) {
+            double s = 0.0;
+            for (int j = 0; j < 4; j++) s += c[j] * (G[a][j] * G[b][j]);
+            S[a][b] = s;
+        }
+}
+
+/* the set of index i, built on first use */
+static const ContactSet *get_set(const PlateModel *m, ContactSets *cs, int i)
+{
+    ContactSet *st = &cs->set[i];
+    if (st->valid) return st;
+    memset(st, 0, sizeof *st);
+    const double *k = m->p + PAR_k1, *b = m->p + PAR_b1;
+    for (int j = 0; j < 4; j++) {
+        int on = (i >> j) & 1;
+        st->kc[j] = on ? k[j] : 0.0;
+        st->bc[j] = on ? b[j] : 0.0;
+    }
+    double K[3][3], B[3][3];
+    if (i == CONTACT_ALL_CLOSED) {   /* the linear model itself, bit for bit */
+        memcpy(st->A, m->A, sizeof st->A);
+        memcpy(K, m->K, sizeof K);
+        memcpy(B, m->B, sizeof B);
+    } else {
+        support_sum(m->G, st->kc, K);
+        support_sum(m->G, st->bc, B);
+        memset(st->A, 0, sizeof st->A);
+        for (int r = 0; r < 3; r++) {
+            st->A[r][3 + r] = 1.0;
+            for (int c = 0; c < 3; c++) {
+                double sk = 0.0, sb = 0.0;
+                for (int a = 0; a < 3; a++) {
+                    sk += -m->Minv[r][a] * K[a][c];
+                    sb += -m->Minv[r][a] * B[a][c];
+                }
+                st->A[3 + r][c] = sk;
+                st->A[3 + r][3 + c] = sb;
+            }
+        }
+        for (int a = 0; a < 3; a++) {
+            double s = 0.0;
+            for (int j = 0; j < 4; j++)
+                if (!((i >> j) & 1)) s -= m->Q0[j] * m->G[a][j];
+            st->f[a] = s;
+            if (s != 0.0) st->affine = 1;
+        }
+    }
+    /* |lambda| of lambda^2 m + lambda b + k = 0 (Rayleigh quotients of M, B, K) is at most
+     * max(sqrt(k/m), b/m) <= max(sqrt(eig Minv K), eig Minv B): a bound of the spectral radius */
+    double rho = fmax(sqrt(largest_eig(m->Minv, K)), largest_eig(m->Minv, B));
+    st->h_sample = rho > 0 ? 0.5 / rho : INFINITY;
+    st->valid = 1;
+    return st;
+}
+
+/* the exact step of length tau for set st (augmented exponential, plate_discretise's) */
+static int discretise(const PlateModel *m, const ContactSet *st, double tau, PlateDiscretisation *d)
+{
+    LaMat Z, E;
+    memset(Z, 0, sizeof Z);
+    for (int i = 0; i < 6; i++)
+        for (int j = 0; j < 6; j++) Z[i][j] = st->A[i][j] * tau;
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) Z[3 + i][6 + j] = m->Minv[i][j] * tau;
+        Z[6 + i][9 + i] = tau;
+    }
+    la_expm(12, Z, E);
+    d->dt = tau;
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j < 6; j++) d->Phi[i][j] = E[i][j];
+        for (int j = 0; j < 3; j++) {
+            d->Gamma0[i][j] = E[i][6 + j];
+            d->Gamma1[i][j] = E[i][9 + j];
+        }
+    }
+    for (int i = 0; i < 6; i++)
+        for (int j = 0; j < 12; j++)
+            if (!isfinite(E[i][j])) return 1;
+    return 0;
+}
+
+/* the cached discretisation of set i for length tau (the model's own d_dt for the closed set) */
+static const PlateDiscretisation *cached(const PlateModel *m, ContactSets *cs, int i, double tau,
+                                         const PlateDiscretisation *d_dt)
+{
+    if (i == CONTACT_ALL_CLOSED && d_dt && d_dt->dt == tau) return d_dt;
+    ContactSet *st = &cs->set[i];
+    for (int k = 0; k < st->nDisc; k++)
+        if (st->disc[k].dt == tau) return &st->disc[k];
+    PlateDiscretisation fresh;
+    if (discretise(m, st, tau, &fresh)) return NULL;
+    PlateDiscretisation *slot = &st->disc[st->nextDisc];
+    *slot = fresh;
+    st->nextDisc = (st->nextDisc + 1) % CONTACT_DISC_SLOTS;
+    if (st->nDisc < CONTACT_DISC_SLOTS) st->nDisc++;
+    return slot;
+}
+
+/* F = (G diag(c)) v in plate_model.c's order */
+static void gen_force(const PlateModel *m, const double c[4], const double v[4], double F[3])
+{
+    for (int a = 0; a < 3; a++) {
+        double s = 0.0;
+        for (int j = 0; j < 4; j++) s += (m->G[a][j] * c[j]) * v[j];
+        F[a] = s;
+    }
+}
+
+/* s_out = state after d->dt from s with input u + du t in set st: plate_step's arithmetic (bit
+ * for bit it in the closed set) with the set's affine force */
+static int advance(const PlateModel *m, const ContactSet *st, const PlateDiscretisation *d,
+                   const double s[6], const double u[4], const double du[4], double s_out[6])
+{
+    double Fk[3], Fb[3], F0[3], F1[3];
+    gen_force(m, st->kc, u, Fk);
+    gen_force(m, st->bc, du, Fb);
+    gen_force(m, st->kc, du, F1);
+    for (int a = 0; a < 3; a++) F0[a] = Fk[a] + Fb[a];
+    if (st->affine)
+        for (int a = 0; a < 3; a++) F0[a] = F0[a] + st->f[a];
+    int finite = 1;
+    for (int i = 0; i < 6; i++) {
+        double x = 0.0, v = 0.0, w = 0.0;
+        for (int c = 0; c < 6; c++) x += d->Phi[i][c] * s[c];
+        for (int a = 0; a < 3; a++) v += d->Gamma0[i][a] * F0[a];
+        for (int a = 0; a < 3; a++) w += d->Gamma1[i][a] * F1[a];
+        s_out[i] = (x + v) + w;
+        if (fabs(s_out[i]) < STATE_FLUSH) s_out[i] = 0.0;
+        finite &= isfinite(s_out[i]) != 0;
+    }
+    return !finite;
+}
+
+void contact_Q(const PlateModel *m, const double s[6], const double h[4], const double dh[4],
+               double Q[4])
+{
+    const double *k = m->p + PAR_k1, *b = m->p + PAR_b1;
+    for (int j = 0; j < 4; j++) {   /* plate_outputs' Q_j */
+        const double wj = m->G[0][j] * s[0] + m->G[1][j] * s[1] + m->G[2][j] * s[2];
+        const double dwj = m->G[0][j] * s[3] + m->G[1][j] * s[4] + m->G[2][j] * s[5];
+        Q[j] = m->Q0[j] + -(k[j] * (wj - h[j]) + b[j] * (dwj - dh[j]));
+    }
+}
+
+static void set_derivative(const PlateModel *m, const ContactSet *st, const double s[6],
+                           const double h[4], const double dh[4], double sd[6])
+{
+    double Fk[3], Fb[3], F[3];
+    gen_force(m, st->kc, h, Fk);
+    gen_force(m, st->bc, dh, Fb);
+    for (int a = 0; a < 3; a++) F[a] = Fk[a] + Fb[a] + st->f[a];
+    for (int i = 0; i < 6; i++) {
+        double x = 0.0;
+        for (int c = 0; c < 6; c++) x += st->A[i][c] * s[c];
+        if (i >= 3)
+            for (int a = 0; a < 3; a++) x += m->Minv[i - 3][a] * F[a];
+        sd[i] = x;
+    }
+}
+
+/* dQ_j/dt along set st's flow (the input's rate held) */
+static void contact_dQ(const PlateModel *m, const ContactSet *st, const double s[6],
+                       const double h[4], const double dh[4], double g[4])
+{
+    const double *k = m->p + PAR_k1, *b = m->p + PAR_b1;
+    double sd[6];
+    set_derivative(m, st, s, h, dh, sd);
+    for (int j = 0; j < 4; j++) {
+        const double vj = m->G[0][j] * sd[0] + m->G[1][j] * sd[1] + m->G[2][j] * sd[2];
+        const double aj = m->G[0][j] * sd[3] + m->G[1][j] * sd[4] + m->G[2][j] * sd[5];
+        g[j] = -k[j] * (vj - dh[j]) - b[j] * aj;
+    }
+}
+
+void contact_derivatives(const PlateModel *m, ContactSets *cs, const int closed[4],
+                         const double s[6], const double h[4], const double dh[4], double sd[6])
+{
+    int i = contact_index(closed);
+    if (i == CONTACT_ALL_CLOSED) {
+        plate_derivatives(m, s, h, dh, sd);   /* the linear model, bit for bit */
+        return;
+    }
+    set_derivative(m, get_set(m, cs, i), s, h, dh, sd);
+}
+
+void contact_outputs(const PlateModel *m, const int closed[4], double y[N_OUT], double F[4])
+{
+    int all = 1;
+    for (int j = 0; j < 4; j++) {
+        F[j] = closed[j] ? y[OUT_Q1 + j] : 0.0;
+        all &= closed[j] != 0;
+    }
+    if (all) return;
+    /* M qdd = G F - m g e1 (the forces transmitted; the linear outputs elsewhere) */
+    double force[3], qdd[3];
+    for (int a = 0; a < 3; a++) {
+        double s = 0.0;
+        for (int j = 0; j < 4; j++) s += F[j] * m->G[a][j];
+        force[a] = s;
+    }
+    force[0] -= m->p[PAR_m] * m->p[PAR_g];
+    for (int i = 0; i < 3; i++)
+        qdd[i] = m->Minv[i][0] * force[0] + m->Minv[i][1] * force[1] + m->Minv[i][2] * force[2];
+    for (int i = 0; i < 3; i++) y[OUT_ddw + i] = qdd[i];
+    for (int j = 0; j < 4; j++)
+        y[OUT_ddw1 + j] = m->G[0][j] * qdd[0] + m->G[1][j] * qdd[1] + m->G[2][j] * qdd[2];
+    y[OUT_ddwA] = m->gA[0] * qdd[0] + m->gA[1] * qdd[1] + m->gA[2] * qdd[2];
+}
+
+static void toggle(ContactState *c, int j, double t, ContactEventSink sink, void *ctx)
+{
+    c->closed[j] = !c->closed[j];
+    if (!c->closed[j]) c->n_liftoff[j] += 1.0;
+    if (sink) sink(ctx, t, j, c->closed[j]);
+}
+
+void contact_apply(const PlateModel *m, const ContactSets *cs, ContactState *c, double s[6],
+                   double h_end[4], const double h[4], const double dh[4], double t,
+                   ContactEventSink sink, void *ctx)
+{
+    double he[4], sp[6], Q[4];
+    for (int j = 0; j < 4; j++) he[j] = h[j] - h_end[j] < 0 ? h[j] : h_end[j];   /* J_j < 0: none */
+    plate_post_jump(m, s, he, h, sp);
+    memcpy(s, sp, sizeof sp);
+    memcpy(h_end, h, 4 * sizeof(double));
+    contact_Q(m, s, h, dh, Q);
+    for (int j = 0; j < 4; j++)
+        if ((c->closed[j] && Q[j] < -cs->tol) || (!c->closed[j] && Q[j] > cs->tol))
+            toggle(c, j, t, sink, ctx);
+}
+
+/* ---- event location on the exact in-set solution -------------------------------------------- */
+
+typedef struct {   /* the exact solution of one set from (s0, u0) at the run's start */
+    const PlateModel *m;
+    const ContactSet *st;
+    const double *s0, *u0, *du;
+    int e;
+    double sigma;
+    int fail;
+} Run;
+
+static int state_at(Run *r, double x, double s[6])
+{
+    if (x == 0.0) {
+        memcpy(s, r->s0, 6 * sizeof(double));
+        return 0;
+    }
+    PlateDiscretisation d;
+    if (discretise(r->m, r->st, x, &d) || advance(r->m, r->st, &d, r->s0, r->u0, r->du, s)) {
+        r->fail = 1;
+        return 1;
+    }
+    return 0;
+}
+
+static void inputs_at(const Run *r, double x, double u[4])
+{
+    for (int j = 0; j < 4; j++) u[j] = r->u0[j] + r->du[j] * x;
+}
+
+/* sigma_e Q_e (which = 0) or sigma_e dQ_e/dt (which = 1) at x */
+static double fval(Run *r, double x, int which)
+{
+    double s[6], u[4], v[4];
+    if (state_at(r, x, s)) return 0.0;
+    inputs_at(r, x, u);
+    if (which) contact_dQ(r->m, r->st, s, u, r->du, v);
+    else contact_Q(r->m, s, u, r->du, v);
+    return r->sigma * v[r->e];
+}
+
+/* Brent's method, scipy's brentq (scipy/optimize/Zeros/brentq.c) line by line: a zero of
+ * fval(.., which) in [xa, xb], fa = f(xa), fb = f(xb) of opposite signs (or one of them 0) */
+static double brent(Run *r, int which, double xa, double xb, double fa, double fb)
+{
+    const double rtol = 4 * 2.220446049250313e-16;
+    double xpre = xa, xcur = xb, fpre = fa, fcur = fb, xblk = 0.0, fblk = 0.0, spre = 0.0,
+           scur = 0.0;
+    if (fpre == 0) return xpre;
+    if (fcur == 0) return xcur;
+    for (int it = 0; it < 200; it++) {
+        if (fpre != 0 && fcur != 0 && (signbit(fpre) != signbit(fcur))) {
+            xblk = xpre;
+            fblk = fpre;
+            spre = scur = xcur - xpre;
+        }
+        if (fabs(fblk) < fabs(fcur)) {
+            xpre = xcur; xcur = xblk; xblk = xpre;
+            fpre = fcur; fcur = fblk; fblk = fpre;
+        }
+        const double delta = (ROOT_XTOL + rtol * fabs(xcur)) / 2, sbis = (xblk - xcur) / 2;
+        if (fcur == 0 || fabs(sbis) < delta) return xcur;
+        if (fabs(spre) > delta && fabs(fcur) < fabs(fpre)) {
+            double stry;
+            if (xpre == xblk) {
+                stry = -fcur * (xcur - xpre) / (fcur - fpre);   /* interpolate */
+            } else {                                           /* extrapolate */
+                double dpre = (fpre - fcur) / (xpre - xcur), dblk = (fblk - fcur) / (xblk - xcur);
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre));
+            }
+            if (2 * fabs(stry) < fmin(fabs(spre), 3 * fabs(sbis) - delta)) {
+                spre = scur;
+                scur = stry;
+            } else {
+                spre = sbis;
+                scur = sbis;
+            }
+        } else {
+            spre = sbis;
+            scur = sbis;
+        }
+        xpre = xcur;
+        fpre = fcur;
+        xcur += fabs(scur) > delta ? scur : (sbis > 0 ? delta : -delta);
+        fcur = fval(r, xcur, which);
+        if (r->fail) return xcur;
+    }
+    return xcur;
+}
+
+/* the zero of f in [left, right] (f(left) >= 0 > f(right)), on the far side (f <= 0 there) */
+static double root_far(Run *r, double left, double right, double fl, double fr)
+{
+    if (fl <= 0) return left;
+    double x = brent(r, 0, left, right, fl, fr), step = ROOT_XTOL;
+    while (!r->fail && fval(r, x, 0) > 0 && x < right) {
+        x = fmin(x + step, right);
+        step *= 2;
+    }
+    return x;
+}
+
+/* the first event of set `idx` from s0 (input u0 + du x) within [0, L]: its time x_ev, the state
+ * there and the supports switching (who bits); 0 none, 1 found, -1 failure */
+static int next_event(const PlateModel *m, ContactSets *cs, int idx, const ContactState *c,
+                      const double s0[6], const double u0[4], const double du[4], double L,
+                      int first, const PlateDiscretisation *d_dt, double *x_ev, double s_ev[6],
+                      int *who, double s_end[6])
+{
+    const ContactSet *st = get_set(m, cs, idx);
+    const double tol = cs->tol;
+    double sigma[4];
+    for (int j = 0; j < 4; j++) sigma[j] = c->closed[j] ? 1.0 : -1.0;
+    int nsub = 1;
+    if (isfinite(st->h_sample)) {
+        double q = ceil(L / st->h_sample);
+        nsub = q > 1 ? (q > 1e7 ? 10000000 : (int)q) : 1;
+    }
+    const double hs = L / nsub;
+    double sa[6], sb[6], ua[4], ub[4], Qa[4], ga[4], Qb[4], gb[4];
+    double last_ok[4];     /* last x where sigma Q >= 0; -1: none */
+    memcpy(sa, s0, sizeof sa);
+    memcpy(ua, u0, sizeof ua);
+    contact_Q(m, sa, ua, du, Qa);
+    contact_dQ(m, st, sa, ua, du, ga);
+    for (int j = 0; j < 4; j++) {
+        Qa[j] *= sigma[j];
+        ga[j] *= sigma[j];
+        last_ok[j] = Qa[j] >= 0 ? 0.0 : -1.0;
+    }
+    Run run = {m, st, s0, u0, du, 0, 1.0, 0};
+    double a = 0.0;
+    for (int i = 0; i < nsub; i++) {
+        const double b = i == nsub - 1 ? L : (i + 1) * hs;
+        const PlateDiscretisation *d;
+        PlateDiscretisation fresh;
+        if (first) d = cached(m, cs, idx, b - a, d_dt);
+        else d = discretise(m, st, b - a, &fresh) ? NULL : &fresh;
+        if (!d || advance(m, st, d, sa, ua, du, sb)) return -1;
+        for (int j = 0; j < 4; j++) ub[j] = u0[j] + du[j] * b;
+        contact_Q(m, sb, ub, du, Qb);
+        contact_dQ(m, st, sb, ub, du, gb);
+        double roots[4];
+        int any = 0, quiet = 1;
+        for (int j = 0; j < 4; j++) {
+            Qb[j] *= sigma[j];
+            gb[j] *= sigma[j];
+            roots[j] = INFINITY;
+            int dip = ga[j] < 0 && gb[j] > 0;
+            double low = dip ? fmax(Qa[j] + 2 * (b - a) * ga[j], Qb[j] - 2 * (b - a) * gb[j])
+                             : fmin(Qa[j], Qb[j]);
+            if (!(low > -tol && Qa[j] >= 0 && Qb[j] >= 0)) quiet = 0;
+        }
+        if (!quiet) {
+            for (int j = 0; j < 4; j++) {
+                run.e = j;
+                run.sigma = sigma[j];
+                double x_bad = -1.0, f_bad = 0.0;
+                if (Qb[j] < -tol) {
+                    x_bad = b;
+                    f_bad = Qb[j];
+                } else if (ga[j] < 0 && gb[j] > 0 && Qa[j] > -tol) {
+                    double xm = brent(&run, 1, a, b, ga[j], gb[j]);
+                    double fm = fval(&run, xm, 0);
+                    if (run.fail) return -1;
+                    if (fm < -tol) { x_bad = xm; f_bad = fm; }
+                }
+                if (x_bad >= 0) {
+                    if (last_ok[j] < 0) roots[j] = 0.0;    /* below 0 since the start */
+                    else {
+                        double l = last_ok[j];
+                        roots[j] = root_far(&run, l, x_bad, fval(&run, l, 0), f_bad);
+                        if (run.fail) return -1;
+                    }
+                    any = 1;
+                }
+            }
+        }
+        if (any) {
+            double t_first = INFINITY, t = -INFINITY;
+            for (int j = 0; j < 4; j++) t_first = fmin(t_first, roots[j]);
+            *who = 0;
+            for (int j = 0; j < 4; j++)
+                if (roots[j] <= t_first + SIMULTANEOUS) { *who |= 1 << j; t = fmax(t, roots[j]); }
+            *x_ev = t;
+            run.e = 0;
+            if (state_at(&run, t, s_ev)) return -1;
+            return 1;
+        }
+        for (int j = 0; j < 4; j++) {
+            if (Qb[j] >= 0) last_ok[j] = b;
+            Qa[j] = Qb[j];
+            ga[j] = gb[j];
+        }
+        memcpy(sa, sb, sizeof sa);
+        memcpy(ua, ub, sizeof ua);
+        a = b;
+    }
+    if (nsub == 1) memcpy(s_end, sb, sizeof sb);   /* the whole rest in one exact step */
+    else if (first) {
+        const PlateDiscretisation *d = cached(m, cs, idx, L, d_dt);
+        if (!d || advance(m, st, d, s0, u0, du, s_end)) return -1;
+    } else {
+        PlateDiscretisation fresh;
+        if (discretise(m, st, L, &fresh) || advance(m, st, &fresh, s0, u0, du, s_end)) return -1;
+    }
+    return 0;
+}
+
+int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation *d_dt,
+                 ContactState *c, double s[6], double h_end[4], const double h[4],
+                 const double dh[4], double t, double dt, ContactEventSink sink, void *ctx)
+{
+    ContactState cn = *c;
+    double sc[6], u[4], tau = 0.0;
+    int n_events = 0;
+    memcpy(sc, s, sizeof sc);
+    for (;;) {
+        int idx = contact_index(cn.closed), first = tau == 0.0, who = 0;
+        if (!first && !(dt - tau > 0)) break;   /* an event at the step's end */
+        double x_ev = 0.0, s_ev[6], s_end[6];
+        for (int j = 0; j < 4; j++) u[j] = first ? h[j] : h[j] + dh[j] * tau;
+        int r = next_event(m, cs, idx, &cn, sc, u, dh, dt - tau, first, d_dt, &x_ev, s_ev, &who,
+                           s_end);
+        if (r < 0) return 3;
+        if (r == 0) {
+            for (int j = 0; j < 4; j++)
+                if (!cn.closed[j]) cn.t_flight[j] += dt - tau;
+            memcpy(sc, s_end, sizeof sc);
+            break;
+        }
+        for (int j = 0; j < 4; j++)
+            if (!cn.closed[j]) cn.t_flight[j] += x_ev;
+        tau += x_ev;
+        memcpy(sc, s_ev, sizeof sc);
+        for (int j = 0; j < 4; j++)
+            if (who & (1 << j)) {
+                toggle(&cn, j, t + tau, sink, ctx);
+                n_events++;
+            }
+        if (n_events > CONTACT_MAX_EVENTS) return 2;
+    }
+    double he[4];
+    int finite = 1;
+    for (int j = 0; j < 6; j++) finite &= isfinite(sc[j]) != 0;
+    for (int j = 0; j < 4; j++) {
+        he[j] = h[j] + dh[j] * dt;
+        finite &= isfinite(he[j]) != 0;
+    }
+    if (!finite) return 1;
+    memcpy(s, sc, sizeof sc);
+    memcpy(h_end, he, sizeof he);
+    *c = cn;
+    return 0;
+}
