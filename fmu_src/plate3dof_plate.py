@@ -33,12 +33,13 @@ from plate3dof.cosim.affine import AffinePlate  # noqa: E402
 from plate3dof.model import PlateModel  # noqa: E402
 from plate3dof.outputs import OUTPUT_NAMES, OutputMap  # noqa: E402
 from plate3dof.params import PARAMETER_NAMES, ParameterError, PlateParams, check_point, format_value  # noqa: E402
+from plate3dof.unilateral import UnilateralStepper, plate_contacts, transmitted  # noqa: E402
 from plate3dof.variables import INPUT_NAMES, PLATE_VARIABLES  # noqa: E402
 from plate3dof.validity import sampling_flags, short_run_flags, static_load_flags  # noqa: E402
 
 _CAUSALITY = {c.name: c for c in Fmi2Causality}
 _VARIABILITY = {v.name: v for v in Fmi2Variability}
-_STATE_VERSION = 1
+_STATE_VERSION = 2   # 2: with the contact state (lift-off)
 
 
 def _contiguous(vrs: list[int], what: str) -> slice:
@@ -71,12 +72,13 @@ class Plate3dofPlate(Fmi2Slave):
         self._q0 = [vr[f"Q0_{j}"] for j in range(1, 5)]
         self._Q = slice(vr["Q1"], vr["Q4"] + 1)
         self._liftoff = vr["liftoff"]
-        # lift-off (the native plate's parameter unilateral): this FMU has the linear model only
+        # lift-off (parameter unilateral): plate3dof.unilateral's stepper, the contact state here
         self._unilateral = vr["unilateral"]
         self._contact = [vr[f"contact{j}"] for j in range(1, 5)]
         self._F = slice(vr["F1"], vr["F4"] + 1)
-        self._linear_extras = [(vr[f"{n}{j}"], x) for n, x in (("n_liftoff", 0.0), ("t_flight", 0.0),
-                                                               ("z", 1.0)) for j in range(1, 5)]
+        self._n_lift = [vr[f"n_liftoff{j}"] for j in range(1, 5)]
+        self._t_fl = [vr[f"t_flight{j}"] for j in range(1, 5)]
+        self._z = [vr[f"z{j}"] for j in range(1, 5)]
         kinds = {v.name: v for v in self.VARIABLES}
         self._real_vrs = frozenset(vr[n] for n, v in kinds.items() if v.type == "Real")
         self._bool_vrs = frozenset(vr[n] for n, v in kinds.items() if v.type == "Boolean")
@@ -94,6 +96,10 @@ class Plate3dofPlate(Fmi2Slave):
         self._stop_time = None             # the experiment's, for the short-run flag
         self._flagged_steps: set[float] = set()   # step sizes already judged (one log each)
         self._params = None                # the validated PlateParams (for the flags)
+        self._pw = None                    # unilateral: plate3dof.unilateral.PiecewiseLinear
+        self._closed = np.ones(4, dtype=bool)   # unilateral: contact state, lift-offs, flights
+        self._n_liftoff = np.zeros(4, dtype=int)
+        self._t_flight = np.zeros(4)
 
     # --- registration from the one variable table ---------------------------------------------
     def _register(self, v) -> None:
@@ -118,10 +124,6 @@ class Plate3dofPlate(Fmi2Slave):
         try:
             p = PlateParams(**{n: float(vals[i]) for n, i in self._par_vr})
             xA, yA = check_point(float(vals[self._vr["xA"]]), float(vals[self._vr["yA"]]))
-            if vals[self._unilateral]:
-                raise ParameterError("unilateral", True, "this FMU has the linear model only "
-                                     "(lift-off: the native plate FMU or "
-                                     "plate3dof.simulate_exact(unilateral=True))")
         except ParameterError as e:
             self._failure = str(e)      # the library's message, numbers as the C core prints them
             self._plate = None
@@ -133,6 +135,7 @@ class Plate3dofPlate(Fmi2Slave):
         self._flagged_steps = set()
         model = PlateModel(p)
         self._plate = AffinePlate(OutputMap(model, xA, yA))   # the state self._x[:10] stays
+        self._pw = plate_contacts(model) if self._values[self._unilateral] else None
         for i, q in zip(self._q0, model.static_loads):
             vals[i] = float(q)
 
@@ -154,14 +157,48 @@ class Plate3dofPlate(Fmi2Slave):
             if not self._initialized:  # initialization mode: outputs from the initial state
                 x[:10] = self._initial_state()
             x[10:] = vals[self._in]
-            vals[self._out] = self._plate.outputs(x).tolist()
+            if self._pw is None:
+                vals[self._out] = self._plate.outputs(x).tolist()
+                vals[self._F] = vals[self._Q]          # the linear model transmits Q_j
+                closed, n_lift, t_fl, z = [True] * 4, [0.0] * 4, [0.0] * 4, [1.0] * 4
+            else:
+                closed, n_lift, t_fl = self._unilateral_outputs(x)
+                z = vals[self._Q]
             vals[self._liftoff] = min(vals[self._Q]) < 0
-            vals[self._F] = vals[self._Q]          # the linear model transmits Q_j
-        for i in self._contact:
-            vals[i] = True
-        for i, x in self._linear_extras:
-            vals[i] = x
+            for i, c, n, tf, zj in zip(self._contact, closed, n_lift, t_fl, z):
+                vals[i] = bool(c)
+            for i, v in zip(self._n_lift, n_lift):
+                vals[i] = float(v)
+            for i, v in zip(self._t_fl, t_fl):
+                vals[i] = float(v)
+            for i, v in zip(self._z, z):
+                vals[i] = float(v)
         self._stale = False
+
+    # --- lift-off: plate3dof.unilateral -------------------------------------------------------
+    def _stepper(self) -> UnilateralStepper:
+        """The library's unilateral stepper at the current state and contact state."""
+        st = UnilateralStepper(self._pw, self._x[:6], self._x[6:10], self._time)
+        st.closed = self._closed.copy()
+        st.n_liftoff = self._n_liftoff.copy()
+        st.t_flight = self._t_flight.copy()
+        return st
+
+    def _unilateral_outputs(self, x: np.ndarray):
+        """Outputs at the communication point: the state and contact set just after the current
+        inputs acted (the clipped jump rule), as simulate_exact(unilateral=True) reports them."""
+        vals = self._values
+        h, dh = x[10:14], x[14:18]
+        st = self._stepper()
+        if not self._initialized:   # initialization: the contact set of the initial state
+            st.closed = self._pw.Q(x[:6], x[6:10], np.zeros(4)) >= 0
+        s = st.apply_inputs(h, dh)
+        y = self._plate.omap(s[None], h[None], dh[None])
+        F = transmitted(self._plate.omap.model, y, st.closed[None], self._plate.omap.xA,
+                        self._plate.omap.yA)
+        vals[self._out] = y[0].tolist()
+        vals[self._F] = F[0].tolist()
+        return st.closed, st.n_liftoff, st.t_flight
 
     def _get(self, vr: int):
         if self._stale or self._params_dirty:
@@ -271,6 +308,8 @@ class Plate3dofPlate(Fmi2Slave):
             self._refresh()
             if self._failure is None:
                 self._x[:10] = self._initial_state()
+                if self._pw is not None:   # closed on the initial state at rest (before any jump)
+                    self._closed = self._pw.Q(self._x[:6], self._x[6:10], np.zeros(4)) >= 0
                 self._stale = True
                 flags = static_load_flags(self._params)
                 if self._stop_time is not None and self._stop_time > self._time:
@@ -303,12 +342,30 @@ class Plate3dofPlate(Fmi2Slave):
                 self._log_flags(sampling_flags(self._params, step_size))
             x = self._x
             x[10:] = u
-            x[:10] = self._plate.step_matrix(step_size) @ x
+            if self._pw is None:
+                x[:10] = self._plate.step_matrix(step_size) @ x
+            else:
+                self._unilateral_step(current_time, step_size)
             self._time = current_time + step_size
             self._stale = True
             return True
         except Exception as e:  # an exception here would become fmi2Fatal
             return self._refuse(current_time, f"step failed: {e!r}")
+
+    def _unilateral_step(self, t: float, dt: float) -> None:
+        """The library's step through every contact event (ZenoError: refused by the caller,
+        the state untouched); each event logged."""
+        x = self._x
+        st = self._stepper()
+        st.t = t
+        st.apply_inputs(x[10:14], x[14:18])
+        st.step(x[10:14], x[14:18], dt)
+        x[:6], x[6:10] = st.s, st.h_end
+        self._closed, self._n_liftoff, self._t_flight = st.closed, st.n_liftoff, st.t_flight
+        for e in st.events:
+            self.log(f"contact event at t = {e.t!r} s: support {e.element + 1} "
+                     f"{'closes (lands)' if e.closing else 'opens (lifts off)'}", Fmi2Status.ok,
+                     "logAll")
 
     def _refuse(self, t: float, msg: str) -> bool:
         self._log_error(f"do_step at t = {t!r} refused (fmi2Discard): {msg}")
@@ -318,7 +375,8 @@ class Plate3dofPlate(Fmi2Slave):
     def _get_fmu_state(self):
         return {"version": _STATE_VERSION, "time": self._time, "initialized": self._initialized,
                 "values": list(self._values), "stepper": self._x[:10].tolist(),
-                "failure": self._failure}
+                "failure": self._failure, "closed": self._closed.tolist(),
+                "n_liftoff": self._n_liftoff.tolist(), "t_flight": self._t_flight.tolist()}
 
     def _set_fmu_state(self, state):
         try:
@@ -334,8 +392,14 @@ class Plate3dofPlate(Fmi2Slave):
             z = np.array(state["stepper"], dtype=float)
             if z.shape != (10,):
                 raise ValueError(f"FMU state: stepper state needs 10 numbers, got {z.shape}")
+            closed = np.array(state["closed"], dtype=bool)
+            n_lift = np.array(state["n_liftoff"], dtype=int)
+            t_fl = np.array(state["t_flight"], dtype=float)
+            if closed.shape != (4,) or n_lift.shape != (4,) or t_fl.shape != (4,):
+                raise ValueError("FMU state: the contact state needs 4 values each")
             self._rebuild()
             self._x[:10] = z
+            self._closed, self._n_liftoff, self._t_flight = closed, n_lift, t_fl
             self._failure = state["failure"] if self._failure is None else self._failure
             self._stale = True
         except Exception as e:

@@ -82,7 +82,8 @@ def test_declared_output_dependencies_are_the_observed_ones(fmu_dir):
     assert declared["w"] == declared["phi_x"] == declared["w1"] == set()   # state outputs
     assert declared["liftoff"] == set(INPUT_NAMES)
     initial = {u.variable.name for u in md.initialUnknowns}
-    assert initial == set(OUTPUT_NAMES) | {"liftoff", "Q0_1", "Q0_2", "Q0_3", "Q0_4"}
+    lift_off = {f"{n}{j}" for n in ("contact", "F", "n_liftoff", "t_flight") for j in range(1, 5)}
+    assert initial == set(OUTPUT_NAMES) | {"liftoff", "Q0_1", "Q0_2", "Q0_3", "Q0_4"} | lift_off
 
 
 def test_build_is_deterministic(fmu_dir, tmp_path):

@@ -10,6 +10,7 @@ scenarios; fmpy validate clean."""
 from __future__ import annotations
 
 import ctypes
+import os
 import re
 from functools import lru_cache
 from pathlib import Path
@@ -439,3 +440,76 @@ def test_me_with_event_indicators_like_library(fmus, name, version):
     y, ev = me_run(fmus[version], version, p, segments, t_out, h[0])
     r = library(name, dt)
     assert_like_library(y, ev, r, f"ME {name} FMI {version}", tol=1e-7, t_tol=1e-8)
+
+
+# ---- the C host, its sanitizer build, fmpy validate ----------------------------------------------
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("host")
+
+
+def host_case(fmu: HostFmu, work: Path, name: str, dt: float, tag: str):
+    """The host's arguments for scenario `name` (every output, the contacts, the events logged)."""
+    p, h, dh = SCENARIOS[name](dt)
+    inputs = write_inputs(work / f"{tag}_{name}_{dt}.in", np.hstack([h, dh]))
+    csv = work / f"{tag}_{name}_{dt}.csv"
+    args = fmu.args(dt=dt, steps=len(h) - 1, params={**p.as_dict(), "unilateral": True},
+                    inputs=INPUT_NAMES, outputs=(*OUTPUT_NAMES, *EXTRA), bool_outputs=CONTACTS,
+                    input_file=inputs, csv=csv)
+    return args, csv
+
+
+def host_events(stderr: str):
+    return [(float(g.group(1)), int(g.group(2)) - 1, g.group(3) == "closes")
+            for g in map(EVENT.search, stderr.splitlines()) if g]
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_c_host_runs_the_scenarios_like_library(fmus, work, version):
+    """plate3dof's C host (no fmpy, no Python in the loop), FMI 2 and FMI 3: the drop, the
+    release and the wagon's dipped joint at dt 1e-3 equal the library to 1e-12, events too."""
+    exe = build_host(work / "bin")
+    fmu = HostFmu.read(fmus[version], work / f"unzipped{version}")
+    for name in SCENARIOS:
+        args, csv = host_case(fmu, work, name, 1e-3, f"host{version}")
+        r = run_host(exe, args)
+        assert r.returncode == 0, r.stderr[-3000:]
+        _, y = read_csv(csv)
+        assert_like_library(y[:, 1:], host_events(r.stderr), library(name, 1e-3), name)
+
+
+@pytest.mark.needs_tool("gcc")
+@pytest.mark.parametrize("version", VERSIONS)
+def test_sanitizer_build_clean_over_the_scenarios(fmus, work, version):
+    """The FMU's sources and the host built with gcc -fsanitize=address,undefined: every
+    scenario at dt 1e-2 and 1e-3 and the host's state check (get/set/serialize bit for bit) with
+    lift-off under way exit 0 without a sanitizer report, leak checking on, results equal to the
+    library."""
+    from test_native_host import sanitized_fmu
+
+    out = work / f"asan{version}"
+    out.mkdir()
+    fmu = HostFmu.read(fmus[version], work / f"unzipped{version}")
+    lib = sanitized_fmu(fmus[version], out, fmu.model_identifier)
+    exe = build_host(out, target="gcc", sanitize=True)
+    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
+           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    for name in SCENARIOS:
+        for dt in (1e-2, 1e-3):
+            args, csv = host_case(fmu, out, name, dt, "asan")
+            args[args.index("--lib") + 1] = str(lib)
+            runs = {}
+            for extra in ([], ["--check", "state"]):
+                r = runs[len(extra)] = run_host(exe, [*args, *extra], env=env)
+                assert r.returncode == 0, (name, dt, extra, r.stderr[-4000:])
+                for marker in ("AddressSanitizer", "LeakSanitizer", "runtime error:"):
+                    assert marker not in r.stderr, (name, dt, extra, r.stderr[-4000:])
+            _, y = read_csv(csv)
+            assert_like_library(y[:, 1:], host_events(runs[0].stderr), library(name, dt), name)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_fmpy_validate_clean(fmus, version):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmus[version])) == []

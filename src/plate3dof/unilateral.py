@@ -435,6 +435,25 @@ def simulate_unilateral(model, h: np.ndarray, dh: np.ndarray, dt: float, t0: flo
     st = UnilateralStepper(pw, s0, h_end0, t0)
     s, closed, n_lift, t_fl = march_unilateral(st, h, dh, dt)
     y = OutputMap(mdl, xA, yA)(s, h, dh)
+    F = transmitted(mdl, y, closed, xA, yA)
+    extra = {}
+    for j in range(4):
+        extra[f"contact{j + 1}"] = closed[:, j].astype(float)
+        extra[f"F{j + 1}"] = F[:, j]
+        extra[f"n_liftoff{j + 1}"] = n_lift[:, j]
+        extra[f"t_flight{j + 1}"] = t_fl[:, j]
+    t = t0 + dt * np.arange(len(h))
+    return Result(t, s, h, dh, y, extra, tuple(st.events))
+
+
+def transmitted(model, y: np.ndarray, closed: np.ndarray, xA: float = 0.0,
+                yA: float = 0.0) -> np.ndarray:
+    """The unilateral plate's outputs from the linear map's y (N, n_out) and the contact states
+    (N, 4): the accelerations of rows with an open support replaced (in place) by those of the
+    forces transmitted, M qdd = G F - m g e1; returns F (N, 4), Q_j where closed, else 0."""
+    from .outputs import OUTPUT_INDEX
+
+    mdl = model
     Q = y[:, OUTPUT_INDEX["Q1"]:OUTPUT_INDEX["Q4"] + 1]
     F = np.where(closed, Q, 0.0)
     rows = ~np.all(closed, axis=1)
@@ -447,14 +466,7 @@ def simulate_unilateral(model, h: np.ndarray, dh: np.ndarray, dt: float, t0: flo
         y[rows, i["ddw"]:i["ddphi_y"] + 1] = qdd
         y[rows, i["ddw1"]:i["ddw4"] + 1] = qdd @ mdl.G
         y[rows, i["ddwA"]] = qdd @ np.array([1.0, -yA, xA])
-    extra = {}
-    for j in range(4):
-        extra[f"contact{j + 1}"] = closed[:, j].astype(float)
-        extra[f"F{j + 1}"] = F[:, j]
-        extra[f"n_liftoff{j + 1}"] = n_lift[:, j]
-        extra[f"t_flight{j + 1}"] = t_fl[:, j]
-    t = t0 + dt * np.arange(len(h))
-    return Result(t, s, h, dh, y, extra, tuple(st.events))
+    return F
 
 
 # --- the vehicle's wheel-rail contacts -----------------------------------------------------------------
