@@ -30,6 +30,9 @@
      second: in the project's master (each scheme), in libcosim, and the monolithic 7-DOF model
      (plate3dof.vehicle_system's exact stepper on the same rail samples), side by side; the
      ratio is the project's master (Jacobi) / libcosim.
+  13. lift-off: in the C test host, per step, the native plate with unilateral = true on the wagon
+     (plate3dof.vehicles.wagon) over a 50 mm dipped joint at 160 km/h, its four contact events
+     located inside the steps / the same run with unilateral = false (goal <= 3x).
 
     python benchmarks/run.py                 # full sizes
     python benchmarks/run.py --quick         # small sizes (CI: it must run, speed is not asserted)
@@ -784,6 +787,52 @@ def item10(quick: bool) -> Item:
                  "grid_error": spec_err, "target": RIDE_TARGET})
 
 
+def item13(fmu_dir: Path | None, tmp: Path, quick: bool) -> Item:
+    """The wagon's dipped-joint run with its events against the same run linear, in the host."""
+    from plate3dof import simulate_exact
+    from plate3dof.cosim.native import build_native
+    from plate3dof.outputs import OUTPUT_NAMES
+    from plate3dof.unilateral import dipped_joint_rails
+    from plate3dof.variables import INPUT_NAMES
+    from plate3dof.vehicle_system import wagon_system
+    from plate3dof.vehicles import wagon
+
+    hs = _host()
+    exe = hs.build_host(tmp / "host13")
+    fmu = fmu_dir / "Plate3dofNative2.fmu" if fmu_dir else None
+    if fmu is None or not fmu.exists():
+        fmu = build_native(tmp / "native13", "plate", (2,), platforms="host")["Plate3dofNative2"]
+    dt = 1e-3
+    _, h, dh = dipped_joint_rails(wagon_system(), 160 / 3.6, depth=0.05, dt=dt)
+    p = wagon()
+    n_events = len(simulate_exact(p, h, dh, dt, unilateral=True).events)
+    rows = hs.write_inputs(tmp / "joint.in", np.hstack([h, dh]))
+    f = hs.HostFmu.read(fmu, tmp / "unzipped13")
+    reps, repeat = (5, 1) if quick else (200, 3)
+    extra = [f"{n}{j}" for n in ("F", "n_liftoff", "t_flight") for j in range(1, 5)]
+    contacts = [f"contact{j}" for j in range(1, 5)]
+    ns = {True: float("inf"), False: float("inf")}
+    for _ in range(repeat):   # interleaved: both see the same machine load
+        for uni in (False, True):
+            args = f.args(dt=dt, steps=len(h) - 1, params={**p.as_dict(), "unilateral": uni},
+                          inputs=INPUT_NAMES, outputs=(*OUTPUT_NAMES, *extra),
+                          bool_outputs=("liftoff", *contacts), input_file=rows, logging=False,
+                          extra=["--bench", str(reps)])
+            r = hs.run_host(exe, args)
+            best = [ln for ln in r.stdout.splitlines() if ln.startswith("ns_per_step ")]
+            if r.returncode != 0 or not best:
+                raise RuntimeError(f"the C host failed (exit {r.returncode}): {r.stderr[-1500:]}")
+            ns[uni] = min(ns[uni], float(best[-1].split()[1]))
+    us = {k: v / 1e3 for k, v in ns.items()}
+    return Item(13, "lift-off: native plate unilateral / linear, the wagon over a dipped joint, "
+                "per step in the C test host", us[True] / us[False], "<= 3x",
+                f"{us[True]:.2f} us vs {us[False]:.2f} us per step ({len(h) - 1} steps of 1 ms, "
+                f"{n_events} contact events inside them, best of {reps} runs x {repeat}; set 8 "
+                "inputs, get 60 outputs + 5 Booleans, doStep)",
+                {"unilateral_us": us[True], "linear_us": us[False], "steps": len(h) - 1,
+                 "events": n_events})
+
+
 def load() -> str:
     try:
         return "load average %.2f %.2f %.2f" % os.getloadavg()
@@ -818,12 +867,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for CI")
     ap.add_argument("--fmu-dir", help="built FMUs to use (default: build them into a temp folder)")
-    ap.add_argument("--only", type=int, action="append", choices=range(1, 13), help="run only item N")
+    ap.add_argument("--only", type=int, action="append", choices=range(1, 14), help="run only item N")
     ap.add_argument("--json", help="also write the results as JSON here")
     ap.add_argument("--write-readme", action="store_true",
                     help=f"write the results into {README.name}'s '{PERF_HEADING}' section")
     args = ap.parse_args(argv)
-    only = set(args.only or range(1, 13))
+    only = set(args.only or range(1, 14))
     where = machine()
     before = load()
     print(f"plate3dof benchmarks{' (quick)' if args.quick else ''} on {where} ({before})", flush=True)
@@ -858,6 +907,8 @@ def main(argv: list[str] | None = None) -> int:
                 it = item11(fmu_dir, tmp, args.quick)
             elif n == 12:
                 it = item12(fmu_dir, tmp, args.quick)
+            elif n == 13:
+                it = item13(fmu_dir, tmp, args.quick)
             else:
                 it = item9(fmu_dir, tmp, args.quick)
             items.append(it)

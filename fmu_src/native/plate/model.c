@@ -85,11 +85,20 @@ void model_initialize(ModelInstance *comp) {
 void model_outputs(ModelInstance *comp) {
     double h[4], dh[4], s[6], y[N_OUT];
     inputs(comp, h, dh);
-    if (comp->type == CoSimulation) plate_post_jump(&D->m, D->s, D->h_end, h, s);
-    else memcpy(s, D->s, sizeof s);
-    plate_outputs(&D->m, s, h, dh, y);
+    if (unilateral(comp)) {
+        unilateral_outputs(comp, h, dh, y);
+    } else {
+        if (comp->type == CoSimulation) plate_post_jump(&D->m, D->s, D->h_end, h, s);
+        else memcpy(s, D->s, sizeof s);
+        plate_outputs(&D->m, s, h, dh, y);
+        for (int j = 0; j < 4; j++) {   /* the linear model: always in contact, F_j = Q_j */
+            V[vr_contact1 + j] = 1.0;
+            V[vr_F1 + j] = y[OUT_Q1 + j];
+            V[vr_n_liftoff1 + j] = V[vr_t_flight1 + j] = 0.0;
+            V[vr_z1 + j] = 1.0;
+        }
+    }
     V[vr_liftoff] = plate_liftoff(y) ? 1.0 : 0.0;
-    unilateral_outputs(comp, h, dh, y);
     for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = y[i];
 }
 
@@ -267,25 +276,16 @@ static void unilateral_initialize(ModelInstance *comp, const double h[4], const 
 
 static void unilateral_outputs(ModelInstance *comp, const double h[4], const double dh[4],
                                double y[N_OUT]) {
-    if (!unilateral(comp)) {
-        for (int j = 0; j < 4; j++) {
-            V[vr_contact1 + j] = 1.0;
-            V[vr_F1 + j] = y[OUT_Q1 + j];
-            V[vr_n_liftoff1 + j] = V[vr_t_flight1 + j] = 0.0;
-            V[vr_z1 + j] = 1.0;
-        }
-        return;
-    }
     ContactState c = D->contact;
+    double s[6];
+    memcpy(s, D->s, sizeof s);
     if (comp->type == CoSimulation) {
         /* the state just after the inputs of this time acted: the contact switches too */
-        double s[6], h_end[4];
-        memcpy(s, D->s, sizeof s);
+        double h_end[4];
         memcpy(h_end, D->h_end, sizeof h_end);
         contact_apply(&D->m, &D->sets, &c, s, h_end, h, dh, comp->st.time, NULL, NULL);
-        plate_outputs(&D->m, s, h, dh, y);
-        V[vr_liftoff] = plate_liftoff(y) ? 1.0 : 0.0;
     }
+    plate_outputs(&D->m, s, h, dh, y);
     double F[4];
     contact_outputs(&D->m, c.closed, y, F);
     for (int j = 0; j < 4; j++) {
@@ -330,7 +330,8 @@ static Status unilateral_do_step(ModelInstance *comp, const PlateDiscretisation 
     memcpy(s, D->s, sizeof s);
     memcpy(h_end, D->h_end, sizeof h_end);
     ContactState c = D->contact;
-    EventBuffer events = {0, 0, {0}, {0}, {0}};
+    EventBuffer events;   /* only n entries are read: no clearing of the arrays per step */
+    events.n = events.dropped = 0;
     const double t = comp->st.time;
     contact_apply(&D->m, &D->sets, &c, s, h_end, h, dh, t, buffer_event, &events);
     int r = contact_step(&D->m, &D->sets, d, &c, s, h_end, h, dh, t, dt, buffer_event, &events);
