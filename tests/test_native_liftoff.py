@@ -513,3 +513,39 @@ def test_fmpy_validate_clean(fmus, version):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(fmus[version])) == []
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_event_budget_refuses_the_step_and_keeps_the_instance(fmus, version):
+    """The Zeno rule's budget: the undamped M5 released 20 mm above its supports bounces on
+    (1352 events in 30 s); one 30 s step holds more than 1000, which the library refuses
+    (ZenoError) and the FMU refuses with Error and the reason. The instance is as it was: run on
+    in 10 ms steps for 1 s it is the library's run of that second (to 1e-12, events to 1e-12 s)."""
+    from plate3dof.unilateral import ZenoError
+
+    p = lab_plate("M5", damped=False)
+    h = np.full((2, 4), -0.02)
+    with pytest.raises(ZenoError):
+        simulate_exact(p, h, np.zeros_like(h), 30.0, unilateral=True)
+    s = Instance(fmus[version], version)
+    s.start(p)
+    s.set_inputs(h[0], np.zeros(4))
+    n_before = len(s.logs.errors())
+    with pytest.raises(Exception):
+        s.fmu.doStep(0.0, 30.0)
+    msgs = s.logs.errors()[n_before:]
+    assert any("more than 1000 contact events" in m and "Zeno" in m for m in msgs), msgs
+    dt = 1e-2
+    h = np.full((101, 4), -0.02)
+    dh = np.zeros_like(h)
+    y = np.empty((len(h), len(NAMES)))
+    for k in range(len(h)):
+        s.set_inputs(h[k], dh[k])
+        y[k] = s.outputs()
+        if k < len(h) - 1:
+            s.fmu.doStep(k * dt, dt)
+    events = s.events()
+    s.close()
+    r = simulate_exact(p, h, dh, dt, unilateral=True)
+    assert len(r.events) >= 8
+    assert_like_library(y, events, r, "after the refused step")
