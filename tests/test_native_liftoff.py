@@ -549,3 +549,59 @@ def test_event_budget_refuses_the_step_and_keeps_the_instance(fmus, version):
     r = simulate_exact(p, h, dh, dt, unilateral=True)
     assert len(r.events) >= 8
     assert_like_library(y, events, r, "after the refused step")
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_me_directional_derivatives_of_an_open_contact_set(fmus, version):
+    """Model exchange with support 1 open (M3, its rail 10 mm down from t0: the initial event
+    iteration opens it): the directional derivatives of the accelerations (and of a kinematic
+    output) with respect to every state and input equal central differences of the FMU's own
+    outputs (the contact set stays while the state moves off the event: it switches only in
+    event mode); the open support's input no longer acts (the linear model's would)."""
+    p = lab_plate("M3")
+    s = Instance(fmus[version], version, "me")
+    h0 = np.array([-0.01, 0.0, 0.0, 0.0])
+    s.start(p, True, h0, np.zeros(4))
+    f = s.fmu
+    (f.newDiscreteStates if version == 2 else f.updateDiscreteStates)()
+    f.enterContinuousTimeMode()
+    x0 = np.array([0.001, 0.002, -0.003, 0.05, -0.1, 0.2])   # a state of the flight
+    x = np.zeros(6)
+    ptr = x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def put(state):
+        x[:] = state
+        f.setContinuousStates(ptr, 6)
+
+    put(x0)
+    assert f.getBoolean([s.vr["contact1"]]) == [False]
+    unknowns = ["ddw", "ddphi_x", "ddphi_y", "ddw1", "ddw3", "ddwA", "Q1", "dw2"]
+    knowns = ["w", "phi_x", "phi_y", "dw", "dphi_x", "dphi_y", *INPUT_NAMES]
+    uvr = [s.vr[n] for n in unknowns]
+    dd = f.getDirectionalDerivative
+    u0 = np.concatenate([h0, np.zeros(4)])
+    for kn in knowns:
+        J = np.array(dd(uvr, [s.vr[kn]], [1.0]))
+        eps = 1e-6
+        if kn in INPUT_NAMES:
+            i = INPUT_NAMES.index(kn)
+            up, dn = u0.copy(), u0.copy()
+            up[i] += eps
+            dn[i] -= eps
+            s.set_inputs(up[:4], up[4:]); y_up = np.array(s.get_real(uvr))
+            s.set_inputs(dn[:4], dn[4:]); y_dn = np.array(s.get_real(uvr))
+            s.set_inputs(u0[:4], u0[4:])
+        else:
+            i = knowns.index(kn)
+            e = np.zeros(6)
+            e[i] = eps
+            put(x0 + e); y_up = np.array(s.get_real(uvr))
+            put(x0 - e); y_dn = np.array(s.get_real(uvr))
+            put(x0)
+        fd = (y_up - y_dn) / (2 * eps)
+        scale = np.abs(fd).max() + 1.0
+        assert np.all(np.abs(J - fd) <= 1e-6 * scale), (kn, dict(zip(unknowns, J - fd)))
+    # support 1 open: ddw does not depend on h1 (the open support transmits nothing)
+    assert dd([s.vr["ddw"]], [s.vr["h1"]], [1.0])[0] == 0.0
+    assert dd([s.vr["ddw"]], [s.vr["h2"]], [1.0])[0] != 0.0
+    s.close()

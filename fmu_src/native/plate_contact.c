@@ -541,3 +541,27 @@ int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation
     *c = cn;
     return 0;
 }
+
+double contact_acc_partial(const PlateModel *m, const int closed[4], const double r[3],
+                           int state_k, int in_j, int rate)
+{
+    const double *k = m->p + PAR_k1, *b = m->p + PAR_b1;
+    double d[3];   /* d qdd / d known */
+    for (int a = 0; a < 3; a++) {
+        double s = 0.0;
+        if (in_j >= 0) {   /* Minv g_j (k_j or b_j) for a closed support */
+            if (closed[in_j])
+                for (int c = 0; c < 3; c++) s += m->Minv[a][c] * (m->G[c][in_j] * (rate ? b[in_j] : k[in_j]));
+        } else {           /* -Minv (K or B of the closed supports), column of the state */
+            int pos = state_k < 3, col = pos ? state_k : state_k - 3;
+            for (int c = 0; c < 3; c++) {
+                double kk = 0.0;
+                for (int j = 0; j < 4; j++)
+                    if (closed[j]) kk += (pos ? k[j] : b[j]) * (m->G[c][j] * m->G[col][j]);
+                s -= m->Minv[a][c] * kk;
+            }
+        }
+        d[a] = s;
+    }
+    return r[0] * d[0] + r[1] * d[1] + r[2] * d[2];
+}

@@ -87,4 +87,10 @@ void contact_derivatives(const PlateModel *m, ContactSets *cs, const int closed[
  * accelerations from the forces transmitted where a support is open, and F_j (0 while open). */
 void contact_outputs(const PlateModel *m, const int closed[4], double y[N_OUT], double F[4]);
 
+/* Model exchange, set closed[]: d (r . qdd) / d known, r a row over the accelerations (e_a for
+ * ddw.., g_j for ddw_j, gA for ddwA); known a state (state_k 0..5, in_j < 0) or an input
+ * (in_j 0..3: h_j, or dh_j if rate). The other outputs are kinematic: the linear map's. */
+double contact_acc_partial(const PlateModel *m, const int closed[4], const double r[3],
+                           int state_k, int in_j, int rate);
+
 #endif

@@ -222,6 +222,28 @@ void model_get_derivatives(ModelInstance *comp, double dx[]) {
     else plate_derivatives(&D->m, D->s, h, dh, dx);
 }
 
+/* Model exchange with a support open: the accelerations are those of the contact set
+ * (contact_acc_partial); every other output and the closed set: the linear map's */
+static bool unilateral_partial(const ModelInstance *comp, int out, int in, int state,
+                               double *value) {
+    const ModelData *d = &comp->st.data;
+    const int *c = d->contact.closed;
+    if (comp->type != ModelExchange || !unilateral(comp) || (c[0] && c[1] && c[2] && c[3]) ||
+        (in < 0 && state < 0))
+        return false;
+    double r[3] = {0, 0, 0};
+    if (out >= OUT_ddw && out < OUT_ddw + 3) r[out - OUT_ddw] = 1.0;
+    else if (out >= OUT_ddw1 && out < OUT_ddw1 + 4)
+        for (int a = 0; a < 3; a++) r[a] = d->m.G[a][out - OUT_ddw1];
+    else if (out == OUT_ddwA)
+        for (int a = 0; a < 3; a++) r[a] = d->m.gA[a];
+    else
+        return false;
+    *value = in >= 0 ? contact_acc_partial(&d->m, c, r, 0, in % 4, in >= IN_dh1)
+                     : contact_acc_partial(&d->m, c, r, state, -1, 0);
+    return true;
+}
+
 static int index_of(const unsigned *vrs, int n, ValueReference vr) {
     for (int i = 0; i < n; i++)
         if (vrs[i] == vr) return i;
@@ -234,6 +256,7 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
     int i = index_of(OUT_VR, N_OUT, unknown);   /* state derivatives are outputs too */
     if (i < 0) return false;
     int j = index_of(IN_VR, N_IN, known);
+    if (unilateral_partial(comp, i, j, index_of(STATE_VR, N_STATES, known), value)) return true;
     if (j >= 0) {
         if (j >= IN_dh1) {
             *value = d->m.Dr[i][j - IN_dh1];
