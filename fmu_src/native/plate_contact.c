@@ -420,10 +420,13 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
     double a = 0.0;
     for (int i = 0; i < nsub; i++) {
         const double b = i == nsub - 1 ? L : (i + 1) * hs;
+        /* every interval by the one length hs (the last one's b - a differs from it by
+         * rounding only): a set's cache then holds hs and the step's dt, nothing else */
+        const double len = nsub == 1 ? L : hs;
         const PlateDiscretisation *d;
         PlateDiscretisation fresh;
-        if (first) d = cached(m, cs, idx, b - a, d_dt);
-        else d = discretise(m, st, b - a, &fresh) ? NULL : &fresh;
+        if (first) d = cached(m, cs, idx, len, d_dt);
+        else d = discretise(m, st, len, &fresh) ? NULL : &fresh;
         if (!d || advance(m, st, d, sa, ua, du, sb)) return -1;
         for (int j = 0; j < 4; j++) ub[j] = u0[j] + du[j] * b;
         contact_Q(m, sb, ub, du, Qb);
