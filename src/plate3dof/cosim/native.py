@@ -117,6 +117,22 @@ MODELS: dict[str, NativeModel] = {
         "of the FMI calls for the benchmarks)", (), (), ()),
 }
 
+def _unilateral_plate() -> NativeModel:
+    """The plate with unilateral = true by default (its table's one entry changed): for the
+    fuzzer (tests/fuzz_support.FUZZ_MODELS), so that its random sequences run the lift-off code
+    (contact events, indicators, states with an open contact set) from the first call."""
+    from dataclasses import replace
+
+    base = MODELS["plate"]
+    table = tuple(v._replace(start=True) if v.name == "unilateral" else v for v in base.table)
+    return replace(base, identifiers={2: "Plate3dofNativeUnilateral2", 3: "Plate3dofNativeUnilateral3"},
+                   description=base.description + "; unilateral supports (lift-off) by default",
+                   table=table)
+
+
+MODELS["plate_unilateral"] = _unilateral_plate()
+
+
 def _source_models() -> dict[str, NativeModel]:
     """One native FMU per source kind of plate3dof.profiles.SOURCES: its SourceSpec table, the
     shared source/model.c and sources.c, SOURCE_KIND telling which profile."""
