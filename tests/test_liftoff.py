@@ -429,10 +429,11 @@ def test_wagon_without_lift_off_bit_identical():
 
 
 # --- the CLI -------------------------------------------------------------------------------------------
-def test_cli_run_unilateral(tmp_path):
+def test_cli_run_unilateral(tmp_path, fmu_dir):
     """`plate3dof run --unilateral`: a 10 mm drop of support 1 at t0 (case E3, amplitude
     -0.01) on M3; the CSV has the contact columns, the events are printed, and the numbers are
-    the library's unilateral run (and not the linear one)."""
+    the library's unilateral run (and not the linear one); with --method fmu the same numbers
+    through the source and plate FMUs."""
     import csv
     import subprocess
     import sys
@@ -456,8 +457,16 @@ def test_cli_run_unilateral(tmp_path):
     for name in ("w", "Q1", "F1", "contact1", "t_flight1", "n_liftoff3"):
         assert np.allclose(cols[name], lib[name], rtol=1e-12, atol=1e-15), name
     assert not np.allclose(cols["w"], lin["w"], rtol=1e-3, atol=0)
-    r = subprocess.run(args[:-2] + ["--method", "fmu"], capture_output=True, text=True, timeout=300)
-    assert r.returncode != 0 and "--unilateral" in r.stderr and "Traceback" not in r.stderr
+    out_fmu = tmp_path / "run_fmu.csv"
+    r = subprocess.run(args[:-2] + ["--out", str(out_fmu), "--method", "fmu", "--fmu-dir",
+                                    str(fmu_dir)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    with out_fmu.open(newline="") as f:
+        rows = list(csv.reader(f))
+    cols = {h: np.array([float(x[i]) for x in rows[1:]]) for i, h in enumerate(rows[0])
+            if h not in ("warnings", "time")}
+    for name in ("w", "Q1", "F1", "contact1", "t_flight1", "n_liftoff3"):
+        assert np.allclose(cols[name], lib[name], rtol=1e-12, atol=1e-15), name
 
 
 def test_events_do_not_depend_on_the_step():

@@ -108,8 +108,6 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
         cols = {n: res.as_structured()[n] for n in res.as_structured().dtype.names}
         cols.update({f"h{j}": h[:, j - 1] for j in range(1, 5)})
         return cols, flags
-    if args.unilateral:
-        raise UsageError("--unilateral needs --method library (the FMUs have no lift-off yet)")
     from ..cosim.master import run_plate_with_source
     from ..outputs import OUTPUT_NAMES
     from ..sweep import find_plate_fmu, find_source_fmu
@@ -118,12 +116,20 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     res = run_plate_with_source(find_source_fmu(fmu_dir, src["kind"]), find_plate_fmu(fmu_dir),
                                 source_values(src, p.as_dict()),
                                 {**p.as_dict(), "xA": xA, "yA": yA,
-                                 "start_on_inputs": on_inputs},
+                                 "start_on_inputs": on_inputs,
+                                 **({"unilateral": True} if args.unilateral else {})},
                                 stop_time=stop, step_size=dt,
                                 outputs=[f"plate.{n}" for n in OUTPUT_NAMES]
+                                + [f"plate.{n}{j}" for n in LIFT_OFF_OUTPUTS if args.unilateral
+                                   for j in range(1, 5)]
                                 + [f"source.h{j}" for j in range(1, 5)])
     return ({"time": res["time"], **{n.partition(".")[2]: res[n] for n in res.dtype.names[1:]}},
             flags)
+
+
+# --unilateral through the FMUs: their lift-off outputs (docs/liftoff.md; the events are in the
+# plate FMU's log, not printed here)
+LIFT_OFF_OUTPUTS = ("contact", "F", "n_liftoff", "t_flight")
 
 
 def _run_ssp(args) -> tuple[dict[str, np.ndarray], list]:
