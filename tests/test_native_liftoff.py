@@ -605,3 +605,30 @@ def test_me_directional_derivatives_of_an_open_contact_set(fmus, version):
     assert dd([s.vr["ddw"]], [s.vr["h1"]], [1.0])[0] == 0.0
     assert dd([s.vr["ddw"]], [s.vr["h2"]], [1.0])[0] != 0.0
     s.close()
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_fmpy_simulate_me_finds_every_contact_event(fmus, version):
+    """A host of someone else: fmpy's simulate_fmu on the ME interface (CVode, rtol 1e-10, its own
+    event handling) over the release (0.6 s, 12 events). CVode hands the state of a zero with
+    Q_j = 0 exactly and reports that zero only once (a component exactly 0 at a restart stays
+    inactive), so the event update decides there by the direction Q_j moves in: all 12 events,
+    every output within 1e-6 of its family's peak (the strict sign alone missed the landing of
+    supports 1 and 4 and ended 12 peaks off)."""
+    import fmpy
+
+    p = lab_plate("M2")
+    start = {**p.as_dict(), "unilateral": True, **{f"h{j}": -0.02 for j in range(1, 5)}}
+    logs = []
+    r = fmpy.simulate_fmu(str(fmus[version]), fmi_type="ModelExchange", start_values=start,
+                          stop_time=0.6, output_interval=1e-3, relative_tolerance=1e-10,
+                          output=[*OUTPUT_NAMES, *EXTRA], record_events=False,
+                          debug_logging=True, logger=lambda *a: logs.append(a[-1]))
+    lib = library("release", 1e-3)
+    assert np.allclose(r["time"], lib.t, rtol=0, atol=1e-12)
+    y = np.column_stack([r[n] for n in OUTPUT_NAMES])
+    assert max(peak_relative_errors(y, lib.y, LEVER).values()) <= 1e-6
+    assert sum(b"contact event" in m for m in logs) == len(lib.events) == 12
+    for j in range(1, 5):
+        assert np.array_equal(r[f"n_liftoff{j}"], lib[f"n_liftoff{j}"])
+        assert np.max(np.abs(r[f"t_flight{j}"] - lib[f"t_flight{j}"])) <= 1e-7

@@ -229,6 +229,12 @@ static void contact_dQ(const PlateModel *m, const ContactSet *st, const double s
     }
 }
 
+void contact_rates(const PlateModel *m, ContactSets *cs, const int closed[4], const double s[6],
+                   const double h[4], const double dh[4], double dQ[4])
+{
+    contact_dQ(m, get_set(m, cs, contact_index(closed)), s, h, dh, dQ);
+}
+
 void contact_derivatives(const PlateModel *m, ContactSets *cs, const int closed[4],
                          const double s[6], const double h[4], const double dh[4], double sd[6])
 {

@@ -83,6 +83,10 @@ int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation
 void contact_derivatives(const PlateModel *m, ContactSets *cs, const int closed[4],
                          const double s[6], const double h[4], const double dh[4], double sd[6]);
 
+/* dQ_j/dt along the flow of set closed[] (the input's rate held) */
+void contact_rates(const PlateModel *m, ContactSets *cs, const int closed[4], const double s[6],
+                   const double h[4], const double dh[4], double dQ[4]);
+
 /* Outputs of the unilateral model: y of plate_outputs (already computed for s, h, dh) with the
  * accelerations from the forces transmitted where a support is open, and F_j (0 while open). */
 void contact_outputs(const PlateModel *m, const int closed[4], double y[N_OUT], double F[4]);

@@ -386,14 +386,19 @@ void model_get_event_indicators(ModelInstance *comp, double z[]) {
 
 bool model_update_discrete_states(ModelInstance *comp) {
     if (!unilateral(comp)) return false;
-    double h[4], dh[4], Q[4];
+    double h[4], dh[4], Q[4], dQ[4], band = 0.0;
     inputs(comp, h, dh);
     contact_Q(&D->m, D->s, h, dh, Q);
     ContactState *c = &D->contact;
+    contact_rates(&D->m, &D->sets, c->closed, D->s, h, dh, dQ);
+    for (int j = 0; j < 4; j++) band = fmax(band, 1e-12 * fabs(D->m.Q0[j]));
     bool changed = false;
     for (int j = 0; j < 4; j++) {
-        /* the sign of Q_j decides (a host locates the zero and hands the state just past it) */
-        bool open = c->closed[j] && Q[j] < 0, close = !c->closed[j] && Q[j] > 0;
+        /* the sign of Q_j decides; at the zero itself (a host's root finder may hand the state
+         * with Q_j = 0 exactly, or a rounding short of it, and will not report that zero
+         * again) the direction Q_j moves in along the current set decides */
+        bool open = c->closed[j] && (Q[j] < -band || (Q[j] <= band && dQ[j] < 0));
+        bool close = !c->closed[j] && (Q[j] > band || (Q[j] >= -band && dQ[j] > 0));
         if (!open && !close) continue;
         c->closed[j] = close;
         if (open) {
