@@ -233,3 +233,22 @@ def wine_command() -> str:
     from support.tools import require_tool
 
     return require_tool("wine")
+
+
+def sanitized_fmu(fmu: Path, out: Path, ident: str) -> Path:
+    """The FMU's own sources/ folder compiled with the system gcc, ASan + UBSan, into a .so."""
+    src = out / "sources"
+    with zipfile.ZipFile(fmu) as z:
+        for n in z.namelist():
+            if n.startswith("sources/") and not n.endswith("/"):
+                (src / Path(n).name).parent.mkdir(parents=True, exist_ok=True)
+                (src / Path(n).name).write_bytes(z.read(n))
+    sources = sorted(str(p) for p in src.glob("*.c"))
+    lib = out / f"{ident}.so"
+    cmd = ["gcc", "-std=c11", "-O1", "-g", "-shared", "-fPIC", "-fsanitize=address,undefined",
+           "-fno-omit-frame-pointer", "-fno-sanitize-recover=all", "-I", str(src), *sources,
+           "-o", str(lib), "-lm"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"compiling the FMU's sources with the sanitizers failed:\n{r.stderr}")
+    return lib

@@ -19,7 +19,8 @@ import lief
 import numpy as np
 import pytest
 
-from host_support import HostFmu, build_host, fmi_headers, read_csv, run_host, write_inputs
+from host_support import (HostFmu, build_host, fmi_headers, read_csv, run_host,
+                          sanitized_fmu, write_inputs)
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.cosim.native import build_native
 from support.cache import cached_build
@@ -246,24 +247,6 @@ def test_no_crash_in_100_host_runs(native, host, work, version):
         r = run_host(host, args)
         outcomes.append((r.returncode, csv.exists() and len(csv.read_text().splitlines())))
     assert outcomes == [(0, 12)] * 100, sorted(set(outcomes))
-
-
-def sanitized_fmu(fmu: Path, out: Path, ident: str) -> Path:
-    """The FMU's own sources/ folder compiled with the system gcc, ASan + UBSan, into a .so."""
-    src = out / "sources"
-    with zipfile.ZipFile(fmu) as z:
-        for n in z.namelist():
-            if n.startswith("sources/") and not n.endswith("/"):
-                (src / Path(n).name).parent.mkdir(parents=True, exist_ok=True)
-                (src / Path(n).name).write_bytes(z.read(n))
-    sources = sorted(str(p) for p in src.glob("*.c"))
-    lib = out / f"{ident}.so"
-    cmd = ["gcc", "-std=c11", "-O1", "-g", "-shared", "-fPIC", "-fsanitize=address,undefined",
-           "-fno-omit-frame-pointer", "-fno-sanitize-recover=all", "-I", str(src), *sources,
-           "-o", str(lib), "-lm"]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return lib
 
 
 @pytest.mark.needs_tool("gcc")

@@ -22,7 +22,7 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 from scipy.integrate import solve_ivp
 
-from host_support import HostFmu, build_host, read_csv, run_host, write_inputs
+from host_support import HostFmu, build_host, read_csv, run_host, sanitized_fmu, write_inputs
 from native_support import FMULogs
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.cosim.native import build_native
@@ -485,8 +485,6 @@ def test_sanitizer_build_clean_over_the_scenarios(fmus, work, version):
     scenario at dt 1e-2 and 1e-3 and the host's state check (get/set/serialize bit for bit) with
     lift-off under way exit 0 without a sanitizer report, leak checking on, results equal to the
     library."""
-    from test_native_host import sanitized_fmu
-
     out = work / f"asan{version}"
     out.mkdir()
     fmu = HostFmu.read(fmus[version], work / f"unzipped{version}")
