@@ -258,3 +258,21 @@ def test_ramp_start_directional_derivatives_in_initialization_are_finite_differe
         assert np.abs(dd - fd).max() <= 1e-6 * np.abs(fd).max(), name
         if i >= 4:   # the initial rates move with dh: a ramp start, not a start at rest
             assert abs(fd[OUTPUT_NAMES.index("dw")]) > 1e-3
+
+
+# --- two input rules that do not combine -----------------------------------------------------
+@pytest.mark.parametrize("version", [2, 3])
+def test_unilateral_with_continuous_inputs_is_refused_with_the_reason(fmus, version):
+    """Lift-off steps keep the exact jump rule: both switches on is an error naming both (the
+    FMU must not pick one silently), and the instance takes the valid setting after it."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu = Plate(fmus[version], version)
+    refused = False
+    try:
+        fmu.fmu.setBoolean([fmu.vr["unilateral"]], [True])
+        fmu.init([0.0] * 4, continuous=True)
+    except FMICallException:
+        refused = True
+    assert refused
+    assert any("unilateral = true with continuous_inputs = true" in m for m in fmu.logs.errors())
