@@ -14,6 +14,8 @@ deviation from the exact sum plus 1e-13, and both to the exact sum to 1e-13.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -114,17 +116,47 @@ def test_same_times_same_numbers_in_fresh_sources(lib):
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
 
 
-def test_plain_c_path_gives_the_vector_path_bits(lib, tmp_path):
-    """sources.c without the GCC/Clang vector types (-DSOURCES_SCALAR, what another compiler
-    builds from the FMU's sources) does the same operations lane by lane: the same bits."""
+def kernel_width(lib, source) -> int:
+    """The width of the lines kernel the C source chose when it was made (4: AVX)."""
+    import ctypes
+
+    f = lib.lib.source_kernel_width
+    f.argtypes, f.restype = [ctypes.c_void_p], ctypes.c_int
+    return f(source._buf)
+
+
+def cpu_has_avx() -> bool:
+    """AVX as the Linux kernel reports it (and enables it: the flag is cleared without OS support)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        pytest.skip("needs /proc/cpuinfo (Linux) to know whether the CPU has AVX")
+    return any(ln.startswith("flags") and "avx" in ln.split(":", 1)[1].split()
+               for ln in text.splitlines())
+
+
+def test_every_kernel_gives_the_same_bits(lib, tmp_path):
+    """sources.c's three kernels of the per-step sums do the same operations per lane: the AVX
+    one (four lines an instruction, chosen at run time on CPUs that have it), the two-wide
+    vector one (SSE2 or NEON: the baseline binaries, -DSOURCES_NO_AVX here) and the plain C one
+    (-DSOURCES_SCALAR, what another compiler builds from the FMU's sources): the same bits,
+    over runs long enough to cross several re-anchorings."""
     from plate3dof.cosim.native_sources import NativeLibrary, compile_library
 
-    plain = NativeLibrary(compile_library(tmp_path, ["-DSOURCES_SCALAR"]))
+    libs = {"default": lib,
+            "two-wide": NativeLibrary(compile_library(tmp_path / "v2", ["-DSOURCES_NO_AVX"])),
+            "plain": NativeLibrary(compile_library(tmp_path / "plain", ["-DSOURCES_SCALAR"]))}
+    widths = {"default": 4 if cpu_has_avx() else 2, "two-wide": 2, "plain": 1}
     t = accumulated(np.full(3000, 1e-3))
-    for kind, values in CASES.values():
-        a = NativeSource(lib, kind, values)._eval(t)
-        b = NativeSource(plain, kind, values)._eval(t)
-        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), kind
+    for kind, values in {**CASES, "K not a multiple of 4": ("rail", {"n_harmonics": 1021})}.values():
+        runs = {}
+        for name, library_ in libs.items():
+            src = NativeSource(library_, kind, values)
+            assert kernel_width(library_, src) == widths[name], (kind, name)
+            runs[name] = src._eval(t)
+        for name in ("two-wide", "plain"):
+            assert np.array_equal(runs[name][0], runs["default"][0]), (kind, name)
+            assert np.array_equal(runs[name][1], runs["default"][1]), (kind, name)
 
 
 @pytest.mark.parametrize("kind", ["heaviside", "obstacles", "harmonic", "iso8608", "rail", "csv"])

@@ -496,18 +496,29 @@ typedef struct SourceClock {
     double t, dt;
     unsigned steps;
     int have_p, have_r;
+    int width;   /* the lines kernel: 4 (AVX), 2 (SSE2, NEON) or 1 (plain C) */
 } SourceClock;
 
 #define CLOCK_DOUBLES ((sizeof(SourceClock) + sizeof(double) - 1) / sizeof(double))
 
+/* The lines in blocks of four, each block one run of LANE_DOUBLES doubles (struct of arrays
+ * per block: one pass reads memory in order): Pr, Pi, Rr, Ri, w, then Dr, Di of supports 1..4,
+ * four lines each. A K that is no multiple of 4 is padded with zero lines (zero w, D): they add
+ * exact zeros. */
+enum { L_PR = 0, L_PI = 4, L_RR = 8, L_RI = 12, L_W = 16, L_D = 20, LANE_DOUBLES = 52 };
+#define LANE(s, k, field) ((s)->lanes[((k) / 4) * LANE_DOUBLES + (field) + (k) % 4])
+
+static int lines_kernel_width(void);   /* the widest kernel this CPU runs (below) */
+
+
 /* The arrays of K lines in one block: n, w, cr[2], ci[2], dcr[2], dci[2], two scratch arrays
- * (amplitudes, phases) = 12 K doubles; then for the per-step sums, with K2 = K rounded up to
- * even (a zero line K when K is odd: zero weight w2, zero D), w2, Dr, Di (4 K2 each), Pr, Pi,
- * Rr, Ri = 13 K2 doubles; and the clock. */
+ * (amplitudes, phases) = 12 K doubles; then the clock; then for the per-step sums, with K4 = K
+ * rounded up to a multiple of 4 (zero lines K.. K4 - 1: zero w, zero D), the K4 / 4 blocks of
+ * LANE_DOUBLES, from a 64-byte boundary (a cache line: 8 doubles of slack). */
 static int take_lines(Source *s, double n_min, double n_max, size_t K, double **A, double **phi,
                       char *msg, size_t len) {
-    const size_t K2 = K + (K & 1);
-    if (take_block(s, 0, 12 * K + 13 * K2 + CLOCK_DOUBLES, msg, len)) return 1;
+    const size_t K4 = (K + 3) / 4 * 4;
+    if (take_block(s, 0, 12 * K + CLOCK_DOUBLES + K4 / 4 * LANE_DOUBLES + 8, msg, len)) return 1;
     double *d = doubles(s, 0);
     s->K = K;
     s->n = d; s->w = d + K;
@@ -519,11 +530,11 @@ static int take_lines(Source *s, double n_min, double n_max, size_t K, double **
     }
     *A = d + 10 * K;
     *phi = d + 11 * K;
-    double *e = d + 12 * K;   /* zeroed by the allocator: line K of an odd K stays zero */
-    s->K2 = K2;
-    s->w2 = e; s->Dr = e + K2; s->Di = e + 5 * K2;
-    s->Pr = e + 9 * K2; s->Pi = e + 10 * K2; s->Rr = e + 11 * K2; s->Ri = e + 12 * K2;
-    s->clock = (SourceClock *)(e + 13 * K2);   /* no phasor yet */
+    s->clock = (SourceClock *)(d + 12 * K);   /* no phasor yet */
+    s->clock->width = lines_kernel_width();
+    char *e = (char *)(d + 12 * K + CLOCK_DOUBLES);   /* zeroed by the allocator */
+    s->K4 = K4;
+    s->lanes = (double *)(e + (64 - (uintptr_t)e % 64) % 64);
     const double dn = (n_max - n_min) / (double)K;
     for (size_t k = 0; k < K; k++) {
         s->n[k] = n_min + ((double)k + 0.5) * dn;
@@ -541,15 +552,16 @@ static void derivative_lines(Source *s) {
             s->dcr[side][k] = 0.0 * s->cr[side][k] - s->w[k] * s->ci[side][k];
             s->dci[side][k] = 0.0 * s->ci[side][k] + s->w[k] * s->cr[side][k];
         }
-    for (size_t k = 0; k < s->K; k++)
+    for (size_t k = 0; k < s->K; k++) {
         for (int j = 0; j < 4; j++) {
             const int side = SIDE_OF_SUPPORT[j];
             const double a = s->w[k] * s->X[j], c = cos(a), sn = sin(a);
             const double cr = s->cr[side][k], ci = s->ci[side][k];
-            s->Dr[j * s->K2 + k] = cr * c - ci * sn;
-            s->Di[j * s->K2 + k] = cr * sn + ci * c;
+            LANE(s, k, L_D + 8 * j) = cr * c - ci * sn;
+            LANE(s, k, L_D + 8 * j + 4) = cr * sn + ci * c;
         }
-    memcpy(s->w2, s->w, s->K * sizeof(double));
+        LANE(s, k, L_W) = s->w[k];
+    }
 }
 
 /* C e^{i a}: numpy's complex exp of (0 + i a) is (cos a, sin a), times the real amplitude */
@@ -996,79 +1008,111 @@ static void phasors_at(const Source *s, double t) {
     for (size_t k = 0; k < s->K; k++) {
         const double a = s->w[k] * hi, c = cos(a), sn = sin(a);
         const double e = s->w[k] * lo + product_error(s->w[k], hi, a);
-        s->Pr[k] = c - e * sn;
-        s->Pi[k] = sn + e * c;
+        LANE(s, k, L_PR) = c - e * sn;
+        LANE(s, k, L_PI) = sn + e * c;
     }
 }
 
-/* Two lines (k, k + 1) at a time, as lanes 0 and 1 of two-wide values: with GCC or Clang
- * vector types (SSE2 on x86_64, NEON on aarch64), else plain C doing the same operations lane
- * by lane. Each lane is the same IEEE operations in the same order either way, so every
- * platform and compiler gives the same bits; the two lanes' sums are added at the end. */
+/* The sums of every support, and first (TURN) P turned by one step plus delta (P R, then
+ * P (1 + i w v delta) for the host's rounding of t), in one pass over the lines. Lane l of
+ * the four (line k = 4 b + l of block b) has its own running sums over the blocks, in block
+ * order; the four lanes' sums are added at the end as (l0 + l1) + (l2 + l3). A kernel of
+ * width W (1: plain C, 2: SSE2 or NEON, 4: AVX) does lanes off .. off + W - 1 of every block
+ * in one pass, for off = 0, W, ...: each lane sees the same IEEE operations in the same order
+ * whatever the width, so every kernel, platform and compiler gives the same bits (no fused
+ * multiply-add: -ffp-contract=off). Written once as a macro over the width's type V. */
+#define LINES_PASS(V, W, TURN)                                                                   \
+    for (size_t b = 0; b < nb; b++) {                                                            \
+        double *p = lanes + b * LANE_DOUBLES + off;                                              \
+        V pr, pi, wk;                                                                            \
+        memcpy(&pr, p + L_PR, sizeof pr);                                                        \
+        memcpy(&pi, p + L_PI, sizeof pi);                                                        \
+        memcpy(&wk, p + L_W, sizeof wk);                                                         \
+        if (TURN) {                                                                              \
+            V rr, ri;                                                                            \
+            memcpy(&rr, p + L_RR, sizeof rr);                                                    \
+            memcpy(&ri, p + L_RI, sizeof ri);                                                    \
+            const V tr = pr * rr - pi * ri, ti = pr * ri + pi * rr;                              \
+            const V ek = wk * e;                                                                 \
+            pr = tr - ek * ti;                                                                   \
+            pi = ti + ek * tr;                                                                   \
+            memcpy(p + L_PR, &pr, sizeof pr);                                                    \
+            memcpy(p + L_PI, &pi, sizeof pi);                                                    \
+        }                                                                                        \
+        const V qr = wk * pr, qi = wk * pi;                                                      \
+        for (int j = 0; j < 4; j++) {                                                            \
+            V dr, di;                                                                            \
+            memcpy(&dr, p + L_D + 8 * j, sizeof dr);                                             \
+            memcpy(&di, p + L_D + 8 * j + 4, sizeof di);                                         \
+            zs[j] = zs[j] + (dr * pr - di * pi);                                                 \
+            ds[j] = ds[j] + (dr * qi + di * qr);                                                 \
+        }                                                                                        \
+    }
+
+#define DEFINE_LINES_SUM(NAME, ATTR, V, W, SPLAT)                                                \
+    ATTR static void NAME(double *lanes, size_t nb, int turn, double e_, double zl[4][4],        \
+                          double dl[4][4]) {                                                     \
+        const V e = SPLAT(e_), zero = SPLAT(0.0);                                                \
+        for (int off = 0; off < 4; off += W) {                                                   \
+            V zs[4], ds[4];                                                                      \
+            for (int j = 0; j < 4; j++) zs[j] = ds[j] = zero;                                    \
+            if (turn) { LINES_PASS(V, W, 1) } else { LINES_PASS(V, W, 0) }                       \
+            for (int j = 0; j < 4; j++) {                                                        \
+                memcpy(&zl[j][off], &zs[j], sizeof zs[j]);                                       \
+                memcpy(&dl[j][off], &ds[j], sizeof ds[j]);                                       \
+            }                                                                                    \
+        }                                                                                        \
+    }
+
+#define SPLAT1(a) (a)
 #if (defined(__GNUC__) || defined(__clang__)) && !defined(SOURCES_SCALAR)
 typedef double V2 __attribute__((vector_size(16)));
-static inline V2 v2_load(const double *p) { V2 x; memcpy(&x, p, sizeof x); return x; }
-static inline void v2_store(double *p, V2 x) { memcpy(p, &x, sizeof x); }
-static inline V2 v2_splat(double a) { return (V2){a, a}; }
-static inline double v2_lane(V2 x, int l) { return x[l]; }
+#define SPLAT2(a) ((V2){(a), (a)})
+DEFINE_LINES_SUM(lines_sum_base, , V2, 2, SPLAT2)
+#define SOURCES_BASE_WIDTH 2
 #else
-typedef struct { double x[2]; } V2;
-static inline V2 v2_load(const double *p) { V2 r = {{p[0], p[1]}}; return r; }
-static inline void v2_store(double *p, V2 a) { p[0] = a.x[0]; p[1] = a.x[1]; }
-static inline V2 v2_splat(double a) { V2 r = {{a, a}}; return r; }
-static inline double v2_lane(V2 a, int l) { return a.x[l]; }
+DEFINE_LINES_SUM(lines_sum_base, , double, 1, SPLAT1)
+#define SOURCES_BASE_WIDTH 1
 #endif
 
-#if (defined(__GNUC__) || defined(__clang__)) && !defined(SOURCES_SCALAR)
-#define V_ADD(a, b) ((a) + (b))
-#define V_SUB(a, b) ((a) - (b))
-#define V_MUL(a, b) ((a) * (b))
-#else
-static inline V2 V_ADD(V2 a, V2 b) { V2 r = {{a.x[0] + b.x[0], a.x[1] + b.x[1]}}; return r; }
-static inline V2 V_SUB(V2 a, V2 b) { V2 r = {{a.x[0] - b.x[0], a.x[1] - b.x[1]}}; return r; }
-static inline V2 V_MUL(V2 a, V2 b) { V2 r = {{a.x[0] * b.x[0], a.x[1] * b.x[1]}}; return r; }
-#endif
+/* x86 CPUs with AVX (since 2011): four lines per instruction, chosen when the source is made
+ * (cpu_has_avx). The binaries stay built for the baseline x86_64 (SSE2), which runs the
+ * kernel above. */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(SOURCES_SCALAR) && !defined(SOURCES_NO_AVX) \
+    && (defined(__x86_64__) || defined(__i386__))
+#define SOURCES_HAVE_AVX 1
+#include <cpuid.h>
+typedef double V4 __attribute__((vector_size(32)));
+#define SPLAT4(a) ((V4){(a), (a), (a), (a)})
+DEFINE_LINES_SUM(lines_sum_avx, __attribute__((target("avx"))), V4, 4, SPLAT4)
 
-/* The sums of every support, and first (turn) P turned by one step plus delta (P R, then
- * P (1 + i w v delta) for the host's rounding of t), in one pass over the lines. An odd K is
- * padded with a zero line (zero w2, D): it adds exact zeros. */
-static inline void tracks_sum_of(const Source *s, const int turn, double delta, double z[4],
-                                 double dz[4]) {
-    const size_t K2 = s->K2;   /* K rounded up to even; line K (if K is odd) is all zero */
-    const V2 e = v2_splat(s->vehicle.v * delta);
-    double *Pr = s->Pr, *Pi = s->Pi;
-    const double *Rr = s->Rr, *Ri = s->Ri, *w = s->w2, *Dr = s->Dr, *Di = s->Di;
-    V2 zs[4], ds[4];
-    for (int j = 0; j < 4; j++) zs[j] = ds[j] = v2_splat(0.0);
-    for (size_t k = 0; k < K2; k += 2) {
-        V2 pr = v2_load(Pr + k), pi = v2_load(Pi + k);
-        const V2 wk = v2_load(w + k);
-        if (turn) {
-            const V2 rr = v2_load(Rr + k), ri = v2_load(Ri + k);
-            const V2 tr = V_SUB(V_MUL(pr, rr), V_MUL(pi, ri)), ti = V_ADD(V_MUL(pr, ri), V_MUL(pi, rr));
-            const V2 ek = V_MUL(wk, e);
-            pr = V_SUB(tr, V_MUL(ek, ti));
-            pi = V_ADD(ti, V_MUL(ek, tr));
-            v2_store(Pr + k, pr);
-            v2_store(Pi + k, pi);
-        }
-        const V2 qr = V_MUL(wk, pr), qi = V_MUL(wk, pi);
-        for (int j = 0; j < 4; j++) {
-            const V2 dr = v2_load(Dr + j * K2 + k), di = v2_load(Di + j * K2 + k);
-            zs[j] = V_ADD(zs[j], V_SUB(V_MUL(dr, pr), V_MUL(di, pi)));
-            ds[j] = V_ADD(ds[j], V_ADD(V_MUL(dr, qi), V_MUL(di, qr)));
-        }
-    }
-    for (int j = 0; j < 4; j++) {
-        z[j] = v2_lane(zs[j], 0) + v2_lane(zs[j], 1);
-        dz[j] = -(v2_lane(ds[j], 0) + v2_lane(ds[j], 1));   /* d/dx Re(D e^{iwx}) = -w Im(..) */
-    }
+/* AVX in the CPU (CPUID.1:ECX.AVX) and its registers saved by the OS (OSXSAVE, XCR0 bits 1, 2) */
+static int cpu_has_avx(void) {
+    unsigned a, b, c, d, lo, hi;
+    if (!__get_cpuid(1, &a, &b, &c, &d) || !(c & bit_AVX) || !(c & bit_OSXSAVE)) return 0;
+    __asm__ volatile("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
+    (void)hi;
+    return (lo & 6u) == 6u;
 }
+#else
+static int cpu_has_avx(void) { return 0; }
+#endif
 
-/* one loop each way, without a test per line */
+static int lines_kernel_width(void) { return cpu_has_avx() ? 4 : SOURCES_BASE_WIDTH; }
+
 static void tracks_sum(const Source *s, int turn, double delta, double z[4], double dz[4]) {
-    if (turn) tracks_sum_of(s, 1, delta, z, dz);
-    else tracks_sum_of(s, 0, delta, z, dz);
+    double zl[4][4], dl[4][4];
+    const size_t nb = s->K4 / 4;
+    const double e = s->vehicle.v * delta;
+#ifdef SOURCES_HAVE_AVX
+    if (s->clock->width == 4) lines_sum_avx(s->lanes, nb, turn, e, zl, dl);
+    else
+#endif
+        lines_sum_base(s->lanes, nb, turn, e, zl, dl);
+    for (int j = 0; j < 4; j++) {
+        z[j] = (zl[j][0] + zl[j][1]) + (zl[j][2] + zl[j][3]);
+        dz[j] = -((dl[j][0] + dl[j][1]) + (dl[j][2] + dl[j][3]));   /* d/dx Re(D e^{iwx}) = -w Im(..) */
+    }
 }
 
 static void tracks_eval(const Source *s, double t, double h[4], double dh[4]) {
@@ -1082,8 +1126,8 @@ static void tracks_eval(const Source *s, double t, double h[4], double dh[4]) {
         if (!c->have_r) {   /* the second step of this size: worth a rotation */
             for (size_t k = 0; k < s->K; k++) {
                 const double a = s->w[k] * (v * c->dt);
-                s->Rr[k] = cos(a);
-                s->Ri[k] = sin(a);
+                LANE(s, k, L_RR) = cos(a);
+                LANE(s, k, L_RI) = sin(a);
             }
             c->have_r = 1;
         }
@@ -1157,6 +1201,10 @@ void source_eval(const Source *s, double t, double h[4], double dh[4]) {
 
 void source_eval_many(const Source *s, const double *t, size_t n, double *h, double *dh) {
     for (size_t i = 0; i < n; i++) source_eval(s, t[i], h + 4 * i, dh + 4 * i);
+}
+
+int source_kernel_width(const Source *s) {
+    return (s->kind == SOURCE_ISO8608 || s->kind == SOURCE_RAIL) ? s->clock->width : 0;
 }
 
 int source_lines(const Source *s, size_t *K, const double *arrays[5]) {

@@ -71,11 +71,12 @@ typedef struct {
     size_t K;
     double *n, *w, *cr[2], *ci[2], *dcr[2], *dci[2];
     /* ... evaluated per step by a phasor recurrence (sources.c, "random tracks per step"):
-     * D = C e^{i w X_j} per line and support ([K][4]), the phasor P = e^{i w x} of
-     * x = s0 + v t, the rotation R = e^{i w v dt} of one step; a cache, written also through
-     * a const Source (it changes how, never what, source_eval computes) */
-    size_t K2;                   /* K rounded up to even, the length of the arrays below */
-    double *w2, *Dr, *Di, *Pr, *Pi, *Rr, *Ri;
+     * D = C e^{i w X_j} per line and support, the phasor P = e^{i w x} of x = s0 + v t, the
+     * rotation R = e^{i w v dt} of one step, in blocks of four lines (sources.c, LANE); a
+     * cache, written also through a const Source (it changes how, never what, source_eval
+     * computes) */
+    size_t K4;                   /* K rounded up to a multiple of 4 */
+    double *lanes;
     struct SourceClock *clock;
     /* csv: N samples, per track the PCHIP polynomial c0 u^3 + c1 u^2 + c2 u + c3 on
      * [x_i, x_i+1) and its derivative coefficients 3 c0, 2 c1, c2 */
@@ -119,6 +120,11 @@ int source_lines(const Source *s, size_t *K, const double *arrays[5]);
 
 /* numpy's default_rng(seed).uniform(low, high, n) into out[n] (seed >= 0), for the tests. */
 void source_rng_uniform(uint64_t seed, double low, double high, size_t n, double *out);
+
+/* Random tracks: the width of the per-step kernel chosen when s was made: 4 (AVX, on x86 CPUs
+ * that have it), 2 (SSE2 / NEON vector types), 1 (plain C); 0 if s is no random track. All
+ * give the same bits; for the tests that hold them equal. */
+int source_kernel_width(const Source *s);
 
 size_t source_sizeof(void);   /* sizeof(Source), for hosts that allocate it (ctypes) */
 
