@@ -30,6 +30,10 @@
      second: in the project's master (each scheme), in libcosim, and the monolithic 7-DOF model
      (plate3dof.vehicle_system's exact stepper on the same rail samples), side by side; the
      ratio is the project's master (Jacobi) / libcosim.
+  13. in the C test host, per step (get h1..h4, dh1..dh4, doStep at 1 ms): the native rail source
+     (FRA 4 at 80 km/h, its default 2048 harmonics) / the native obstacle source (its default
+     obstacles); goal: the rail source's step <= 5 us (issue 16), with valgrind also the
+     instructions per step of both.
 
     python benchmarks/run.py                 # full sizes
     python benchmarks/run.py --quick         # small sizes (CI: it must run, speed is not asserted)
@@ -647,6 +651,65 @@ def item11(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
                 f"{fra:.1f} us vs {wedge:.1f} us per step of 1 ms (the {steps} steps between two "
                 "stop times; whole SSP: source, plate, master in plate3dof's runner on fmpy)",
                 {"fra4_us_per_step": fra, "wedge_us_per_step": wedge, "steps": steps})
+# --- item 13: a random-track source per step in the C test host --------------------------------------
+SOURCE_BENCH = {"rail": {"spectrum": "FRA4", "v": 80 / 3.6}, "obstacles": {}}
+
+
+def item13(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
+    """The two native source FMUs (FMI 2.0) in the host's --bench, interleaved, many short
+    repetitions (the minimum is the step on an unshared core); callgrind's count of the
+    instructions a step (the difference of two run lengths, setup taken out) where valgrind is
+    installed."""
+    import shutil
+    import subprocess
+
+    from plate3dof.cosim.native import build_native, fmu_file
+
+    hs = _host()
+    exe = hs.build_host(tmp / "host13")
+    fmus = {}
+    for kind in SOURCE_BENCH:
+        f = Path(fmu_dir) / fmu_file(f"source_{kind}", 2) if fmu_dir else None
+        if f is None or not f.exists():
+            f = next(iter(build_native(tmp / "native13", f"source_{kind}", (2,), platforms="host").values()))
+        fmus[kind] = hs.HostFmu.read(f, tmp / f"unzipped13_{kind}")
+    outs = [f"{s}{j}" for s in ("h", "dh") for j in range(1, 5)]
+
+    def args(kind: str, steps: int, reps: int) -> list[str]:
+        return fmus[kind].args(dt=1e-3, steps=steps, params=SOURCE_BENCH[kind], outputs=outs,
+                               logging=False, extra=["--bench", str(reps)])
+
+    steps, reps, repeat = (1000, 5, 1) if quick else (2000, 60, 3)
+    us = {k: float("inf") for k in SOURCE_BENCH}
+    for _ in range(repeat):
+        for kind in SOURCE_BENCH:
+            r = hs.run_host(exe, args(kind, steps, reps))
+            best = [ln for ln in r.stdout.splitlines() if ln.startswith("ns_per_step ")]
+            if r.returncode != 0 or not best:
+                return Item(13, "native rail / obstacle source", None, "<= 5 us",
+                            f"failed: {kind}: {r.stderr.strip()[-300:]}")
+            us[kind] = min(us[kind], float(best[-1].split()[1]) / 1e3)
+    ir = {}
+    if shutil.which("valgrind"):
+        n = 200 if quick else 2000
+        for kind in SOURCE_BENCH:
+            counts = []
+            for m in (n, 2 * n):
+                r = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp / 'cg13.out'}",
+                                    str(exe), *args(kind, m, 1)], capture_output=True, text=True)
+                hit = re.search(r"refs:\s+([\d,]+)", r.stderr)
+                counts.append(int(hit.group(1).replace(",", "")) if hit else None)
+            ir[kind] = round((counts[1] - counts[0]) / n) if None not in counts else None
+    ir_text = (f"; instructions per step (valgrind): {ir['rail']} vs {ir['obstacles']}"
+               if ir and None not in ir.values() else "; valgrind not installed: no instruction counts")
+    return Item(13, "native rail source (FRA 4, 2048 harmonics) / obstacle source, per step in the C test host",
+                us["rail"] / us["obstacles"], "report; rail <= 5 us",
+                f"{us['rail']:.2f} us vs {us['obstacles']:.2f} us per step (get 8 outputs, doStep at 1 ms; "
+                f"best of {repeat * reps} runs of {steps} steps){ir_text}",
+                {"rail_us": us["rail"], "obstacles_us": us["obstacles"],
+                 "rail_instructions": ir.get("rail"), "obstacles_instructions": ir.get("obstacles")})
+
+
 # --- item 12: the vehicle SSP in two masters and the monolithic model -------------------------------
 LIBCOSIM_TIMER = """
 import json, os, sys, time
@@ -818,12 +881,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for CI")
     ap.add_argument("--fmu-dir", help="built FMUs to use (default: build them into a temp folder)")
-    ap.add_argument("--only", type=int, action="append", choices=range(1, 13), help="run only item N")
+    ap.add_argument("--only", type=int, action="append", choices=range(1, 14), help="run only item N")
     ap.add_argument("--json", help="also write the results as JSON here")
     ap.add_argument("--write-readme", action="store_true",
                     help=f"write the results into {README.name}'s '{PERF_HEADING}' section")
     args = ap.parse_args(argv)
-    only = set(args.only or range(1, 13))
+    only = set(args.only or range(1, 14))
     where = machine()
     before = load()
     print(f"plate3dof benchmarks{' (quick)' if args.quick else ''} on {where} ({before})", flush=True)
@@ -831,7 +894,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="plate3dof_bench_") as tmpdir:
         tmp = Path(tmpdir)
         fmu_dir = Path(args.fmu_dir) if args.fmu_dir else None
-        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9, 11, 12}:
+        if fmu_dir is None and only & {1, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13}:
             from plate3dof.cosim.build import build_all
 
             fmu_dir = tmp / "fmu"
@@ -858,6 +921,8 @@ def main(argv: list[str] | None = None) -> int:
                 it = item11(fmu_dir, tmp, args.quick)
             elif n == 12:
                 it = item12(fmu_dir, tmp, args.quick)
+            elif n == 13:
+                it = item13(fmu_dir, tmp, args.quick)
             else:
                 it = item9(fmu_dir, tmp, args.quick)
             items.append(it)

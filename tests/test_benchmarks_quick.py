@@ -18,7 +18,7 @@ def test_benchmark_quick_mode_runs(tmp_path, fmu_dir):
     res = json.loads(out.read_text())
     assert res["quick"] is True and res["machine"]
     items = {i["number"]: i for i in res["items"]}
-    assert sorted(items) == list(range(1, 13))
+    assert sorted(items) == list(range(1, 14))
     for n, it in items.items():
         assert f"{n}. " in r.stdout
         assert it["ratio"] is not None and math.isfinite(it["ratio"]) and it["ratio"] > 0, it
@@ -28,4 +28,5 @@ def test_benchmark_quick_mode_runs(tmp_path, fmu_dir):
     assert items[1]["values"]["plate_us"] > 0 and items[3]["values"]["runs"] >= 8
     assert items[5]["values"]["copy_us"] > 0 and items[7]["values"]["steps"] > 0
     assert len(items[6]["values"]["pythonfmu_exit_statuses"]) >= 1
+    assert items[13]["values"]["rail_us"] > 0 and items[13]["values"]["obstacles_us"] > 0
     assert "Performance" not in r.stdout   # quick mode leaves the README alone unless asked
