@@ -159,6 +159,51 @@ def test_every_kernel_gives_the_same_bits(lib, tmp_path):
             assert np.array_equal(runs[name][1], runs["default"][1]), (kind, name)
 
 
+def stepped(kind: str, values: dict, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Python profile's stepper, one time per call (as a pythonfmu source evaluates)."""
+    st = SOURCES[kind].build(values).stepper()
+    out = [st.h_dh(x) for x in t]
+    return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_python_stepper_over_60_s_equals_the_direct_sum(case):
+    """The Python phasor recurrence (profiles.random_track.PhasorStepper): 60 s at
+    1 ms, every call in order, against the extended-precision sum and numpy's direct sum."""
+    kind, values = CASES[case]
+    n = 60_000
+    t = accumulated(np.full(n, 1e-3))
+    h, dh = stepped(kind, values, t)
+    idx = np.unique(np.concatenate([np.arange(0, n + 1, 250), np.arange(n - 100, n + 1)]))
+    py = SOURCES[kind].build(values)
+    h_ex, dh_ex = exact(py, t[idx])
+    assert peak_error(h_ex, h[idx]) <= 1e-13 and peak_error(dh_ex, dh[idx]) <= 1e-13, case
+    assert peak_error(py.h(t[idx]), h[idx]) <= RTOL and peak_error(py.dh(t[idx]), dh[idx]) <= RTOL
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_python_stepper_at_variable_steps_jumps_and_repeats(case):
+    """The C test's times (variable steps, constant runs, a repeat, a jump back by 3 s):
+    every point within 1e-12 of the peak of the direct sum; a repeated time, the same bits."""
+    kind, values = CASES[case]
+    rng = np.random.default_rng(7)
+    dts = np.concatenate([rng.uniform(2e-4, 5e-3, 500), np.full(1000, 2e-3),
+                          rng.choice([1e-3, 2e-3], 500), np.full(300, 1e-3)])
+    t = accumulated(dts, 0.25)
+    t = np.concatenate([t[:1500], t[1499:1500], t[1500:2000] - 3.0, t[2000:]])
+    h, dh = stepped(kind, values, t)
+    py = SOURCES[kind].build(values)
+    assert peak_error(py.h(t), h) <= RTOL and peak_error(py.dh(t), dh) <= RTOL, case
+    assert np.array_equal(h[1499], h[1500]) and np.array_equal(dh[1499], dh[1500])
+
+
+def test_other_profiles_step_as_they_evaluate():
+    """Every other kind's stepper is the profile itself: h_dh, the same bits as h and dh."""
+    for kind in ("heaviside", "obstacles", "harmonic", "csv"):
+        p = SOURCES[kind].build({})
+        assert p.stepper() is p, kind
+
+
 @pytest.mark.parametrize("kind", ["heaviside", "obstacles", "harmonic", "iso8608", "rail", "csv"])
 def test_python_h_dh_in_one_pass_is_h_and_dh(kind):
     """Profile.h_dh, what the pythonfmu sources call per step (one cos and sin per harmonic

@@ -118,6 +118,13 @@ class Profile(ABC):
         callers that need both per step (the pythonfmu source FMUs)."""
         return self.h(t), self.dh(t)
 
+    def stepper(self) -> "Profile":
+        """An object whose h_dh(t) gives this profile's values at successive times, for callers
+        that evaluate one time per step (as the pythonfmu source FMUs do). Here the profile
+        itself; a random track returns its phasor recurrence (random_track.PhasorStepper, 20x
+        and more faster per step), which differs from h_dh by the direct sum's rounding."""
+        return self
+
 
 class TrackProfile(Profile):
     """A profile given by two tracks z_left(s), z_right(s) and a vehicle driving over them."""

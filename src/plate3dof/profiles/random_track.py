@@ -24,7 +24,7 @@ from typing import Callable
 import numpy as np
 
 from ..params import ParameterError
-from .base import LEFT, RIGHT, TrackProfile, Vehicle, finite, positive
+from .base import LEFT, RIGHT, SIDE_OF_SUPPORT, TrackProfile, Vehicle, finite, positive
 from .spectra import ISO_WAVINESS, exponential_coherence, iso8608_psd, rail_psd
 
 MAX_HARMONICS = 100_000
@@ -94,11 +94,94 @@ class RandomTrack(TrackProfile):
             h[..., cols], dz[..., cols] = self._eval_both(side, pos[..., cols])
         return h, self.vehicle.v * dz
 
+    def stepper(self) -> "PhasorStepper":
+        return PhasorStepper(self)
+
     def z(self, side: int, s: np.ndarray) -> np.ndarray:
         return self._eval(side, s, False)
 
     def dz(self, side: int, s: np.ndarray) -> np.ndarray:
         return self._eval(side, s, True)
+
+
+def _split(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """a = hi + lo exactly, hi with 26 significant bits (Dekker)."""
+    c = 134217729.0 * a   # 2^27 + 1
+    hi = c - (c - a)
+    return hi, a - hi
+
+
+def _product_error(a, b, p):
+    """a b - p exactly for p = fl(a b) (Dekker's product: numpy fuses no multiply-add)."""
+    ah, al = _split(np.asarray(a, dtype=float))
+    bh, bl = _split(np.asarray(b, dtype=float))
+    return ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+class PhasorStepper:
+    """h and dh of a RandomTrack at one time per call, by the phasor recurrence of the native
+    sources (fmu_src/native/sources.c, docs/native_sources.md): support j's track is
+    z_j = Re sum_k D_jk P_k with D_jk = C_k e^{i w_k X_j} and P_k = e^{i w_k x}, x = s0 + v t,
+    z_j' = -sum_k w_k Im(D_jk P_k). A time one step dt after the last (to 1e-9 of dt, the
+    rest taken to first order) turns P by R = e^{i w v dt}: one complex product per harmonic
+    instead of a cos and a sin per harmonic and support. P is computed afresh (the position
+    and each w x carried with their rounding errors, so exact to ~1e-16) at the first two
+    calls, at a new step size, a jump, and every REANCHOR_STEPS steps, so rounding does not
+    build up. The same time twice gives the same numbers. A cache of the times given: not to be
+    called from two threads at once."""
+
+    REANCHOR_STEPS = 64   # as sources.c
+
+    def __init__(self, track: RandomTrack):
+        veh = track.vehicle
+        self.v, self.s0 = float(veh.v), float(veh.s0)
+        self.w = 2 * np.pi * track.n   # RandomTrack._eval's w
+        sides = [track.coeffs[0 if side == LEFT else 1] for side in SIDE_OF_SUPPORT]
+        self.D = np.stack(sides) * np.exp(1j * np.outer(veh.X, self.w))   # (4, K)
+        self.Dw = self.D * self.w
+        self.t = 0.0
+        self.dt = 0.0
+        self.steps = 0
+        self.P: np.ndarray | None = None
+        self.R: np.ndarray | None = None
+        self._values: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _anchor(self, t: float) -> np.ndarray:
+        p = self.v * t
+        pe = _product_error(self.v, t, p)
+        x = self.s0 + p
+        bb = x - self.s0
+        lo = ((self.s0 - (x - bb)) + (p - bb)) + pe   # s0 + v t = x + lo exactly
+        a = self.w * x
+        e = self.w * lo + _product_error(self.w, x, a)
+        c, s = np.cos(a), np.sin(a)
+        return (c - e * s) + 1j * (s + e * c)
+
+    def h_dh(self, t) -> tuple[np.ndarray, np.ndarray]:
+        t = float(t)
+        step = t - self.t
+        same_step = self.P is not None and self.dt > 0 and abs(step - self.dt) <= 1e-9 * self.dt
+        if self.P is not None and step == 0.0 and self._values is not None:
+            return self._values[0].copy(), self._values[1].copy()
+        if same_step and self.steps < self.REANCHOR_STEPS:
+            if self.R is None:   # the second step of this size: worth a rotation
+                self.R = np.exp(1j * (self.w * (self.v * self.dt)))
+            self.P = self.P * self.R
+            delta = step - self.dt
+            if delta != 0.0:   # the caller's rounding of t + dt
+                self.P = self.P * (1 + 1j * (self.w * (self.v * delta)))
+            self.steps += 1
+        else:
+            if not same_step:   # a new step size (or none yet): its rotation when it recurs
+                self.dt = step if (self.P is not None and step > 0) else 0.0
+                self.R = None
+            self.P = self._anchor(t)
+            self.steps = 0
+        self.t = t
+        h = (self.D @ self.P).real
+        dh = self.v * -(self.Dw @ self.P).imag
+        self._values = (h, dh)
+        return h.copy(), dh.copy()
 
 
 def _alternating(k: int) -> np.ndarray:
