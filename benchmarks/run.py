@@ -679,7 +679,7 @@ def item13(fmu_dir: Path, tmp: Path, quick: bool) -> Item:
         return fmus[kind].args(dt=1e-3, steps=steps, params=SOURCE_BENCH[kind], outputs=outs,
                                logging=False, extra=["--bench", str(reps)])
 
-    steps, reps, repeat = (1000, 5, 1) if quick else (2000, 60, 3)
+    steps, reps, repeat = (500, 10, 1) if quick else (500, 200, 3)
     us = {k: float("inf") for k in SOURCE_BENCH}
     for _ in range(repeat):
         for kind in SOURCE_BENCH:
