@@ -77,12 +77,18 @@ def test_timing_convention(fmu_dir, name):
         src.fmu.enterInitializationMode()
         src.fmu.exitInitializationMode()
         expect = lambda t: np.concatenate([lib.h(t), lib.dh(t)])
-        assert np.allclose(src.y(), expect(t0), rtol=0, atol=1e-15)
+        # a random track's FMU steps its phasors (random_track.PhasorStepper), exact to ~1e-16
+        # where the library's direct sum rounds each argument: 1e-12 of the peak (the native
+        # sources' bound); a step late or early would be off by the whole change of a step
+        grid = np.linspace(t0, t0 + 0.3, 31)
+        peak = np.abs(np.hstack([lib.h(grid), lib.dh(grid)])).max(axis=0)   # per output
+        atol = 1e-12 * peak if name in ("iso8608", "rail") else 1e-15
+        assert np.allclose(src.y(), expect(t0), rtol=0, atol=atol)
         t = t0
         for dt in (0.05, 0.01, 0.04, 0.2):   # a variable step size is allowed
             src.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
             t += dt
-            assert np.allclose(src.y(), expect(t), rtol=0, atol=1e-15), (name, t)
+            assert np.allclose(src.y(), expect(t), rtol=0, atol=atol), (name, t)
         assert not src.log.problems()
     finally:
         src.close()

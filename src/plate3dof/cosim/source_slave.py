@@ -107,7 +107,7 @@ class SourceSlave(Fmi2Slave):
         if self._profile_key != key:
             self._profile, self._profile_key, self._failure = None, key, None
             try:
-                self._profile = self.SPEC.build(self._params, self.resources)
+                self._profile = self.SPEC.build(self._params, self.resources).stepper()
             except ParameterError as e:
                 self._fail(str(e))     # the library's message, numbers as the C core prints them
             except Exception as e:   # never let an exception become fmi2Fatal

@@ -120,7 +120,7 @@ class Profile(ABC):
 
     def stepper(self) -> "Profile":
         """An object whose h_dh(t) gives this profile's values at successive times, for callers
-        that evaluate one time per step (as the pythonfmu source FMUs do). Here the profile
+        that evaluate one time per step (the pythonfmu source FMUs). Here the profile
         itself; a random track returns its phasor recurrence (random_track.PhasorStepper, 20x
         and more faster per step), which differs from h_dh by the direct sum's rounding."""
         return self
