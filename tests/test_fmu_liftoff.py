@@ -13,7 +13,7 @@ import pytest
 
 from fmu_support import Slave
 from plate3dof import lab_plate, simulate_exact
-from plate3dof.cosim.build import build_fmu
+from plate3dof.fmu_build.build import build_fmu
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
 from plate3dof.paths import fmu_src
 from support.cache import cached_build

@@ -25,7 +25,7 @@ from scipy.integrate import solve_ivp
 from host_support import HostFmu, build_host, read_csv, run_host, sanitized_fmu, write_inputs
 from native_support import FMULogs
 from plate3dof import lab_plate, simulate_exact
-from plate3dof.cosim.native import build_native
+from plate3dof.fmu_build.native import build_native
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
 from plate3dof.unilateral import dipped_joint_rails
 from plate3dof.variables import INPUT_NAMES

@@ -14,6 +14,8 @@ deviation from the exact sum plus 1e-13, and both to the exact sum to 1e-13.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -114,17 +116,92 @@ def test_same_times_same_numbers_in_fresh_sources(lib):
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
 
 
-def test_plain_c_path_gives_the_vector_path_bits(lib, tmp_path):
-    """sources.c without the GCC/Clang vector types (-DSOURCES_SCALAR, what another compiler
-    builds from the FMU's sources) does the same operations lane by lane: the same bits."""
+def kernel_width(lib, source) -> int:
+    """The width of the lines kernel the C source chose when it was made (4: AVX)."""
+    import ctypes
+
+    f = lib.lib.source_kernel_width
+    f.argtypes, f.restype = [ctypes.c_void_p], ctypes.c_int
+    return f(source._buf)
+
+
+def cpu_has_avx() -> bool:
+    """AVX as the Linux kernel reports it (and enables it: the flag is cleared without OS support)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        pytest.skip("needs /proc/cpuinfo (Linux) to know whether the CPU has AVX")
+    return any(ln.startswith("flags") and "avx" in ln.split(":", 1)[1].split()
+               for ln in text.splitlines())
+
+
+def test_every_kernel_gives_the_same_bits(lib, tmp_path):
+    """sources.c's three kernels of the per-step sums do the same operations per lane: the AVX
+    one (four lines an instruction, chosen at run time on CPUs that have it), the two-wide
+    vector one (SSE2 or NEON: the baseline binaries, -DSOURCES_NO_AVX here) and the plain C one
+    (-DSOURCES_SCALAR, what another compiler builds from the FMU's sources): the same bits,
+    over runs long enough to cross several re-anchorings."""
     from plate3dof.fmu_build.native_sources import NativeLibrary, compile_library
 
-    plain = NativeLibrary(compile_library(tmp_path, ["-DSOURCES_SCALAR"]))
+    libs = {"default": lib,
+            "two-wide": NativeLibrary(compile_library(tmp_path / "v2", ["-DSOURCES_NO_AVX"])),
+            "plain": NativeLibrary(compile_library(tmp_path / "plain", ["-DSOURCES_SCALAR"]))}
+    widths = {"default": 4 if cpu_has_avx() else 2, "two-wide": 2, "plain": 1}
     t = accumulated(np.full(3000, 1e-3))
-    for kind, values in CASES.values():
-        a = NativeSource(lib, kind, values)._eval(t)
-        b = NativeSource(plain, kind, values)._eval(t)
-        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), kind
+    for kind, values in {**CASES, "K not a multiple of 4": ("rail", {"n_harmonics": 1021})}.values():
+        runs = {}
+        for name, library_ in libs.items():
+            src = NativeSource(library_, kind, values)
+            assert kernel_width(library_, src) == widths[name], (kind, name)
+            runs[name] = src._eval(t)
+        for name in ("two-wide", "plain"):
+            assert np.array_equal(runs[name][0], runs["default"][0]), (kind, name)
+            assert np.array_equal(runs[name][1], runs["default"][1]), (kind, name)
+
+
+def stepped(kind: str, values: dict, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Python profile's stepper, one time per call (as a pythonfmu source evaluates)."""
+    st = SOURCES[kind].build(values).stepper()
+    out = [st.h_dh(x) for x in t]
+    return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_python_stepper_over_60_s_equals_the_direct_sum(case):
+    """The Python phasor recurrence (profiles.random_track.PhasorStepper): 60 s at
+    1 ms, every call in order, against the extended-precision sum and numpy's direct sum."""
+    kind, values = CASES[case]
+    n = 60_000
+    t = accumulated(np.full(n, 1e-3))
+    h, dh = stepped(kind, values, t)
+    idx = np.unique(np.concatenate([np.arange(0, n + 1, 250), np.arange(n - 100, n + 1)]))
+    py = SOURCES[kind].build(values)
+    h_ex, dh_ex = exact(py, t[idx])
+    assert peak_error(h_ex, h[idx]) <= 1e-13 and peak_error(dh_ex, dh[idx]) <= 1e-13, case
+    assert peak_error(py.h(t[idx]), h[idx]) <= RTOL and peak_error(py.dh(t[idx]), dh[idx]) <= RTOL
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_python_stepper_at_variable_steps_jumps_and_repeats(case):
+    """The C test's times (variable steps, constant runs, a repeat, a jump back by 3 s):
+    every point within 1e-12 of the peak of the direct sum; a repeated time, the same bits."""
+    kind, values = CASES[case]
+    rng = np.random.default_rng(7)
+    dts = np.concatenate([rng.uniform(2e-4, 5e-3, 500), np.full(1000, 2e-3),
+                          rng.choice([1e-3, 2e-3], 500), np.full(300, 1e-3)])
+    t = accumulated(dts, 0.25)
+    t = np.concatenate([t[:1500], t[1499:1500], t[1500:2000] - 3.0, t[2000:]])
+    h, dh = stepped(kind, values, t)
+    py = SOURCES[kind].build(values)
+    assert peak_error(py.h(t), h) <= RTOL and peak_error(py.dh(t), dh) <= RTOL, case
+    assert np.array_equal(h[1499], h[1500]) and np.array_equal(dh[1499], dh[1500])
+
+
+def test_other_profiles_step_as_they_evaluate():
+    """Every other kind's stepper is the profile itself: h_dh, the same bits as h and dh."""
+    for kind in ("heaviside", "obstacles", "harmonic", "csv"):
+        p = SOURCES[kind].build({})
+        assert p.stepper() is p, kind
 
 
 @pytest.mark.parametrize("kind", ["heaviside", "obstacles", "harmonic", "iso8608", "rail", "csv"])
