@@ -879,7 +879,7 @@ def item13(fmu_dir: Path | None, tmp: Path, quick: bool) -> Item:
     from plate3dof import simulate_exact
     from plate3dof.fmu_build.native import build_native
     from plate3dof.outputs import OUTPUT_NAMES
-    from plate3dof.unilateral import dipped_joint_rails
+    from plate3dof.liftoff import dipped_joint_rails
     from plate3dof.variables import INPUT_NAMES
     from plate3dof.vehicle_system import wagon_system
     from plate3dof.vehicles import wagon

@@ -27,7 +27,7 @@ from native_support import FMULogs
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.fmu_build.native import build_native
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
-from plate3dof.unilateral import dipped_joint_rails
+from plate3dof.liftoff import dipped_joint_rails
 from plate3dof.variables import INPUT_NAMES
 from plate3dof.vehicle_system import wagon_system
 from plate3dof.vehicles import wagon
