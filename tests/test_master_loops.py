@@ -112,13 +112,19 @@ def test_jacobi_against_monolithic(runs):
     assert order(out, "jacobi", 1) > 1.0      # forces: first order (Q held over the step)
 
 
-def test_gauss_seidel_first_order(runs):
-    """Gauss-Seidel hands the plate the wheelsets' h(t_k + dt) for its step from t_k: a shift
-    by one step, so first order (and far less accurate than Jacobi for this plate)."""
-    out, _, _ = runs
-    ew, eS, _ = out[("gauss-seidel", 1e-3)]
-    assert ew < 5e-2
-    assert 0.8 < order(out, "gauss-seidel", 0) < 1.2
+def test_gauss_seidel_against_monolithic(runs):
+    """The wheelsets step first; the plate then gets h_j(t_k) with the secant rate to the
+    wheelsets' new h_j (h_j, dh_j are detected as a value with its rate), so its first-order
+    hold ends where they are: as accurate as Jacobi, the forces first order from the
+    wheelsets' held Q_j. (Setting h_j(t_k + dt) itself for the step from t_k shifted it by a
+    step: 2.0e-2 of the peak on FRA 4 at 1 ms, first order.)"""
+    out, messages, _ = runs
+    assert "rates (Gauss-Seidel and iterative: a value with its secant rate over the step): " \
+        "plate.dh1 of plate.h1, plate.dh4 of plate.h4, plate.dh2 of plate.h2, plate.dh3 of " \
+        "plate.h3" in messages
+    ew, eS, passes = out[("gauss-seidel", 1e-3)]
+    assert ew < 1e-4 and eS < 6e-3 and passes == 1
+    assert order(out, "gauss-seidel", 1) > 0.8
 
 
 def test_iterative_second_order(runs):

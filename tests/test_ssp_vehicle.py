@@ -307,11 +307,15 @@ def motion_errors(motion_ssp):
             out[name] = {}
             for dt in (1e-3, 5e-4):
                 own = runner.run(name, stop_time=0.5, step_size=dt, outputs=STATE + MOTIONS)
+                schemes = {scheme: runner.run(name, stop_time=0.5, step_size=dt, outputs=MOTIONS,
+                                              scheme=scheme)
+                           for scheme in ("gauss-seidel", "iterative")}
                 ref = reference(run, dt, 0.5, ramp_state(name))
                 lc = run_ssp_libcosim(motion_ssp, name, outputs=STATE + MOTIONS[8:] + [
                     f"plate.w{j}" for j in range(1, 5)] + [f"plate.dw{j}" for j in range(1, 5)],
                     stop_time=0.5, step_size=dt)
-                for label, res, first in (("libcosim", lc, 1), ("own", own, 0)):
+                for label, res, first in (("libcosim", lc, 1), ("own", own, 0),
+                                          *((k, v, 0) for k, v in schemes.items())):
                     n = len(res)
                     ew = max(np.abs(res[f"plate.w{j}"] - ref[f"w{j}"][first:first + n]).max()
                              / np.abs(ref[f"w{j}"]).max() for j in range(1, 5))
@@ -349,6 +353,21 @@ def test_motion_package_forces_in_the_project_master_within_the_goal_at_1ms(moti
     e = motion_errors[variant]
     assert e["own", 1e-3][1] < 2e-3
     assert math.log2(e["own", 1e-3][1] / e["own", 5e-4][1]) > 1.7
+
+
+@pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "iterative"])
+def test_motion_package_other_schemes_within_both_goals_at_1ms(motion_errors, variant, scheme):
+    """Gauss-Seidel and the iterative scheme on the motion package: displacements within 2e-4
+    and the springs' forces within 0.2 % of the peak at 1 ms, second order (measured on FRA 4
+    at 120 km/h: 1.6e-5 and 0.090 % both). Each hands a loop input that comes with its rate
+    (h_j, dh_j; w, dw) its value at t_k with the secant rate to the value at t_k + dt; before,
+    Gauss-Seidel set the new value itself (a shift by one step: 1.9e-2, 4.8 %) and the iterative
+    scheme the mean of both ends (4.9e-3, 1.1 %)."""
+    e = motion_errors[variant]
+    assert e[scheme, 1e-3][0] < 2e-4 and e[scheme, 1e-3][1] < 2e-3
+    assert math.log2(e[scheme, 1e-3][0] / e[scheme, 5e-4][0]) > 1.7
+    assert math.log2(e[scheme, 1e-3][1] / e[scheme, 5e-4][1]) > 1.7
 
 
 def test_libcosim_records_the_direct_feedthrough_forces_one_step_stale(motion_ssp):

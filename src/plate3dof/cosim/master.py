@@ -526,14 +526,15 @@ class _Iteration:
                                      "('instance.variable')")
             self.pairs.append((into[tuple(str(key).partition(".")[::2])],
                                into[tuple(str(rate).partition(".")[::2])]))
-        self.sets = []
-        for b in dict.fromkeys(c[2] for c in conns):
-            names = [vb for (_, _, bb, vb) in conns if bb == b]
-            self.sets.append((sim.instances[b].setter(names), [into[(b, vb)] for vb in names]))
         # only the connections inside a feedback loop are iterated: the others carry values
         # known at t_k (a source's h and dh), which stay as they are
         loop_of = {n: i for i, loop in enumerate(sim.plan.loops) for n in loop}
         self.looped = np.array([a in loop_of and loop_of.get(b) == loop_of[a] for a, _, b, _ in conns])
+        self.pairs = [(i, j) for i, j in self.pairs if self.looped[i]]
+        self.sets = []
+        for b in dict.fromkeys(c[2] for c in conns):
+            names = [vb for (_, _, bb, vb) in conns if bb == b]
+            self.sets.append((sim.instances[b].setter(names), [into[(b, vb)] for vb in names]))
         # the convergence scale: the running peak of all connections of one unit (an input
         # that stays near 0 is measured against its kind's peak, not against its own)
         units = [getattr(sim.instances[a].var(va), "unit", None) or f"#{i}"
@@ -642,12 +643,36 @@ class Cosimulation:
             self.order = (self.plan.step_order if self.plan.loops
                           else dependency_order(self.instances, self.connections))
             self.messages: list[str] = list(self.plan.log_lines())
+            self.rate_pairs = self._detected_rates()
+            if self.rate_pairs:
+                self.messages.append("rates (Gauss-Seidel and iterative: a value with its secant "
+                                     "rate over the step): " + ", ".join(
+                                         f"{r} of {v}" for v, r in self.rate_pairs.items()))
             for line in self.messages:
                 _LOG.info(line)
             self.iterations = np.zeros(0, dtype=int)
         except BaseException:
             self.close()
             raise
+
+    def _detected_rates(self) -> dict[str, str]:
+        """{'instance.X': 'instance.dX'} for the inputs inside a feedback loop that come with
+        their rate: X and dX both connected from the loop, dX's unit X's unit per second (the
+        plate's h_j, dh_j; the wheelset's w, dw). Such an input is a first-order hold
+        X + dX (t - t_k) over the step, which Gauss-Seidel and the iterative scheme feed as the
+        value at t_k with the secant rate to the value at t_k + dt."""
+        loop_of = {n: i for i, loop in enumerate(self.plan.loops) for n in loop}
+        looped = {(b, vb) for a, _, b, vb in self.connections
+                  if a in loop_of and loop_of.get(b) == loop_of[a]}
+        pairs = {}
+        for b, vb in sorted(looped, key=lambda x: self.connections.index(
+                next(c for c in self.connections if c[2:] == x))):
+            rate = (b, "d" + vb)
+            if rate in looped:
+                u, du = (getattr(self.instances[b].var(n), "unit", None) for n in (vb, rate[1]))
+                if u and du == f"{u}/s":
+                    pairs[f"{b}.{vb}"] = f"{b}.{rate[1]}"
+        return pairs
 
     # --- checks -----------------------------------------------------------------------------
     def _check_connections(self) -> None:
@@ -730,14 +755,19 @@ class Cosimulation:
 
         scheme: "jacobi" (every component steps from t_k with its inputs of t_k), "gauss-seidel"
         (components step one after another in self.plan.step_order, each with the newest
-        outputs of those already stepped: in a feedback loop the owner of the outputs without
-        direct feedthrough steps first), or "iterative" (each step repeated from the saved FMU
-        states until the values on the connections inside feedback loops at t_k + dt change by at
-        most tolerance times the running peak of their unit (or abs_tolerance, in SI units: the
-        rounding floor near rest), at most max_iterations passes, else CosimError; over the step each input
-        gets the mean of its values at t_k and t_k + dt, or, for an input named as a key of
-        rates ({'instance.h1': 'instance.dh1'}), its value at t_k with the secant rate set on the
-        rate input). self.iterations holds the passes per step.
+        outputs of the members of its feedback loop already stepped: the owner of the outputs
+        without direct feedthrough steps first; an input that comes with its rate keeps its
+        value of t_k and gets the secant rate to the new value, a held input gets the new
+        value, inputs from outside the loop keep their values of t_k), or "iterative" (each
+        step repeated from the saved FMU states until the values on the connections inside
+        feedback loops at t_k + dt change by at most tolerance times the running peak of their
+        unit (or abs_tolerance, in SI units: the rounding floor near rest), at most
+        max_iterations passes, else CosimError; over the step an input that comes with its
+        rate gets its value at t_k and the secant rate to its value at t_k + dt (a first-order
+        hold through both ends), any other loop input the mean of its two end values).
+        self.iterations holds the passes per step. rates ({'instance.h1': 'instance.dh1'}): the
+        inputs that come with their rate; None: self.rate_pairs, detected from the connections
+        (X and dX both fed inside a loop, dX in X's unit per second; listed in self.messages).
 
         exchange: "ordered" (each output read after the inputs it depends on directly were set)
         or "generic" (Jacobi only: every connected output read right after doStep, then every
@@ -812,10 +842,14 @@ class Cosimulation:
                        self.instances[n].fmu.component) for n in self.order}
         do_steps = [by_name[n] for n in self.order]
         self.iterations = np.ones(len(steps), dtype=int)
+        rates = self.rate_pairs if rates is None else dict(rates)
         if scheme == "gauss-seidel":
-            gs = self._gauss_seidel_plan()
+            gs = self._gauss_seidel_plan(rates)
+            gs_all = [entry for name in self.order for entry in gs[name]]
+            gs = {name: [(gs_all.index(e), e[1], e[2], e[3]) for e in gs[name]]
+                  for name in self.order}
         if scheme == "iterative":
-            it = _Iteration(self, transfers, rates or {}, tolerance, max_iterations, abs_tolerance)
+            it = _Iteration(self, transfers, rates, tolerance, max_iterations, abs_tolerance)
         for k, dt in enumerate(steps):
             t = float(times[k])
             t_next = float(times[k + 1])
@@ -823,11 +857,14 @@ class Cosimulation:
                 for inst, do_step, component in do_steps:
                     inst.call_c("fmi2DoStep", do_step, component, t, float(dt), 1, time=t)
             elif scheme == "gauss-seidel":
+                start = [get(t) for _, get, _, _ in gs_all]   # the loop's values at t_k
                 for name in self.order:
-                    for _, get, puts in gs[name]:
-                        values = get(t_next)
-                        for put, idx in puts:
-                            put([values[i] for i in idx], t_next)
+                    for i, _, plain, ramps in gs[name]:
+                        y0, y1 = start[i], gs_all[i][1](t_next)
+                        if plain:
+                            plain[0]([y1[j] for j in plain[1]], t)
+                        if ramps:
+                            ramps[0]([(y1[j] - y0[j]) / dt for j in ramps[1]], t)
                     inst, do_step, component = by_name[name]
                     inst.call_c("fmi2DoStep", do_step, component, t, float(dt), 1, time=t)
             else:
@@ -855,16 +892,40 @@ class Cosimulation:
             out[c] = rows[:, i]
         return out
 
-    def _gauss_seidel_plan(self):
-        """Per instance: the transfers into it from the instances that step before it."""
+    def _gauss_seidel_plan(self, rates: Mapping[str, str]):
+        """Per instance: [(source, getter, plain, ramps)] for the connections into it from the
+        members of its feedback loop that step before it. Inputs are the values at the start
+        of the step they are set for (FMI): an input with its rate (`rates`) keeps its value of
+        t_k and gets the secant rate to the source's new value, (y(t_k + dt) - y(t_k)) / dt, so
+        its first-order hold ends where the source now is; a held input without a rate gets the
+        new value (plain: (setter, indices), ramps: (setter of the rates, indices)). Inputs
+        from outside the loop (a track source) keep their values of t_k, as in Jacobi: the
+        sources' outputs after doStep are already those of t_k + dt."""
+        loop_of = {n: i for i, loop in enumerate(self.plan.loops) for n in loop}
+        pairs = {tuple(k.partition(".")[::2]): tuple(v.partition(".")[::2]) for k, v in rates.items()}
+        for key, rate in rates.items():
+            for what, end in (("key", key), ("value", rate)):
+                if tuple(str(end).partition(".")[::2]) not in {c[2:] for c in self.connections}:
+                    raise ValueError(f"rates: the {what} {end!r} must be a connected input "
+                                     "('instance.variable')")
         done: list[str] = []
         plan = {}
         for name in self.order:
             plan[name] = []
             for src in done:
-                srcs = list(dict.fromkeys(va for a, va, b, _ in self.connections if a == src and b == name))
-                if srcs:
-                    plan[name].append(self._transfer_of(src, srcs, name))
+                if src not in loop_of or loop_of.get(name) != loop_of[src]:
+                    continue
+                conns = [(va, vb) for a, va, b, vb in self.connections if a == src and b == name]
+                if not conns:
+                    continue
+                srcs = list(dict.fromkeys(va for va, _ in conns))
+                fed = {vb: srcs.index(va) for va, vb in conns}
+                rated = {pairs[(name, vb)][1]: fed[vb] for vb in fed if (name, vb) in pairs}
+                plain = [vb for vb in fed if (name, vb) not in pairs and vb not in rated]
+                inst = self.instances[name]
+                plan[name].append((src, self.instances[src].getter(srcs),
+                                   plain and (inst.setter(plain), [fed[vb] for vb in plain]),
+                                   rated and (inst.setter(list(rated)), list(rated.values()))))
             done.append(name)
         return plan
 
