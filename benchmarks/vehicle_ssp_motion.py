@@ -8,12 +8,18 @@ displacement errors at 1 and 0.5 ms, and the decay of the plate's S_j after the 
     PYTHONPATH=src python benchmarks/vehicle_ssp_motion.py NATIVE_FMU_DIR
     PYTHONPATH=src python benchmarks/vehicle_ssp_motion.py NATIVE_FMU_DIR table
 
-`table`: every variant of the package, libcosim and the project's master (Jacobi), dt = 4, 2,
-1, 0.5, 0.25 ms, 1 s (the dipped joint 1.5 s): the largest error of the displacements w_j and of
+    PYTHONPATH=src python benchmarks/vehicle_ssp_motion.py NATIVE_FMU_DIR stability
+
+`table`: every variant of the package, libcosim and the project's master (Jacobi, Gauss-Seidel,
+iterative), dt = 4, 2, 1, 0.5, 0.25 ms, 1 s (the dipped joint 1.5 s): the largest error of the displacements w_j and of
 the springs' forces from the recorded motions, k_j (h_j - w_j) + b_j (dh_j - dw_j), relative to
 the peak, against the 7-DOF model on the same rail samples started in its steady state on the
 rails' initial ramp (the co-simulation starts there); and the observed order between
 neighbouring step sizes (benchmarks/vehicle_ssp_motion_results.txt).
+
+`stability`: the dipped joint, 3 s, in the project's master with each scheme at dt = 0.1 ...
+10 ms (vehicle_ssp.SCAN): stable when the deviation of w_j from the 7-DOF model (from the flat
+start) over the last fifth of the run stays below its maximum over the first half.
 """
 import sys
 import tempfile
@@ -80,9 +86,12 @@ def table() -> None:
                 last = {}
                 for dt in dts:
                     ref = reference(run, dt, stop, x0)
-                    own = runner.run(run.name, stop_time=stop, step_size=dt, outputs=mot)
+                    own = {scheme: (runner.run(run.name, stop_time=stop, step_size=dt, outputs=mot,
+                                               scheme=scheme), 0)
+                           for scheme in ("jacobi", "gauss-seidel", "iterative")}
+                    passes = runner.last.iterations.mean()
                     lc = run_ssp_libcosim(ssp, run.name, outputs=mot, stop_time=stop, step_size=dt)
-                    for master, res, first in (("libcosim", lc, 1), ("jacobi", own, 0)):
+                    for master, (res, first) in {"libcosim": (lc, 1), **own}.items():
                         n = len(res)
                         ew = max(np.abs(res[f"plate.w{j}"] - ref[f"w{j}"][first:first + n]).max()
                                  / np.abs(ref[f"w{j}"]).max() for j in range(1, 5))
@@ -99,9 +108,41 @@ def table() -> None:
                             k = math.log(pdt / dt)
                             order = f"  order {math.log(pw / ew) / k:.1f} / {math.log(pS / eS) / k:.1f}"
                         last[master] = (ew, eS, dt)
-                        print(f"{run.name:20s} {master:8s} {dt * 1e3:5.2f}: w {ew:.2e}  S {eS * 100:.3g} %"
-                              + order, flush=True)
+                        extra = f"  passes {passes:.2f}" if master == "iterative" else ""
+                        print(f"{run.name:20s} {master:12s} {dt * 1e3:5.2f}: w {ew:.2e}  S {eS * 100:.3g} %"
+                              + order + extra, flush=True)
+
+
+def stability() -> None:
+    from plate3dof.cosim.ssp import SSPRunner
+    from plate3dof.cosim.ssp_packages import packages
+    from vehicle_ssp import SCAN
+
+    (pkg,) = [p for p in packages() if p.name == "vehicle_system_motion_native"]
+    run = vehicle_run("dipped_joint_100kmh")
+    cols = list(GROUPS["w"])
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = {q.name: q for q in Path(sys.argv[1]).glob("*.fmu")}
+        ssp = pack_ssp(Path(tmp) / pkg.file_name, pkg.default, fmus, dict(pkg.variants))
+        with SSPRunner(ssp) as runner:
+            for scheme in ("jacobi", "gauss-seidel", "iterative"):
+                marks = []
+                for dt in SCAN:
+                    stop = dt * round(3.0 / dt)
+                    try:
+                        res = runner.run(run.name, stop_time=stop, step_size=dt, outputs=cols,
+                                         scheme=scheme)
+                    except Exception:   # a blown-up run fails inside an FMU or the master
+                        marks.append(f"{dt * 1e3:g}(FAILED)")
+                        continue
+                    ref = reference(run, dt, stop, np.zeros(14))
+                    e = np.max([np.abs(res[c] - ref[nm]) for c, nm in GROUPS["w"].items()], axis=0)
+                    n = len(e)
+                    ok = bool(np.all(np.isfinite(e)) and e[-n // 5:].max() < e[:n // 2].max())
+                    marks.append(f"{dt * 1e3:g}" + ("" if ok else "(UNSTABLE)"))
+                print(f"dipped_joint_100kmh  {scheme:12s} stable at dt [ms]: " + " ".join(marks),
+                      flush=True)
 
 
 if __name__ == "__main__":
-    table() if sys.argv[2:] == ["table"] else main()
+    {"table": table, "stability": stability}.get(" ".join(sys.argv[2:]), main)()

@@ -69,6 +69,20 @@ def test_heaviside_cosim_equals_closed_form(heaviside, mass, damped, dt):
     assert worst < 1e-9
 
 
+def test_gauss_seidel_open_loop_equals_closed_form(heaviside):
+    """Gauss-Seidel on a graph without feedback: the source's outputs after its doStep are
+    already those of t_k + dt, so the plate keeps the inputs of t_k, and the run is as exact
+    as Jacobi's (handing the plate h(t_k + dt) shifted the step by dt: 0.63 of the peak off
+    at the step's instant)."""
+    p = lab_plate("M5", True)
+    dt, stop = 1e-2, 0.5
+    r = heaviside.run(stop, dt, scheme="gauss-seidel", start_values={
+        "source": {"case": 0, "amplitude": 0.02, "t_step": 0.1}, "plate": p.as_dict()})
+    ref = simulate_closed_form(PlateModel(p), excitation_case(next(iter(EXCITATION_CASES)), amplitude=0.02,
+                                                              t0=0.1), r["time"])
+    assert max(peak_relative_errors(plate_y(r), ref.y, lever(p)).values()) <= 1e-9
+
+
 def test_plate_sees_h_at_t0(heaviside):
     """Row 0 is t0, after the source's h(t0) reached the plate: the springs are compressed by the
     step (delta = -a) and the damper impulse already moves the body (dw != 0)."""
