@@ -157,6 +157,21 @@ def test_project_master_against_the_monolithic_model_at_1ms(fra4):
     assert math.log2(e["jacobi"]["S"] / fra4[5e-4]["jacobi"]["S"]) > 0.8
 
 
+def test_gauss_seidel_force_package_is_jacobis_and_why(fra4):
+    """Gauss-Seidel steps the wheelsets first and hands the plate h_j(t_k) with the secant rate
+    to their new h_j: the plate's hold ends where they are (no extrapolation, no damper jump),
+    so what is left of its force error is what it shares with Jacobi, the wheelsets holding
+    Q_j(t_k) over the step: within the displacement goal, forces within 5 % of Jacobi's (0.284
+    against 0.278 % at 1 ms), first order; the iterative scheme, which hands the wheelsets the
+    mean Q_j over the step, is 2.7 times closer. (Handing the plate h_j(t_k + dt) for the step
+    from t_k gave 2.0e-2 of the peak and 38 %.)"""
+    e = fra4[1e-3]
+    assert e["gauss-seidel"]["w"] < 2e-4
+    assert abs(e["gauss-seidel"]["S"] / e["jacobi"]["S"] - 1) < 0.05
+    assert math.log2(e["gauss-seidel"]["S"] / fra4[5e-4]["gauss-seidel"]["S"]) > 0.8
+    assert e["iterative"]["S"] < 0.5 * e["gauss-seidel"]["S"]
+
+
 def test_libcosim_runs_it_and_converges(fra4):
     """libcosim (a generic Jacobi master: every output read right after doStep, then every input
     set) runs the package. With the plate as it ships its displacements converge at second
