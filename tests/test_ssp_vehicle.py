@@ -157,6 +157,21 @@ def test_project_master_against_the_monolithic_model_at_1ms(fra4):
     assert math.log2(e["jacobi"]["S"] / fra4[5e-4]["jacobi"]["S"]) > 0.8
 
 
+def test_gauss_seidel_force_package_is_jacobis_and_why(fra4):
+    """Gauss-Seidel steps the wheelsets first and hands the plate h_j(t_k) with the secant rate
+    to their new h_j: the plate's hold ends where they are (no extrapolation, no damper jump),
+    so what is left of its force error is what it shares with Jacobi, the wheelsets holding
+    Q_j(t_k) over the step: within the displacement goal, forces within 5 % of Jacobi's (0.284
+    against 0.278 % at 1 ms), first order; the iterative scheme, which hands the wheelsets the
+    mean Q_j over the step, is 2.7 times closer. (Handing the plate h_j(t_k + dt) for the step
+    from t_k gave 2.0e-2 of the peak and 38 %.)"""
+    e = fra4[1e-3]
+    assert e["gauss-seidel"]["w"] < 2e-4
+    assert abs(e["gauss-seidel"]["S"] / e["jacobi"]["S"] - 1) < 0.05
+    assert math.log2(e["gauss-seidel"]["S"] / fra4[5e-4]["gauss-seidel"]["S"]) > 0.8
+    assert e["iterative"]["S"] < 0.5 * e["gauss-seidel"]["S"]
+
+
 def test_libcosim_runs_it_and_converges(fra4):
     """libcosim (a generic Jacobi master: every output read right after doStep, then every input
     set) runs the package. With the plate as it ships its displacements converge at second
@@ -307,11 +322,15 @@ def motion_errors(motion_ssp):
             out[name] = {}
             for dt in (1e-3, 5e-4):
                 own = runner.run(name, stop_time=0.5, step_size=dt, outputs=STATE + MOTIONS)
+                schemes = {scheme: runner.run(name, stop_time=0.5, step_size=dt, outputs=MOTIONS,
+                                              scheme=scheme)
+                           for scheme in ("gauss-seidel", "iterative")}
                 ref = reference(run, dt, 0.5, ramp_state(name))
                 lc = run_ssp_libcosim(motion_ssp, name, outputs=STATE + MOTIONS[8:] + [
                     f"plate.w{j}" for j in range(1, 5)] + [f"plate.dw{j}" for j in range(1, 5)],
                     stop_time=0.5, step_size=dt)
-                for label, res, first in (("libcosim", lc, 1), ("own", own, 0)):
+                for label, res, first in (("libcosim", lc, 1), ("own", own, 0),
+                                          *((k, v, 0) for k, v in schemes.items())):
                     n = len(res)
                     ew = max(np.abs(res[f"plate.w{j}"] - ref[f"w{j}"][first:first + n]).max()
                              / np.abs(ref[f"w{j}"]).max() for j in range(1, 5))
@@ -349,6 +368,21 @@ def test_motion_package_forces_in_the_project_master_within_the_goal_at_1ms(moti
     e = motion_errors[variant]
     assert e["own", 1e-3][1] < 2e-3
     assert math.log2(e["own", 1e-3][1] / e["own", 5e-4][1]) > 1.7
+
+
+@pytest.mark.parametrize("variant", ["fra4_120kmh", "german_low_160kmh"])
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "iterative"])
+def test_motion_package_other_schemes_within_both_goals_at_1ms(motion_errors, variant, scheme):
+    """Gauss-Seidel and the iterative scheme on the motion package: displacements within 2e-4
+    and the springs' forces within 0.2 % of the peak at 1 ms, second order (measured on FRA 4
+    at 120 km/h: 1.6e-5 and 0.090 % both). Each hands a loop input that comes with its rate
+    (h_j, dh_j; w, dw) its value at t_k with the secant rate to the value at t_k + dt; before,
+    Gauss-Seidel set the new value itself (a shift by one step: 1.9e-2, 4.8 %) and the iterative
+    scheme the mean of both ends (4.9e-3, 1.1 %)."""
+    e = motion_errors[variant]
+    assert e[scheme, 1e-3][0] < 2e-4 and e[scheme, 1e-3][1] < 2e-3
+    assert math.log2(e[scheme, 1e-3][0] / e[scheme, 5e-4][0]) > 1.7
+    assert math.log2(e[scheme, 1e-3][1] / e[scheme, 5e-4][1]) > 1.7
 
 
 def test_libcosim_records_the_direct_feedthrough_forces_one_step_stale(motion_ssp):
