@@ -219,10 +219,15 @@ def test_model_description_from_the_table(fmu_dir, version):
         assert "sources/buildDescription.xml" in names
 
 
-def test_build_is_deterministic(tmp_path):
+def test_build_is_deterministic(tmp_path, monkeypatch):
+    """Two builds, the second compiled afresh in another folder (its own build/native-src and
+    zig object cache, so nothing comes from the first): the same bytes."""
     from plate3dof.fmu_build.native import build_native
     a = build_native(tmp_path / "a", fmi_versions=(2,), platforms="host")["Plate3dofNative2"]
+    monkeypatch.setenv("PLATE3DOF_BUILD", str(tmp_path / "build"))
+    monkeypatch.setenv("ZIG_LOCAL_CACHE_DIR", str(tmp_path / "zig-local"))
     b = build_native(tmp_path / "b", fmi_versions=(2,), platforms="host")["Plate3dofNative2"]
+    assert (tmp_path / "build" / "native-src").is_dir()
     assert a.read_bytes() == b.read_bytes()
 
 

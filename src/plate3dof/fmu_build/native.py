@@ -16,6 +16,8 @@ builds the host platform only (and says so): plate3dof.fmu_build.toolchain.
 from __future__ import annotations
 
 import hashlib
+import os
+import shutil
 import tempfile
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -30,7 +32,7 @@ from ..profiles.tables import OUTPUT_VARIABLES, SOURCES
 from ..variables import INPUT_NAMES, PLATE_VARIABLES, Variable, generic_output_map
 from .model_description import _start_text, _xml_bytes, content_guid, unit_definitions, write_zip
 from .native_config import config_header, variability
-from ..paths import native_dir
+from ..paths import build_dir, native_dir
 from . import toolchain
 # the toolchain's names, also importable from here as before the toolchain had its own module
 from .toolchain import (CFLAGS, MACOS_MIN, TARGETS, Target, compile_binary,  # noqa: F401
@@ -413,6 +415,36 @@ def _guid(model: NativeModel, fmi_version: int) -> str:
     return content_guid(f"{model.identifiers[fmi_version]} FMI {fmi_version}".encode(), src)
 
 
+def _source_folder(identifier: str, src: dict[str, bytes], fallback: Path) -> Path:
+    """The folder the compiler runs in: one per distinct source tree, kept under
+    build/native-src/ (plate3dof.paths.build_dir). zig's cache keys a C object by its path as
+    well as its content, so a fresh temporary folder per build missed it every time (1.9 s per
+    platform and FMI version, against 0.05 s from the cache, measured). Written to a sibling
+    and renamed, so concurrent builds (the test workers) never see a half-written tree; where
+    build/ is not writable, a folder inside `fallback`."""
+    digest = hashlib.sha256(b"".join(hashlib.sha256(n.encode() + b"\0" + d).digest()
+                                     for n, d in sorted(src.items()))).hexdigest()[:16]
+    try:
+        root = build_dir() / "native-src"
+        final = root / f"{identifier}-{digest}"
+        if not final.is_dir():
+            root.mkdir(parents=True, exist_ok=True)
+            part = Path(tempfile.mkdtemp(prefix=f".{identifier}-", dir=root))
+            for name, data in src.items():
+                (part / name).write_bytes(data)
+            try:
+                os.rename(part, final)
+            except OSError:   # another process renamed the same tree first
+                shutil.rmtree(part, ignore_errors=True)
+        return final
+    except OSError:
+        folder = fallback / "sources"
+        folder.mkdir(parents=True)
+        for name, data in src.items():
+            (folder / name).write_bytes(data)
+        return folder
+
+
 def build_native(out_dir: Path, model: str = "plate", fmi_versions: Sequence[int] = (2, 3),
                  platforms: str | Iterable[str] = "all", jobs: int = 2) -> dict[str, Path]:
     """Build the native FMUs of one model; returns {model identifier: FMU path}.
@@ -429,14 +461,11 @@ def build_native(out_dir: Path, model: str = "plate", fmi_versions: Sequence[int
         for version in fmi_versions:
             guid = _guid(spec, version)
             src = source_tree(spec, version, guid)
-            src_dir = Path(tmp) / f"fmi{version}" / "sources"
-            src_dir.mkdir(parents=True)
-            for name, data in src.items():
-                (src_dir / name).write_bytes(data)
+            src_dir = _source_folder(spec.identifiers[version], src, Path(tmp) / f"fmi{version}")
             trees[version] = (guid, src, src_dir)
             for p in names:   # the file name is the library's own name (soname, DLL name)
                 out = Path(tmp) / f"fmi{version}" / p / f"{spec.identifiers[version]}{TARGETS[p].ext}"
-                out.parent.mkdir()
+                out.parent.mkdir(parents=True)
                 jobs_list.append((version, p, src_dir, out))
         with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
             futures = [pool.submit(compile_binary, p, d, c_sources(spec, v), o)
