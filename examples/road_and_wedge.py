@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from plate3dof import PlateModel, lab_plate, simulate_exact
-from plate3dof.fmu_build.build import build_all
+from plate3dof import fmus as project_fmus
 from plate3dof.cosim.master import run_plate_with_source
 from plate3dof.outputs import OUTPUT_NAMES
 from plate3dof.profiles import ISO8608, OBSTACLES
@@ -53,12 +53,13 @@ def main() -> None:
     ap.add_argument("--mass", default="M5", help="mass case M0..M5 of the lab plate")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    fmus = build_all(Path("build/fmu"))
+    # the FMUs build_fmu.py made (the main job's first step), each built here when absent
+    source_fmu = {n: project_fmus.path(spec.model_name + "Native2") for n, (spec, *_) in RUNS.items()}
+    plate_fmu = project_fmus.path("Plate3dofNative2")
     p = lab_plate(args.mass)
     for name, (spec, params, stop, on_inputs) in RUNS.items():
         plate = {**p.as_dict(), "start_on_inputs": on_inputs}
-        r = run_plate_with_source(fmus[spec.model_name + "Native2"], fmus["Plate3dofNative2"],
-                                  params, plate, stop, args.dt)
+        r = run_plate_with_source(source_fmu[name], plate_fmu, params, plate, stop, args.dt)
         # the same run by the library alone: exact stepper on the profile sampled at t_k
         prof = spec.build(params)
         t = r["time"]
