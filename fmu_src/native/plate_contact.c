@@ -2,6 +2,7 @@
  * plate3dof.unilateral, docs/liftoff.md). C11, no globals, no heap, libm only. */
 #include "plate_contact.h"
 #include "linalg.h"
+#include "root_brent.h"
 
 #include <math.h>
 #include <string.h>
@@ -10,7 +11,6 @@
 #pragma STDC FP_CONTRACT OFF   /* no fused multiply-add: the same bits on every target */
 #endif
 
-#define ROOT_XTOL 1e-14        /* s: plate3dof.unilateral.ROOT_XTOL */
 #define SIMULTANEOUS 1e-12     /* s: zeros closer than this switch together */
 #ifndef STATE_FLUSH
 #define STATE_FLUSH 1e-250     /* as plate_step */
@@ -301,6 +301,7 @@ typedef struct {   /* the exact solution of one set from (s0, u0) at the run's s
     int e;
     double sigma;
     int fail;
+    int which;                   /* root_fn: 0 Q_e, 1 dQ_e/dt */
 } Run;
 
 static int state_at(Run *r, double x, double s[6])
@@ -333,65 +334,11 @@ static double fval(Run *r, double x, int which)
     return r->sigma * v[r->e];
 }
 
-/* Brent's method, scipy's brentq (scipy/optimize/Zeros/brentq.c) line by line: a zero of
- * fval(.., which) in [xa, xb], fa = f(xa), fb = f(xb) of opposite signs (or one of them 0) */
-static double brent(Run *r, int which, double xa, double xb, double fa, double fb)
+/* fval for root_brent: which = Run.which */
+static double root_fn(void *ctx, double x)
 {
-    const double rtol = 4 * 2.220446049250313e-16;
-    double xpre = xa, xcur = xb, fpre = fa, fcur = fb, xblk = 0.0, fblk = 0.0, spre = 0.0,
-           scur = 0.0;
-    if (fpre == 0) return xpre;
-    if (fcur == 0) return xcur;
-    for (int it = 0; it < 200; it++) {
-        if (fpre != 0 && fcur != 0 && (signbit(fpre) != signbit(fcur))) {
-            xblk = xpre;
-            fblk = fpre;
-            spre = scur = xcur - xpre;
-        }
-        if (fabs(fblk) < fabs(fcur)) {
-            xpre = xcur; xcur = xblk; xblk = xpre;
-            fpre = fcur; fcur = fblk; fblk = fpre;
-        }
-        const double delta = (ROOT_XTOL + rtol * fabs(xcur)) / 2, sbis = (xblk - xcur) / 2;
-        if (fcur == 0 || fabs(sbis) < delta) return xcur;
-        if (fabs(spre) > delta && fabs(fcur) < fabs(fpre)) {
-            double stry;
-            if (xpre == xblk) {
-                stry = -fcur * (xcur - xpre) / (fcur - fpre);   /* interpolate */
-            } else {                                           /* extrapolate */
-                double dpre = (fpre - fcur) / (xpre - xcur), dblk = (fblk - fcur) / (xblk - xcur);
-                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre));
-            }
-            if (2 * fabs(stry) < fmin(fabs(spre), 3 * fabs(sbis) - delta)) {
-                spre = scur;
-                scur = stry;
-            } else {
-                spre = sbis;
-                scur = sbis;
-            }
-        } else {
-            spre = sbis;
-            scur = sbis;
-        }
-        xpre = xcur;
-        fpre = fcur;
-        xcur += fabs(scur) > delta ? scur : (sbis > 0 ? delta : -delta);
-        fcur = fval(r, xcur, which);
-        if (r->fail) return xcur;
-    }
-    return xcur;
-}
-
-/* the zero of f in [left, right] (f(left) >= 0 > f(right)), on the far side (f <= 0 there) */
-static double root_far(Run *r, double left, double right, double fl, double fr)
-{
-    if (fl <= 0) return left;
-    double x = brent(r, 0, left, right, fl, fr), step = ROOT_XTOL;
-    while (!r->fail && fval(r, x, 0) > 0 && x < right) {
-        x = fmin(x + step, right);
-        step *= 2;
-    }
-    return x;
+    Run *r = (Run *)ctx;
+    return fval(r, x, r->which);
 }
 
 /* the first event of set `idx` from s0 (input u0 + du x) within [0, L]: its time x_ev, the state
@@ -422,7 +369,7 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
         ga[j] *= sigma[j];
         last_ok[j] = Qa[j] >= 0 ? 0.0 : -1.0;
     }
-    Run run = {m, st, s0, u0, du, 0, 1.0, 0};
+    Run run = {m, st, s0, u0, du, 0, 1.0, 0, 0};
     double a = 0.0;
     for (int i = 0; i < nsub; i++) {
         const double b = i == nsub - 1 ? L : (i + 1) * hs;
@@ -457,7 +404,9 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
                     x_bad = b;
                     f_bad = Qb[j];
                 } else if (ga[j] < 0 && gb[j] > 0 && Qa[j] > -tol) {
-                    double xm = brent(&run, 1, a, b, ga[j], gb[j]);
+                    run.which = 1;
+                    double xm = root_brent(root_fn, &run, &run.fail, a, b, ga[j], gb[j]);
+                    run.which = 0;
                     double fm = fval(&run, xm, 0);
                     if (run.fail) return -1;
                     if (fm < -tol) { x_bad = xm; f_bad = fm; }
@@ -466,7 +415,7 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
                     if (last_ok[j] < 0) roots[j] = 0.0;    /* below 0 since the start */
                     else {
                         double l = last_ok[j];
-                        roots[j] = root_far(&run, l, x_bad, fval(&run, l, 0), f_bad);
+                        roots[j] = root_far(root_fn, &run, &run.fail, l, x_bad, fval(&run, l, 0), f_bad);
                         if (run.fail) return -1;
                     }
                     any = 1;

@@ -81,8 +81,8 @@ MODELS: dict[str, NativeModel] = {
         "Rigid plate on four spring-damper supports, 3 DOF (bounce w, roll phi_x, pitch phi_y), "
         "with mass, support and excitation asymmetry; co-simulation: exact first-order-hold "
         "step with the damper-jump rule; model exchange: the continuous model (plate3dof, "
-        "native C)", ("plate_model.c", "plate_contact.c", "linalg.c", "pyrepr.c"),
-        ("plate_model.h", "plate_contact.h", "linalg.h", "pyrepr.h"), PLATE_STATES,
+        "native C)", ("plate_model.c", "plate_contact.c", "root_brent.c", "linalg.c", "pyrepr.c"),
+        ("plate_model.h", "plate_contact.h", "root_brent.h", "linalg.h", "pyrepr.h"), PLATE_STATES,
         event_indicators=tuple(f"z{j}" for j in range(1, 5))),
     "copy": NativeModel(
         "copy", {2: "Plate3dofCopy2", 3: "Plate3dofCopy3"},
