@@ -77,6 +77,8 @@ def _dependencies() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ..
     for deps in (cs, me):
         both = set(deps["N_L"]) | set(deps["N_R"])
         deps["contact_lost"] = tuple(n for n in (*_STATE_NAMES, *WHEELSET_INPUTS) if n in both)
+        for s in SIDES:   # unilateral: the force transmitted is N's (or 0), the state N's sign
+            deps[f"F_{s}"], deps[f"contact_{s}"] = deps[f"N_{s}"], deps["contact_lost"]
     return cs, me
 
 
@@ -107,6 +109,32 @@ WHEELSET_OUTPUTS: tuple[str, ...] = tuple(_OUTPUT_META)
 # depends on Q_L, Q_R: a loop plate -> wheelset -> plate breaks at h, dh. Model exchange: with
 # the contacts at +-e0 the wheel-rail element does not couple bounce and roll.
 _CS_DEPENDS, WHEELSET_ME_DEPENDS = _dependencies()
+
+
+def _unilateral_table(deps: dict[str, tuple[str, ...]]) -> list[Variable]:
+    """Wheel lift-off (issue 19, docs/native_wheelset.md): the switch and what the unilateral
+    contact adds, for both wheelset FMUs. Appended after the linear model's variables, so their
+    value references stay as they were."""
+    side = {"L": "left", "R": "right"}
+    table = [Variable("unilateral", "parameter", "1",
+                      "wheel-rail contact law: false = the linear Kelvin element (a wheel can "
+                      "pull on the rail); true = each wheel transmits max(0, N_j) and lifts off "
+                      "while N_j < 0, with exact event times (plate3dof.unilateral's rules)",
+                      type="Boolean", start=False, variability="fixed")]
+    table += [Variable(f"contact_{s}", "output", "1", f"true while the {side[s]} wheel is on "
+                       "the rail (always true in the linear model)", type="Boolean",
+                       variability="discrete", depends=deps["contact_lost"]) for s in SIDES]
+    table += [Variable(f"F_{s}", "output", "N", f"wheel-rail force transmitted at the {side[s]} "
+                       f"wheel: N_{s} while it is on the rail, 0 while lifted (the linear model: "
+                       f"N_{s})", depends=deps[f"N_{s}"]) for s in SIDES]
+    table += [Variable(f"n_liftoff_{s}", "output", "1", f"number of lift-offs of the {side[s]} "
+                       "wheel so far", variability="discrete") for s in SIDES]
+    table += [Variable(f"t_flight_{s}", "output", "s", f"total time the {side[s]} wheel has been "
+                       "off the rail so far") for s in SIDES]
+    table += [Variable(f"zN_{s}", "local", "N", f"event indicator of the {side[s]} wheel (model "
+                       f"exchange): N_{s} with unilateral = true (its zero crossings are the "
+                       "contact events), 1 otherwise (no events)") for s in SIDES]
+    return table
 
 
 def _wheelset_table() -> tuple[Variable, ...]:
@@ -140,6 +168,7 @@ def _wheelset_table() -> tuple[Variable, ...]:
                           "true while a wheel-rail force N_L or N_R < 0 (the linear contact "
                           "pulls on the rail; a real wheel would lift)", type="Boolean",
                           variability="discrete", depends=_CS_DEPENDS["contact_lost"]))
+    table += _unilateral_table(_CS_DEPENDS)
     return tuple(table)
 
 
@@ -221,6 +250,8 @@ def _spring_dependencies() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[
     for deps in (cs, me):
         both = set(deps["N_L"]) | set(deps["N_R"])
         deps["contact_lost"] = tuple(n for n in (*_STATE_NAMES, *SPRING_WHEELSET_INPUTS) if n in both)
+        for s in SIDES:   # unilateral: the force transmitted is N's (or 0), the state N's sign
+            deps[f"F_{s}"], deps[f"contact_{s}"] = deps[f"N_{s}"], deps["contact_lost"]
     return cs, me
 
 
@@ -267,6 +298,7 @@ def _spring_wheelset_table() -> tuple[Variable, ...]:
                           "true while a wheel-rail force N_L or N_R < 0 (the linear contact "
                           "pulls on the rail; a real wheel would lift)", type="Boolean",
                           variability="discrete", depends=_SPRING_CS_DEPENDS["contact_lost"]))
+    table += _unilateral_table(_SPRING_CS_DEPENDS)
     return tuple(table)
 
 

@@ -24,8 +24,17 @@
  * w_end, to w + dw dt (a mismatch is the master's sampling, not a step of the plate: no damper
  * jump), the rails keep the exact jump rule. Every output is that of the state before any
  * jump (co-simulation: where the last step ended), so the motions h, dh depend on no input and
- * a generic master reads them right straight after doStep. C11, no globals, no heap, libm
- * only. */
+ * a generic master reads them right straight after doStep.
+ *
+ * Parameter unilateral (wheel lift-off, issue 19; the plate's plate_contact.c transposed to the
+ * wheelset): wheel w transmits max(0, N_w), N_w the linear force of the outputs. Co-simulation
+ * follows the exact in-set solution through every event inside a step (sample intervals of at
+ * most 1/2 over a bound of the set's largest |eigenvalue|, a zero of N_w bracketed there and
+ * refined by root_brent on the exact solution to 1e-14 s), with plate3dof.unilateral's rules:
+ * a crossing counts once N_w is past zero by more than 1e-9 max |N0| (the Zeno gate), zeros
+ * within 1e-12 s switch together, more than 1000 events in one step refuse it, a pulling rail
+ * jump (J < 0) transmits no damper impulse. Model exchange: event indicators zN_w = N_w, the
+ * contact set switched in event mode (no state jump). C11, no globals, no heap, libm only. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -33,12 +42,16 @@
 #include "linalg.h"
 #include "model.h"
 #include "pyrepr.h"
+#include "root_brent.h"
 
 #ifdef __clang__
 #pragma STDC FP_CONTRACT OFF   /* no fused multiply-add: the same bits on every target */
 #endif
 
 #define STATE_FLUSH 1e-250     /* smaller state components are set to 0 (as the plate's) */
+#define ZENO_TOL 1e-9          /* plate3dof.unilateral: zeno_tol's default */
+#define MAX_EVENTS 1000        /* plate3dof.unilateral: max_events' default */
+#define SIMULTANEOUS 1e-12     /* s: zeros closer than this switch together */
 
 static const unsigned PAR_VR[N_PAR] = PAR_VRS;
 static const unsigned OUT_VR[N_OUT] = OUT_VRS;
@@ -282,11 +295,17 @@ static void derivatives(const WheelsetModel *m, const double s[4], const Inputs 
 }
 
 /* every output from its meaning, for state s (post-jump in co-simulation) and inputs u */
-static void outputs(ModelInstance *comp, const double s[4], const Inputs *u) {
+static void set_derivatives(ModelInstance *comp, const int closed[2], const double s[4],
+                            const Inputs *u, double sd[4]);
+
+/* every output from its meaning, for state s (post-jump in co-simulation) and inputs u; closed:
+ * the contact set (unilateral), NULL the linear model */
+static void outputs(ModelInstance *comp, const double s[4], const Inputs *u, const int *closed) {
     const WheelsetModel *m = &D->m;
     const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
     double sd[4], y[N_OUT];
-    derivatives(m, s, u, sd);
+    if (closed) set_derivatives(comp, closed, s, u, sd);
+    else derivatives(m, s, u, sd);
     for (int i = 0; i < 2; i++) {
         y[OUT_z + i] = s[i];
         y[OUT_dz + i] = s[2 + i];
@@ -310,6 +329,507 @@ static void outputs(ModelInstance *comp, const double s[4], const Inputs *u) {
     }
     for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = y[i];
     V[vr_contact_lost] = lost ? 1.0 : 0.0;
+    const WheelsetContact *c = &D->contact;
+    for (int w = 0; w < 2; w++) {
+        const bool on = !closed || closed[w];
+        V[vr_contact_L + w] = on ? 1.0 : 0.0;
+        V[vr_F_L + w] = on ? y[OUT_N_L + w] : 0.0;
+        V[vr_n_liftoff_L + w] = c->n_liftoff[w];
+        V[vr_t_flight_L + w] = c->t_flight[w] +
+            (closed && comp->type == ModelExchange && !closed[w] ? comp->st.time - c->t_open[w] : 0.0);
+        V[vr_zN_L + w] = closed ? y[OUT_N_L + w] : 1.0;
+    }
+}
+
+/* ---- wheel lift-off (parameter unilateral) ------------------------------------------------- */
+
+static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
+                        WheelsetDiscretisation *d);
+
+static bool unilateral(const ModelInstance *comp) { return comp->st.values[vr_unilateral] != 0.0; }
+
+static int set_index(const int closed[2]) { return (closed[0] ? 1 : 0) | (closed[1] ? 2 : 0); }
+
+/* the largest eigenvalue of Minv X, Minv diagonal positive, X symmetric PSD (real, >= 0) */
+static double largest_eig2(const double Minv[2], const double X[2][2]) {
+    const double a = Minv[0] * X[0][0], b = Minv[0] * X[0][1], c = Minv[1] * X[1][0],
+                 d = Minv[1] * X[1][1], h = 0.5 * (a + d);
+    return h + sqrt(fmax(h * h - (a * d - b * c), 0.0));
+}
+
+/* the set of index i, built on first use (the all-closed set is the linear model's A) */
+static const WheelsetContactSet *get_set(ModelData *data, int i) {
+    WheelsetContactSet *st = &data->sets[i];
+    if (st->valid) return st;
+    const WheelsetModel *m = &data->m;
+    memset(st, 0, sizeof *st);
+    double K[2][2], B[2][2];
+    if (i == WS_ALL_CLOSED) {
+        memcpy(st->A, m->A, sizeof st->A);
+        memcpy(K, m->K, sizeof K);
+        memcpy(B, m->B, sizeof B);
+    } else {
+        const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+        for (int a = 0; a < 2; a++)
+            for (int b = 0; b < 2; b++) {
+                double sk = 0.0, sb = 0.0;
+                for (int w = 0; w < 2; w++)
+                    if ((i >> w) & 1) {
+                        sk += kc * (m->Wc[a][w] * m->Wc[b][w]);
+                        sb += bc * (m->Wc[a][w] * m->Wc[b][w]);
+                    }
+#if WHEELSET_MOTION   /* the axle-box springs stay whatever the wheels do */
+                for (int w = 0; w < 2; w++) {
+                    sk += m->p[PAR_k_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
+                    sb += m->p[PAR_b_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
+                }
+#endif
+                K[a][b] = sk;
+                B[a][b] = sb;
+            }
+        for (int r = 0; r < 2; r++) {
+            st->A[r][2 + r] = 1.0;
+            for (int c = 0; c < 2; c++) {
+                st->A[2 + r][c] = -m->Minv[r] * K[r][c];
+                st->A[2 + r][2 + c] = -m->Minv[r] * B[r][c];
+            }
+        }
+    }
+    /* |lambda| of lambda^2 m + lambda b + k = 0 is at most max(sqrt(eig Minv K), eig Minv B) */
+    const double rho = fmax(sqrt(largest_eig2(m->Minv, K)), largest_eig2(m->Minv, B));
+    st->h_sample = rho > 0 ? 0.5 / rho : INFINITY;
+    st->valid = 1;
+    return st;
+}
+
+/* the set's generalised force from the linear model's F0 + F1 tau: an open wheel's Kelvin
+ * element pushes no more and its static load N0_w is no longer carried (F -= Wc_w N_w's part) */
+static void set_forces(const WheelsetModel *m, const int closed[2], const double r[2],
+                       const double dr[2], double F0[2], double F1[2]) {
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    for (int w = 0; w < 2; w++)
+        if (!closed[w])
+            for (int a = 0; a < 2; a++) {
+                F0[a] -= m->Wc[a][w] * ((kc * r[w] + bc * dr[w]) + m->N0[w]);
+                F1[a] -= m->Wc[a][w] * (kc * dr[w]);
+            }
+}
+
+static void set_derivatives(ModelInstance *comp, const int closed[2], const double s[4],
+                            const Inputs *u, double sd[4]) {
+    const int i = set_index(closed);
+    if (i == WS_ALL_CLOSED) {   /* the linear model, bit for bit */
+        derivatives(&D->m, s, u, sd);
+        return;
+    }
+    const WheelsetContactSet *st = get_set(D, i);
+    double F0[2], F1[2];
+    forces(&D->m, u, F0, F1);
+    set_forces(&D->m, closed, u->r, u->dr, F0, F1);
+    for (int r = 0; r < 2; r++) {
+        sd[r] = s[2 + r];
+        double acc = 0.0;
+        for (int c = 0; c < 4; c++) acc += st->A[2 + r][c] * s[c];
+        sd[2 + r] = acc + D->m.Minv[r] * F0[r];
+    }
+}
+
+/* N_w (outputs()' expression) for state s and rail r, dr */
+static double wheel_N(const WheelsetModel *m, const double s[4], const double r[2],
+                      const double dr[2], int w) {
+    const double uw = m->Wc[0][w] * s[0] + m->Wc[1][w] * s[1];
+    const double duw = m->Wc[0][w] * s[2] + m->Wc[1][w] * s[3];
+    return m->N0[w] + (m->p[PAR_k_c] * (r[w] - uw) + m->p[PAR_b_c] * (dr[w] - duw));
+}
+
+/* dN_w/dt along set st's flow with the set's force F (the rail's rate held) */
+static double wheel_dN(const WheelsetModel *m, const WheelsetContactSet *st, const double s[4],
+                       const double F[2], const double dr[2], int w) {
+    double sd[4];
+    for (int r = 0; r < 2; r++) {
+        sd[r] = s[2 + r];
+        double acc = 0.0;
+        for (int c = 0; c < 4; c++) acc += st->A[2 + r][c] * s[c];
+        sd[2 + r] = acc + m->Minv[r] * F[r];
+    }
+    const double duw = m->Wc[0][w] * sd[0] + m->Wc[1][w] * sd[1];
+    const double dduw = m->Wc[0][w] * sd[2] + m->Wc[1][w] * sd[3];
+    return m->p[PAR_k_c] * (dr[w] - duw) - m->p[PAR_b_c] * dduw;
+}
+
+/* s_out after d->dt from s under F0 + F1 tau: model_do_step's arithmetic */
+static int advance(const WheelsetDiscretisation *d, const double s[4], const double F0[2],
+                   const double F1[2], double s_out[4]) {
+    int finite = 1;
+    for (int i = 0; i < 4; i++) {
+        double a = 0.0, b = 0.0, c = 0.0;
+        for (int k = 0; k < 4; k++) a += d->Phi[i][k] * s[k];
+        for (int k = 0; k < 2; k++) b += d->Gamma0[i][k] * F0[k];
+        for (int k = 0; k < 2; k++) c += d->Gamma1[i][k] * F1[k];
+        s_out[i] = (a + b) + c;
+        if (fabs(s_out[i]) < STATE_FLUSH) s_out[i] = 0.0;
+        finite &= isfinite(s_out[i]) != 0;
+    }
+    return !finite;
+}
+
+/* the cached discretisation of set i for length tau (the linear model's d_dt for the closed set) */
+static const WheelsetDiscretisation *set_disc(ModelData *data, int i, double tau,
+                                              const WheelsetDiscretisation *d_dt) {
+    if (i == WS_ALL_CLOSED && d_dt && d_dt->dt == tau) return d_dt;
+    WheelsetContactSet *st = &data->sets[i];
+    for (int k = 0; k < st->nDisc; k++)
+        if (st->disc[k].dt == tau) return &st->disc[k];
+    WheelsetDiscretisation fresh;
+    if (discretise_A(&data->m, st->A, tau, &fresh)) return NULL;
+    WheelsetDiscretisation *slot = &st->disc[st->nextDisc];
+    *slot = fresh;
+    st->nextDisc = (st->nextDisc + 1) % WS_DISC_SLOTS;
+    if (st->nDisc < WS_DISC_SLOTS) st->nDisc++;
+    return slot;
+}
+
+typedef struct {   /* the exact solution of one set from s0 (force F0 + F1 x, rail r0 + dr x) */
+    const WheelsetModel *m;
+    const WheelsetContactSet *st;
+    const double *s0, *F0, *F1, *r0, *dr;
+    int e, which, fail;
+    double sigma;
+} Run;
+
+static int run_state(Run *r, double x, double s[4]) {
+    if (x == 0.0) {
+        memcpy(s, r->s0, 4 * sizeof(double));
+        return 0;
+    }
+    WheelsetDiscretisation d;
+    if (discretise_A(r->m, r->st->A, x, &d) || advance(&d, r->s0, r->F0, r->F1, s)) {
+        r->fail = 1;
+        return 1;
+    }
+    return 0;
+}
+
+/* sigma_e N_e (which = 0) or sigma_e dN_e/dt (which = 1) at x */
+static double run_f(Run *r, double x, int which) {
+    double s[4], rail[2], F[2];
+    if (run_state(r, x, s)) return 0.0;
+    for (int w = 0; w < 2; w++) {
+        rail[w] = r->r0[w] + r->dr[w] * x;
+        F[w] = r->F0[w] + r->F1[w] * x;
+    }
+    return r->sigma * (which ? wheel_dN(r->m, r->st, s, F, r->dr, r->e)
+                             : wheel_N(r->m, s, rail, r->dr, r->e));
+}
+
+static double root_fn(void *ctx, double x) {
+    Run *r = (Run *)ctx;
+    return run_f(r, x, r->which);
+}
+
+/* The first event of set idx from s0 within [0, L] (plate_contact.c's next_event): its time
+ * x_ev, the state there, the wheels switching (who bits); 0 none (s_end the state at L), 1
+ * found, -1 failure. F0, F1: the set's force; r0, dr: the rails from s0 on. */
+static int next_event(ModelData *data, int idx, const int closed[2], const double s0[4],
+                      const double F0[2], const double F1[2], const double r0[2],
+                      const double dr[2], double L, int first, const WheelsetDiscretisation *d_dt,
+                      double *x_ev, double s_ev[4], int *who, double s_end[4]) {
+    const WheelsetModel *m = &data->m;
+    const WheelsetContactSet *st = get_set(data, idx);
+    const double tol = data->tol;
+    double sigma[2];
+    for (int w = 0; w < 2; w++) sigma[w] = closed[w] ? 1.0 : -1.0;
+    int nsub = 1;
+    if (isfinite(st->h_sample)) {
+        double q = ceil(L / st->h_sample);
+        nsub = q > 1 ? (q > 1e7 ? 10000000 : (int)q) : 1;
+    }
+    const double hs = L / nsub;
+    double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], rail[2], F[2];
+    memcpy(sa, s0, sizeof sa);
+    for (int w = 0; w < 2; w++) {
+        Na[w] = sigma[w] * wheel_N(m, sa, r0, dr, w);
+        ga[w] = sigma[w] * wheel_dN(m, st, sa, F0, dr, w);
+        last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
+    }
+    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    double a = 0.0;
+    for (int i = 0; i < nsub; i++) {
+        const double b = i == nsub - 1 ? L : (i + 1) * hs;
+        const double len = nsub == 1 ? L : hs;   /* one length: the cache holds hs and dt */
+        const WheelsetDiscretisation *d;
+        WheelsetDiscretisation fresh;
+        if (first) d = set_disc(data, idx, len, d_dt);
+        else d = discretise_A(m, st->A, len, &fresh) ? NULL : &fresh;
+        /* the interval from sa: its force at a */
+        double Fa[2];
+        for (int w = 0; w < 2; w++) Fa[w] = i == 0 ? F0[w] : F0[w] + F1[w] * a;
+        if (!d || advance(d, sa, Fa, F1, sb)) return -1;
+        for (int w = 0; w < 2; w++) {
+            rail[w] = r0[w] + dr[w] * b;
+            F[w] = F0[w] + F1[w] * b;
+        }
+        double roots[2] = {INFINITY, INFINITY};
+        int any = 0, quiet = 1;
+        for (int w = 0; w < 2; w++) {
+            Nb[w] = sigma[w] * wheel_N(m, sb, rail, dr, w);
+            gb[w] = sigma[w] * wheel_dN(m, st, sb, F, dr, w);
+            int dip = ga[w] < 0 && gb[w] > 0;
+            double low = dip ? fmax(Na[w] + 2 * (b - a) * ga[w], Nb[w] - 2 * (b - a) * gb[w])
+                             : fmin(Na[w], Nb[w]);
+            if (!(low > -tol && Na[w] >= 0 && Nb[w] >= 0)) quiet = 0;
+        }
+        if (!quiet) {
+            for (int w = 0; w < 2; w++) {
+                run.e = w;
+                run.sigma = sigma[w];
+                double x_bad = -1.0, f_bad = 0.0;
+                if (Nb[w] < -tol) {
+                    x_bad = b;
+                    f_bad = Nb[w];
+                } else if (ga[w] < 0 && gb[w] > 0 && Na[w] > -tol) {   /* a dip inside */
+                    run.which = 1;
+                    double xm = root_brent(root_fn, &run, &run.fail, a, b, ga[w], gb[w]);
+                    run.which = 0;
+                    double fm = run_f(&run, xm, 0);
+                    if (run.fail) return -1;
+                    if (fm < -tol) { x_bad = xm; f_bad = fm; }
+                }
+                if (x_bad >= 0) {
+                    if (last_ok[w] < 0) roots[w] = 0.0;   /* past zero since the start */
+                    else {
+                        double l = last_ok[w];
+                        roots[w] = root_far(root_fn, &run, &run.fail, l, x_bad, run_f(&run, l, 0),
+                                            f_bad);
+                        if (run.fail) return -1;
+                    }
+                    any = 1;
+                }
+            }
+        }
+        if (any) {
+            double t_first = fmin(roots[0], roots[1]), t = -INFINITY;
+            *who = 0;
+            for (int w = 0; w < 2; w++)
+                if (roots[w] <= t_first + SIMULTANEOUS) { *who |= 1 << w; t = fmax(t, roots[w]); }
+            *x_ev = t;
+            if (run_state(&run, t, s_ev)) return -1;
+            return 1;
+        }
+        for (int w = 0; w < 2; w++) {
+            if (Nb[w] >= 0) last_ok[w] = b;
+            Na[w] = Nb[w];
+            ga[w] = gb[w];
+        }
+        memcpy(sa, sb, sizeof sa);
+        a = b;
+    }
+    /* no event: the whole rest in one exact step (the linear step itself in the closed set) */
+    if (nsub == 1) memcpy(s_end, sb, sizeof sb);
+    else {
+        const WheelsetDiscretisation *d;
+        WheelsetDiscretisation fresh;
+        if (first) d = set_disc(data, idx, L, d_dt);
+        else d = discretise_A(m, st->A, L, &fresh) ? NULL : &fresh;
+        if (!d || advance(d, s0, F0, F1, s_end)) return -1;
+    }
+    return 0;
+}
+
+/* the events of one step, logged once the step has succeeded */
+#define EVENT_LOG_MAX 64
+typedef struct {
+    int n, dropped;
+    double t[EVENT_LOG_MAX];
+    int wheel[EVENT_LOG_MAX], closing[EVENT_LOG_MAX];
+} EventBuffer;
+
+static void toggle(WheelsetContact *c, int w, double t, EventBuffer *b) {
+    c->closed[w] = !c->closed[w];
+    if (!c->closed[w]) c->n_liftoff[w] += 1.0;
+    if (!b) return;
+    if (b->n == EVENT_LOG_MAX) { b->dropped++; return; }
+    b->t[b->n] = t;
+    b->wheel[b->n] = w;
+    b->closing[b->n] = c->closed[w];
+    b->n++;
+}
+
+static const char *const WHEEL_NAME[2] = {"L", "R"};
+
+static void log_events(ModelInstance *comp, const EventBuffer *b) {
+    for (int i = 0; i < b->n; i++)
+        logMessage(comp, OK, LOG_EVENTS, "contact event at t = %.17g s: wheel %s %s", b->t[i],
+                   WHEEL_NAME[b->wheel[i]], b->closing[i] ? "closes (lands)" : "opens (lifts off)");
+    if (b->dropped)
+        logMessage(comp, OK, LOG_EVENTS, "... and %d more contact events in this step", b->dropped);
+}
+
+/* the rails of the current time act: the damper-jump rule with pulling jumps clipped (s in
+ * place), then each wheel's state by the sign of N_w beyond the gate */
+static void contact_apply(ModelData *data, WheelsetContact *c, double s[4], const Inputs *u,
+                          double t, EventBuffer *b) {
+    double he[2], sp[4];
+    for (int w = 0; w < 2; w++) he[w] = u->r[w] - data->r_end[w] < 0 ? u->r[w] : data->r_end[w];
+    post_jump(&data->m, s, he, u->r, sp);
+    memcpy(s, sp, sizeof sp);
+    for (int w = 0; w < 2; w++) {
+        const double N = wheel_N(&data->m, s, u->r, u->dr, w);
+        if ((c->closed[w] && N < -data->tol) || (!c->closed[w] && N > data->tol)) toggle(c, w, t, b);
+    }
+}
+
+static void unilateral_initialize(ModelInstance *comp, const Inputs *u) {
+    WheelsetContact *c = &D->contact;
+    memset(c, 0, sizeof *c);
+    /* from the state before any jump at t0 (plate3dof.unilateral): inputs that differ at t0
+     * switch at the first communication point (CS) or in the initial event iteration (ME) */
+    const double zero[2] = {0.0, 0.0};
+    const bool ramp = V[vr_start_on_inputs] != 0.0;
+    for (int w = 0; w < 2; w++)
+        c->closed[w] = wheel_N(&D->m, D->s, D->r_end, ramp ? u->dr : zero, w) >= 0;
+}
+
+static void unilateral_outputs(ModelInstance *comp, const Inputs *u) {
+    WheelsetContact c = D->contact;
+    double s[4];
+    memcpy(s, D->s, sizeof s);
+    /* force coupling, co-simulation: the state just after the rails of this time acted, the
+     * contacts switched too; motion coupling: the state before any jump */
+    if (comp->type == CoSimulation && !WHEELSET_MOTION) contact_apply(D, &c, s, u, comp->st.time, NULL);
+    outputs(comp, s, u, c.closed);
+}
+
+/* one step through every event; F0, F1 the linear model's force over the step */
+static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisation *d, double dt,
+                                 const Inputs *u, const double F0[2], const double F1[2],
+                                 char *failure, size_t len) {
+    WheelsetContact c = D->contact;
+    EventBuffer events;   /* only n entries are read */
+    events.n = events.dropped = 0;
+    const double t = comp->st.time;
+    double sc[4], tau = 0.0;
+    memcpy(sc, D->s, sizeof sc);
+    contact_apply(D, &c, sc, u, t, &events);
+    int n_events = 0;
+    for (;;) {
+        const int idx = set_index(c.closed), first = tau == 0.0;
+        if (!first && !(dt - tau > 0)) break;   /* an event at the step's end */
+        double Fs0[2], Fs1[2], r0[2], x_ev = 0.0, s_ev[4], s_end[4];
+        int who = 0;
+        for (int w = 0; w < 2; w++) {
+            Fs0[w] = first ? F0[w] : F0[w] + F1[w] * tau;
+            Fs1[w] = F1[w];
+            r0[w] = first ? u->r[w] : u->r[w] + u->dr[w] * tau;
+        }
+        set_forces(&D->m, c.closed, r0, u->dr, Fs0, Fs1);
+        const int r = next_event(D, idx, c.closed, sc, Fs0, Fs1, r0, u->dr, dt - tau, first, d,
+                                 &x_ev, s_ev, &who, s_end);
+        if (r < 0) {
+            snprintf(failure, len, "the matrix exponential or the state overflowed inside the "
+                     "step [%.17g, %.17g] s (the wheelset's parameters are too extreme)", t, t + dt);
+            return Error;
+        }
+        if (r == 0) {
+            for (int w = 0; w < 2; w++)
+                if (!c.closed[w]) c.t_flight[w] += dt - tau;
+            memcpy(sc, s_end, sizeof sc);
+            break;
+        }
+        for (int w = 0; w < 2; w++)
+            if (!c.closed[w]) c.t_flight[w] += x_ev;
+        tau += x_ev;
+        memcpy(sc, s_ev, sizeof sc);
+        for (int w = 0; w < 2; w++)
+            if (who & (1 << w)) {
+                toggle(&c, w, t + tau, &events);
+                n_events++;
+            }
+        if (n_events > MAX_EVENTS) {
+            snprintf(failure, len, "more than %d contact events inside the step [%.17g, %.17g] s: "
+                     "a chattering contact (the Zeno rule of plate3dof.unilateral)", MAX_EVENTS,
+                     t, t + dt);
+            return Error;
+        }
+    }
+    double r_new[2];
+    bool finite = true;
+    for (int i = 0; i < 4; i++) finite &= isfinite(sc[i]) != 0;
+    for (int w = 0; w < 2; w++) {
+        r_new[w] = u->r[w] + u->dr[w] * dt;
+        finite &= isfinite(r_new[w]) != 0;
+    }
+    if (!finite) {
+        snprintf(failure, len, "the new state would not be finite (overflow)");
+        return Error;
+    }
+    memcpy(D->s, sc, sizeof sc);
+    memcpy(D->r_end, r_new, sizeof r_new);
+    D->contact = c;
+    log_events(comp, &events);
+    return OK;
+}
+
+/* a restored FMU state: the contact flags 0 or 1, the counters finite, the set caches in range */
+static bool check_contact(const ModelData *d, char *why, size_t len) {
+    for (int w = 0; w < 2; w++)
+        if (d->contact.closed[w] != 0 && d->contact.closed[w] != 1) {
+            snprintf(why, len, "contact flag of wheel %s is %d, neither 0 nor 1", WHEEL_NAME[w],
+                     d->contact.closed[w]);
+            return false;
+        }
+    if (!check_finite(d->contact.n_liftoff, 2, "n_liftoff", why, len) ||
+        !check_finite(d->contact.t_flight, 2, "t_flight", why, len) ||
+        !check_finite(d->contact.t_open, 2, "t_open", why, len) ||
+        !check_finite(&d->tol, 1, "tol", why, len))
+        return false;
+    for (int i = 0; i < WS_SETS; i++)
+        if (!check_step_cache(d->sets[i].nDisc, d->sets[i].nextDisc, WS_DISC_SLOTS,
+                              &d->sets[i].disc[0].dt, sizeof d->sets[i].disc[0], why, len))
+            return false;
+    return true;
+}
+
+/* ---- model exchange events --------------------------------------------------------------- */
+
+void model_get_event_indicators(ModelInstance *comp, double z[]) {
+    const Inputs u = inputs(comp);
+    for (int w = 0; w < 2; w++) z[w] = unilateral(comp) ? wheel_N(&D->m, D->s, u.r, u.dr, w) : 1.0;
+}
+
+bool model_update_discrete_states(ModelInstance *comp) {
+    if (!unilateral(comp)) return false;
+    const Inputs u = inputs(comp);
+    WheelsetContact *c = &D->contact;
+    const double band = 1e-12 * fmax(fabs(D->m.N0[0]), fabs(D->m.N0[1]));
+    const WheelsetContactSet *st = get_set(D, set_index(c->closed));
+    double F0[2], F1[2];
+    forces(&D->m, &u, F0, F1);
+    set_forces(&D->m, c->closed, u.r, u.dr, F0, F1);
+    double N[2], dN[2];
+    for (int w = 0; w < 2; w++) {
+        N[w] = wheel_N(&D->m, D->s, u.r, u.dr, w);
+        dN[w] = wheel_dN(&D->m, st, D->s, F0, u.dr, w);
+    }
+    bool changed = false;
+    for (int w = 0; w < 2; w++) {
+        /* the sign of N_w decides; at the zero itself (a host's root finder hands the state
+         * with N_w = 0 or a rounding short of it) the direction N_w moves in decides */
+        const bool open = c->closed[w] && (N[w] < -band || (N[w] <= band && dN[w] < 0));
+        const bool close = !c->closed[w] && (N[w] > band || (N[w] >= -band && dN[w] > 0));
+        if (!open && !close) continue;
+        c->closed[w] = close;
+        if (open) {
+            c->n_liftoff[w] += 1.0;
+            c->t_open[w] = comp->st.time;
+        } else {
+            c->t_flight[w] += comp->st.time - c->t_open[w];
+        }
+        changed = true;
+        logMessage(comp, OK, LOG_EVENTS, "contact event at t = %.17g s: wheel %s %s",
+                   comp->st.time, WHEEL_NAME[w], close ? "closes (lands)" : "opens (lifts off)");
+    }
+    return changed;
 }
 
 /* ---- the model hooks of model.h ---------------------------------------------------------- */
@@ -322,6 +842,8 @@ void model_reset(ModelInstance *comp) {
     D->restart = 0;
 #endif
     D->nDisc = D->nextDisc = 0;
+    memset(&D->contact, 0, sizeof D->contact);
+    for (int i = 0; i < WS_SETS; i++) D->sets[i].valid = 0;
 }
 
 bool model_parameters(ModelInstance *comp, char *failure, size_t len) {
@@ -334,6 +856,8 @@ bool model_parameters(ModelInstance *comp, char *failure, size_t len) {
     }
     V[vr_N0_L] = D->m.N0[0];
     V[vr_N0_R] = D->m.N0[1];
+    D->tol = ZENO_TOL * fmax(fabs(D->m.N0[0]), fabs(D->m.N0[1]));
+    for (int i = 0; i < WS_SETS; i++) D->sets[i].valid = 0;   /* they belong to the old ones */
     return true;
 }
 
@@ -349,6 +873,7 @@ void model_initialize(ModelInstance *comp) {
      * then follows the inputs present at the first doStep (model_do_step) */
     D->restart = V[vr_start_on_inputs] != 0.0;
 #endif
+    unilateral_initialize(comp, &u);
     if (V[vr_start_on_inputs] == 0.0) return;   /* at rest in the static equilibrium */
     /* riding the initial ramp r + dr t under Q (plate3dof.linear_system.LinearSystem.on_ramp):
      * q = q0 + qd t with K qd = F1, K q0 + B qd = F0; at rest in equilibrium when dr = 0. At
@@ -373,27 +898,37 @@ void model_initialize(ModelInstance *comp) {
 #if WHEELSET_MOTION
     memcpy(D->w_end, u.w, sizeof D->w_end);
 #endif
+    unilateral_initialize(comp, &u);
 }
 
 void model_outputs(ModelInstance *comp) {
     const Inputs u = inputs(comp);
     double s[4];
+    if (unilateral(comp)) {
+        unilateral_outputs(comp, &u);
+        return;
+    }
     if (comp->type == CoSimulation && !WHEELSET_MOTION) post_jump(&D->m, D->s, D->r_end, u.r, s);
     else memcpy(s, D->s, sizeof s);   /* motion: the state before any jump */
-    outputs(comp, s, &u);
+    outputs(comp, s, &u, NULL);
 }
 
 void model_invalid_outputs(ModelInstance *comp) {
     for (int i = 0; i < N_OUT; i++) V[OUT_VR[i]] = NAN;
     V[vr_contact_lost] = 0.0;
+    for (int w = 0; w < 2; w++) {
+        V[vr_contact_L + w] = 0.0;
+        V[vr_F_L + w] = V[vr_n_liftoff_L + w] = V[vr_t_flight_L + w] = V[vr_zN_L + w] = NAN;
+    }
 }
 
 /* the augmented system (s, F, F1): sd = A s + [0; M^-1] F, dF/dt = F1, dF1/dt = 0 */
-static int discretise(const WheelsetModel *m, double dt, WheelsetDiscretisation *d) {
+static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
+                        WheelsetDiscretisation *d) {
     LaMat Z, E;
     memset(Z, 0, sizeof Z);
     for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++) Z[i][j] = m->A[i][j] * dt;
+        for (int j = 0; j < 4; j++) Z[i][j] = A[i][j] * dt;
     for (int i = 0; i < 2; i++) {
         Z[2 + i][4 + i] = m->Minv[i] * dt;
         Z[4 + i][6 + i] = dt;
@@ -411,6 +946,10 @@ static int discretise(const WheelsetModel *m, double dt, WheelsetDiscretisation 
         for (int j = 0; j < 8; j++)
             if (!isfinite(E[i][j])) return 1;
     return 0;
+}
+
+static int discretise(const WheelsetModel *m, double dt, WheelsetDiscretisation *d) {
+    return discretise_A(m, m->A, dt, d);
 }
 
 Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) {
@@ -441,7 +980,6 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
 #endif
     const Inputs u = inputs(comp);
     double sp[4], F0[2], F1[2], s_new[4], r_new[2];
-    post_jump(&D->m, D->s, D->r_end, u.r, sp);
 #if WHEELSET_MOTION
     /* w ramps from where it ended to w + dw dt: no jump, the rate the secant's */
     double w_new[2], rate[2];
@@ -453,6 +991,15 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
 #else
     forces(&D->m, &u, F0, F1);
 #endif
+    if (unilateral(comp)) {
+        Status st = unilateral_do_step(comp, d, dt, &u, F0, F1, failure, len);
+#if WHEELSET_MOTION
+        if (st == OK) memcpy(D->w_end, w_new, sizeof w_new);
+        else if (restarted) *D = before;
+#endif
+        return st;
+    }
+    post_jump(&D->m, D->s, D->r_end, u.r, sp);
     bool finite = true;
     for (int i = 0; i < 4; i++) {
         double a = 0.0, b = 0.0, c = 0.0;
@@ -492,7 +1039,8 @@ bool model_check_data(const ModelData *d, char *why, size_t len) {
     return check_step_cache(d->nDisc, d->nextDisc, N_DISCRETISATIONS, &d->disc[0].dt,
                             sizeof d->disc[0], why, len) &&
            check_finite(d->s, 4, "wheelset state", why, len) &&
-           check_finite(d->r_end, 2, "r_end", why, len)
+           check_finite(d->r_end, 2, "r_end", why, len) &&
+           check_contact(d, why, len)
 #if WHEELSET_MOTION
            && check_finite(d->w_end, 2, "w_end", why, len)
            && (d->restart == 0 || d->restart == 1 || (snprintf(why, len, "restart flag %d "
@@ -511,7 +1059,8 @@ void model_set_states(ModelInstance *comp, const double x[]) {
 
 void model_get_derivatives(ModelInstance *comp, double dx[]) {
     const Inputs u = inputs(comp);
-    derivatives(&D->m, D->s, &u, dx);
+    if (unilateral(comp)) set_derivatives(comp, D->contact.closed, D->s, &u, dx);
+    else derivatives(&D->m, D->s, &u, dx);
 }
 
 static int index_of(const unsigned *vrs, int n, ValueReference vr) {
@@ -525,6 +1074,12 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
     const WheelsetModel *m = &comp->st.data.m;
     const int i = index_of(OUT_VR, N_OUT, unknown);   /* state derivatives are outputs too */
     if (i < 0) return false;
+    /* a lifted wheel changes the accelerations' map: not provided then (the linear map's
+     * would be wrong) */
+    if (comp->st.values[vr_unilateral] != 0.0 &&
+        !(comp->st.data.contact.closed[0] && comp->st.data.contact.closed[1]) &&
+        (i == OUT_ddz || i == OUT_ddtheta))
+        return false;
     const int j = index_of(IN_VR, N_IN, known);
     if (j >= 0) {
 #if WHEELSET_MOTION   /* no jump in the outputs: co-simulation and model exchange alike */

@@ -49,6 +49,28 @@ typedef struct {
     double Phi[4][4], Gamma0[4][2], Gamma1[4][2];
 } WheelsetDiscretisation;
 
+/* Wheel lift-off (parameter unilateral): each wheel transmits max(0, N_w). A contact set (bit w
+ * set: wheel w on the rail; WS_ALL_CLOSED the linear model) is a linear system of its own: the
+ * closed wheels' Kelvin elements, the open wheels' static loads N0_w no longer carried. */
+#define WS_SETS 4
+#define WS_ALL_CLOSED 3
+#define WS_DISC_SLOTS 2          /* interval lengths cached per set (the step's, its part) */
+
+typedef struct {
+    int valid;                   /* 0: not built yet for these parameters */
+    double A[4][4];              /* sd = A s + [0; M^-1] F of the set */
+    double h_sample;             /* s: 0.5 / (bound of the largest |eigenvalue|), or inf */
+    int nDisc, nextDisc;
+    WheelsetDiscretisation disc[WS_DISC_SLOTS];
+} WheelsetContactSet;
+
+typedef struct {
+    int closed[2];               /* 1 on the rail, 0 lifted */
+    double n_liftoff[2];         /* lift-offs so far */
+    double t_flight[2];          /* s lifted so far (model exchange: up to t_open) */
+    double t_open[2];            /* model exchange: when wheel w lifted (while lifted) */
+} WheelsetContact;
+
 typedef struct {
     WheelsetModel m;
     double s[4];              /* state (z, theta, dz, dtheta) at the current time, before any
@@ -62,6 +84,9 @@ typedef struct {
 #endif
     WheelsetDiscretisation disc[N_DISCRETISATIONS];
     int nDisc, nextDisc;      /* valid entries; the slot the next new step size takes */
+    WheelsetContact contact;  /* unilateral: the contact state */
+    double tol;               /* N: the Zeno gate, 1e-9 max_w |N0_w| */
+    WheelsetContactSet sets[WS_SETS];
 } ModelData;
 
 #endif

@@ -143,10 +143,12 @@ def _wheelset_model() -> NativeModel:
         "feedthrough from the forces) and the wheel-rail forces; co-simulation: exact "
         "first-order-hold step with the damper-jump rule; model exchange: the continuous "
         "model (plate3dof, native C)",
-        sources=("linalg.c", "pyrepr.c"), headers=("linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
+        sources=("root_brent.c", "linalg.c", "pyrepr.c"),
+        headers=("root_brent.h", "linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
         table=WHEELSET_VARIABLES, parameters=WHEELSET_PARAMETERS, outputs=WHEELSET_OUTPUTS,
         inputs=WHEELSET_INPUTS, defines=(), generated=(), default_experiment=(0.0, 1.0, 1e-4),
-        resources=(), me_dependencies=wheelset_me_dependencies)
+        resources=(), me_dependencies=wheelset_me_dependencies,
+        event_indicators=("zN_L", "zN_R"))
 
 
 MODELS["wheelset"] = _wheelset_model()
@@ -169,12 +171,13 @@ def _spring_wheelset_model() -> NativeModel:
         "co-simulation: exact first-order-hold step, the plate's motion a continuous input, "
         "the damper-jump rule for the rails; model exchange: the continuous model (plate3dof, "
         "native C)",
-        sources=("linalg.c", "pyrepr.c"), headers=("linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
+        sources=("root_brent.c", "linalg.c", "pyrepr.c"),
+        headers=("root_brent.h", "linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
         table=SPRING_WHEELSET_VARIABLES, parameters=SPRING_WHEELSET_PARAMETERS,
         outputs=SPRING_WHEELSET_OUTPUTS, inputs=SPRING_WHEELSET_INPUTS,
         defines=(("WHEELSET_MOTION", "1  /* the motion-coupled form */"),), generated=(),
         default_experiment=(0.0, 1.0, 1e-4), resources=(),
-        me_dependencies=spring_wheelset_me_dependencies)
+        me_dependencies=spring_wheelset_me_dependencies, event_indicators=("zN_L", "zN_R"))
 
 
 MODELS["wheelset_spring"] = _spring_wheelset_model()
