@@ -385,3 +385,86 @@ def test_me_with_the_fmus_event_indicators_as_solve_ivp(fmus, version):
         assert np.abs(xs[:, j] - ref[:, j]).max() <= 1e-7 * np.abs(ref[:, j]).max(), j
     assert [e[1:] for e in ev] == [e[1:] for e in ref_ev], (ev, ref_ev)
     assert max(abs(a[0] - b[0]) for a, b in zip(ev, ref_ev)) <= 1e-7
+
+
+# ---- FMU states, the C host's sanitizer build, fmpy validate ----------------------------------
+@pytest.mark.parametrize("version", VERSIONS)
+def test_fmu_state_carries_the_contact_set(fmus, version):
+    """A state saved while the left wheel flies: the run continued from it (set back in the
+    same instance, and deserialized into a fresh one) repeats the original bit for bit."""
+    dt = 1e-3
+    _, u = force_inputs(dt, DEPTH)
+    k_save = 30   # lifted since 21.2 ms
+
+    def run(inst, k0, k1):
+        y = []
+        for k in range(k0, k1):
+            inst.set(inst.input_names, u[k])
+            y.append(inst.outputs())
+            inst.fmu.doStep(k * dt, dt)
+        return np.array(y)
+
+    def fresh():
+        s = Wheelset(fmus["force", version], version)
+        s.input_names = WHEELSET_INPUTS
+        s.start(True, P, u[0])
+        return s
+
+    a = fresh()
+    run(a, 0, k_save)
+    state = a.fmu.getFMUState()
+    blob = a.fmu.serializeFMUState(state)
+    y1 = run(a, k_save, len(u) - 1)
+    i = len(REAL)   # contact_L
+    assert y1[0, i] == 0 and y1[:, i].max() == 1 and y1[-1, i + 2] >= 2   # lands, lifts again
+    a.fmu.setFMUState(state)
+    assert np.array_equal(run(a, k_save, len(u) - 1), y1)
+    b = fresh()
+    b.fmu.setFMUState(b.fmu.deserializeFMUState(blob))
+    assert np.array_equal(run(b, k_save, len(u) - 1), y1)
+    for s in (a, b):
+        s.fmu.terminate()
+        s.fmu.freeInstance()
+
+
+@pytest.mark.needs_tool("gcc")
+@pytest.mark.parametrize("version", VERSIONS)
+def test_sanitizer_build_clean_over_the_lift_off(fmus, tmp_path, version):
+    """The FMU's sources and plate3dof's C host built with gcc -fsanitize=address,undefined:
+    the force pulse at dt 1e-2 and 1e-3, plain and with the host's state check (get/set/
+    serialize bit for bit) while the wheel flies and bounces, exit 0 without a sanitizer
+    report, leak checking on; the results those of the fmpy run (held to solve_ivp above)."""
+    import os
+
+    from host_support import HostFmu, build_host, read_csv, run_host, sanitized_fmu, write_inputs
+
+    fmu = HostFmu.read(fmus["force", version], tmp_path / "unzipped")
+    lib = sanitized_fmu(fmus["force", version], tmp_path, fmu.model_identifier)
+    exe = build_host(tmp_path, target="gcc", sanitize=True)
+    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
+           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    for dt in (1e-2, 1e-3):
+        _, u = force_inputs(dt, DEPTH)
+        csv = tmp_path / f"asan_{dt}.csv"
+        args = fmu.args(dt=dt, steps=len(u) - 1, params={**P, "unilateral": True},
+                        inputs=WHEELSET_INPUTS, outputs=REAL, bool_outputs=DISCRETE[:2],
+                        input_file=write_inputs(tmp_path / f"asan_{dt}.in", u), csv=csv)
+        args[args.index("--lib") + 1] = str(lib)
+        for extra in ([], ["--check", "state"]):
+            r = run_host(exe, [*args, *extra], env=env)
+            assert r.returncode == 0, (dt, extra, r.stderr[-4000:])
+            for marker in ("AddressSanitizer", "LeakSanitizer", "runtime error:"):
+                assert marker not in r.stderr, (dt, extra, r.stderr[-4000:])
+        _, y = read_csv(csv)
+        ref, ev = cs_run(fmus["force", version], version, "force", u, dt)
+        host_ev = [(float(g.group(1)), g.group(2), g.group(3) == "closes")
+                   for g in map(EVENT.search, r.stderr.splitlines()) if g]
+        assert np.array_equal(y[:, 1:], ref[:, :len(REAL) + 2]) and host_ev == ev
+
+
+@pytest.mark.parametrize("kind", ("force", "spring"))
+@pytest.mark.parametrize("version", VERSIONS)
+def test_fmpy_validate_clean(fmus, kind, version):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(fmus[kind, version]) == []
