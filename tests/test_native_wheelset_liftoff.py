@@ -468,3 +468,60 @@ def test_fmpy_validate_clean(fmus, kind, version):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(fmus[kind, version]) == []
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_me_directional_derivatives_with_the_left_wheel_lifted(fmus, version):
+    """Model exchange on a state of the pulse's flight (the law's, at 30 ms; the event
+    iteration lifts the left wheel): the directional derivatives of ddz, ddtheta, F_L, F_R
+    on the states and the inputs are central finite differences of the FMU's own derivatives
+    and outputs (the set's model is affine: they agree to rounding), the lifted wheel's rail
+    and F_L no longer in them."""
+    grid = np.array([0.0, 0.03])
+    ref, _ = reference(Law(P, lambda tt: q_pulse(tt, DEPTH)), PULSE, grid)
+    x0 = ref[1, :4]
+    u0 = np.r_[q_pulse(0.03, DEPTH), 1e-6, -2e-6, 0.01, -0.02]
+    s = Wheelset(fmus["force", version], version, "me")
+    s.input_names = WHEELSET_INPUTS
+    s.start(True, P, u0)
+    f = s.fmu
+    while (f.newDiscreteStates() if version == 2 else f.updateDiscreteStates())[0]:
+        pass
+    f.enterContinuousTimeMode()
+    f.setTime(0.03)
+    x = (ctypes.c_double * 4)(*x0)
+    f.setContinuousStates(x, 4)
+    f.enterEventMode()
+    while (f.newDiscreteStates() if version == 2 else f.updateDiscreteStates())[0]:
+        pass
+    f.enterContinuousTimeMode()
+    assert list(f.getBoolean([s.vr["contact_L"], s.vr["contact_R"]])) == [False, True]
+    unknowns = ("ddz", "ddtheta", "F_L", "F_R")
+    names = ("z", "theta", "dz", "dtheta", *WHEELSET_INPUTS)
+
+    def values(xv, uv):
+        f.setContinuousStates((ctypes.c_double * 4)(*xv), 4)
+        s.set(WHEELSET_INPUTS, uv)
+        return s.get(unknowns)
+
+    for k, n in enumerate(names):
+        xp, xm, up, um = x0.copy(), x0.copy(), u0.copy(), u0.copy()
+        scale = max(abs(x0[k]) if k < 4 else abs(u0[k - 4]), 1e-3)
+        eps = 1e-6 * scale
+        if k < 4:
+            xp[k] += eps
+            xm[k] -= eps
+        else:
+            up[k - 4] += eps
+            um[k - 4] -= eps
+        fd = (values(xp, up) - values(xm, um)) / (2 * eps)
+        values(x0, u0)
+        vr = [s.vr[m] for m in unknowns]
+        d = np.array(f.getDirectionalDerivative(vr, [s.vr[n]], [1.0]) if version == 2 else
+                     f.getDirectionalDerivative(vr, [s.vr[n]], [1.0], len(vr)))
+        big = max(np.abs(fd).max(), 1.0)
+        assert np.abs(d - fd).max() <= 1e-6 * big, (n, d, fd)
+        if n in ("r_L", "dr_L"):
+            assert np.all(d == 0), (n, d)
+    f.terminate()
+    f.freeInstance()

@@ -1069,17 +1069,59 @@ static int index_of(const unsigned *vrs, int n, ValueReference vr) {
     return -1;
 }
 
+/* the accelerations' partials in the contact set of a lifted wheel: the set's A for the
+ * states; a lifted wheel's rail acts no more (co-simulation: but through a pushing jump's
+ * impulse, the one-sided derivative of the jump rule); the axle-box inputs as linear */
+static bool lifted_acc_partial(const ModelInstance *comp, int r, ValueReference known,
+                               double *value) {
+    const ModelData *data = &comp->st.data;
+    const WheelsetModel *m = &data->m;
+    const WheelsetContactSet *st = get_set((ModelData *)data, set_index(data->contact.closed));
+    const int i = OUT_ddz + r, j = index_of(IN_VR, N_IN, known);
+    if (j >= 0) {
+#if WHEELSET_MOTION
+        if (j >= IN_dr_L) *value = data->contact.closed[j - IN_dr_L] ? m->Ddr[i][j - IN_dr_L] : 0.0;
+        else if (j >= IN_dw_L) *value = m->Ddw[i][j - IN_dw_L];
+        else if (j >= IN_r_L) *value = data->contact.closed[j - IN_r_L] ? m->Dr[i][j - IN_r_L] : 0.0;
+        else *value = m->Dw[i][j - IN_w_L];
+#else
+        if (j >= IN_dr_L) {
+            *value = data->contact.closed[j - IN_dr_L] ? m->Ddr[i][j - IN_dr_L] : 0.0;
+        } else if (j >= IN_r_L) {
+            const int w = j - IN_r_L;
+            double v = data->contact.closed[w] ? m->Dr[i][w] : 0.0;
+            if (comp->type == CoSimulation)
+                for (int c = 0; c < 4; c++) v += st->A[2 + r][c] * m->Bj[c][w];
+            *value = v;
+        } else {
+            *value = m->DQ[i][j - IN_Q_L];
+        }
+#endif
+        return true;
+    }
+    const int k = index_of(STATE_VR, N_STATES, known);
+    if (k >= 0 && comp->type == ModelExchange) {
+        *value = st->A[2 + r][k];
+        return true;
+    }
+    return false;
+}
+
 bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueReference known,
                    double *value) {
     const WheelsetModel *m = &comp->st.data.m;
+    const int *closed = comp->st.data.contact.closed;
+    const bool lifted = comp->st.values[vr_unilateral] != 0.0 && !(closed[0] && closed[1]);
+    if (unknown == vr_F_L || unknown == vr_F_R) {   /* N_w's while on the rail, 0 while lifted */
+        const int w = unknown == vr_F_L ? 0 : 1;
+        if (!model_partial(comp, OUT_VR[OUT_N_L + w], known, value)) return false;
+        if (comp->st.values[vr_unilateral] != 0.0 && !closed[w]) *value = 0.0;
+        return true;
+    }
     const int i = index_of(OUT_VR, N_OUT, unknown);   /* state derivatives are outputs too */
     if (i < 0) return false;
-    /* a lifted wheel changes the accelerations' map: not provided then (the linear map's
-     * would be wrong) */
-    if (comp->st.values[vr_unilateral] != 0.0 &&
-        !(comp->st.data.contact.closed[0] && comp->st.data.contact.closed[1]) &&
-        (i == OUT_ddz || i == OUT_ddtheta))
-        return false;
+    if (lifted && (i == OUT_ddz || i == OUT_ddtheta))
+        return lifted_acc_partial(comp, i - OUT_ddz, known, value);
     const int j = index_of(IN_VR, N_IN, known);
     if (j >= 0) {
 #if WHEELSET_MOTION   /* no jump in the outputs: co-simulation and model exchange alike */
