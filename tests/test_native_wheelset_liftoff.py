@@ -525,3 +525,50 @@ def test_me_directional_derivatives_with_the_left_wheel_lifted(fmus, version):
             assert np.all(d == 0), (n, d)
     f.terminate()
     f.freeInstance()
+
+
+def _fnv1a(data: bytes) -> int:
+    """instance.c's checksum of a serialized state (64-bit FNV-1a)"""
+    h = 14695981039346656037
+    for b in data:
+        h = ((h ^ b) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_forged_contact_state_refused(fmus, version):
+    """The serialized states before and after the left wheel lifts differ in its contact flag:
+    with that flag set to 2 (the checksum fixed up, so only model_check_data can tell) the state
+    is refused with the reason; the instance goes on."""
+    import struct
+
+    dt = 1e-3
+    _, u = force_inputs(dt, DEPTH)
+    s = Wheelset(fmus["force", version], version)
+    s.input_names = WHEELSET_INPUTS
+    s.start(True, P, u[0])
+    f = s.fmu
+    blobs = []
+    for k in range(23):   # the wheel lifts at 21.2 ms
+        if k in (21, 22):
+            blobs.append(bytes(f.serializeFMUState(f.getFMUState())))
+        s.set(WHEELSET_INPUTS, u[k])
+        f.doStep(k * dt, dt)
+    before, after = blobs
+    one, zero = struct.pack("<i", 1), struct.pack("<i", 0)
+    cands = [i for i in range(len(before) - 4)
+             if before[i:i + 4] == one and after[i:i + 4] == zero]
+    assert len(cands) == 1
+    header = 4 + 4 + 8 + 4 + 4 + 64   # instance.h: tag, version, size, type, fmiVersion, token
+    forged = bytearray(after)
+    forged[cands[0]:cands[0] + 4] = struct.pack("<i", 2)
+    forged[header:header + 8] = struct.pack("<Q", _fnv1a(bytes(forged[header + 8:])))
+    n_before = len(s.logs.errors())
+    with pytest.raises(Exception):
+        f.deserializeFMUState(bytes(forged))
+    msgs = s.logs.errors()[n_before:]
+    assert any("contact flag of wheel L is 2" in m for m in msgs), msgs
+    s.set(WHEELSET_INPUTS, u[23])
+    f.doStep(23 * dt, dt)
+    f.terminate()
+    f.freeInstance()
