@@ -18,7 +18,8 @@ from plate3dof.fmu_build.native import MODELS, source_tree
 FUZZER_C = Path(__file__).resolve().parent / "fuzz" / "fmi_fuzz.c"
 # the plate, the copy FMU and every track source; "wheelset" joins once it is registered
 FUZZ_MODELS: tuple[str, ...] = tuple(m for m in ("plate", "plate_unilateral", "copy", "wheelset",
-                                                 "wheelset_spring") if m in MODELS) + \
+                                                 "wheelset_spring", "wheelset_unilateral")
+                                     if m in MODELS) + \
     tuple(sorted(m for m in MODELS if m.startswith("source_")))
 SANITIZER_MARKERS = ("AddressSanitizer", "LeakSanitizer", "runtime error:")
 SANITIZER_ENV = {"ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1:abort_on_error=0",

@@ -71,6 +71,7 @@ def test_source_regression_case(fuzzers, version, case):
 
 # a short run per model: the plate and one source of each FMI version in full, the rest briefly
 SHORT = [("plate", 2, 400), ("plate", 3, 400), ("plate_unilateral", 3, 200),
+         ("wheelset_unilateral", 3, 200),
          ("source_iso8608", 2, 200), ("source_obstacles", 3, 200), *((m, 2, 60) for m in FUZZ_MODELS
                                          if m not in ("plate", "source_iso8608"))]
 

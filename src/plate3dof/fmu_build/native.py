@@ -181,6 +181,22 @@ def _spring_wheelset_model() -> NativeModel:
 
 
 MODELS["wheelset_spring"] = _spring_wheelset_model()
+
+
+def _unilateral_wheelset() -> NativeModel:
+    """The force-coupled wheelset with unilateral = true by default: for the fuzzer, as
+    plate_unilateral (its random sequences run the wheels' lift-off code from the first call)."""
+    from dataclasses import replace
+
+    base = MODELS["wheelset"]
+    table = tuple(v._replace(start=True) if v.name == "unilateral" else v for v in base.table)
+    return replace(base, identifiers={2: "Plate3dofWheelsetUnilateral2",
+                                      3: "Plate3dofWheelsetUnilateral3"},
+                   description=base.description + "; unilateral wheel-rail contacts (lift-off) "
+                   "by default", table=table)
+
+
+MODELS["wheelset_unilateral"] = _unilateral_wheelset()
 # what build_all builds: the plate, every source and both wheelsets (the copy FMU only for the
 # benchmarks)
 DEFAULT_MODELS: tuple[str, ...] = ("plate", *(m for m in MODELS if m.startswith("source_")),
