@@ -254,6 +254,19 @@ def test_unilateral_without_lift_off_is_the_linear_run_bit_for_bit(fmus, version
     assert np.array_equal(lin, uni)
 
 
+def test_the_law_without_lift_off_is_the_linear_fmu(fmus):
+    """The reference's equations checked where no event hides an error: the shallow pulse,
+    the linear FMU (unilateral = false) within 1e-9 of the peak of the law's solve_ivp."""
+    dt = 1e-3
+    t, u = force_inputs(dt, 0.3 * DEPTH)
+    y, ev = cs_run(fmus["force", 2], 2, "force", u, dt, unilateral=False)
+    ref, ref_ev = reference(Law(P, lambda tt: q_pulse(tt, 0.3 * DEPTH)), PULSE, t)
+    assert not ev and not ref_ev
+    for i, n in enumerate(REAL[:10]):
+        err = np.abs(y[:, i] - ref[:, i]).max()
+        assert err <= 1e-9 * np.abs(ref[:, i]).max(), (n, err)
+
+
 @pytest.mark.parametrize("version", VERSIONS)
 def test_linear_model_pulls_on_the_rail(fmus, version):
     """unilateral = false over the lifting pulse: N_L goes negative, transmitted as it is,

@@ -415,7 +415,8 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
                     if (last_ok[j] < 0) roots[j] = 0.0;    /* below 0 since the start */
                     else {
                         double l = last_ok[j];
-                        roots[j] = root_far(root_fn, &run, &run.fail, l, x_bad, fval(&run, l, 0), f_bad);
+                        roots[j] = root_far(root_fn, &run, &run.fail, l, x_bad,
+                                            fval(&run, l, 0), f_bad);
                         if (run.fail) return -1;
                     }
                     any = 1;

@@ -336,7 +336,8 @@ static void outputs(ModelInstance *comp, const double s[4], const Inputs *u, con
         V[vr_F_L + w] = on ? y[OUT_N_L + w] : 0.0;
         V[vr_n_liftoff_L + w] = c->n_liftoff[w];
         V[vr_t_flight_L + w] = c->t_flight[w] +
-            (closed && comp->type == ModelExchange && !closed[w] ? comp->st.time - c->t_open[w] : 0.0);
+            (closed && comp->type == ModelExchange && !closed[w] ? comp->st.time - c->t_open[w]
+                                                                 : 0.0);
         V[vr_zN_L + w] = closed ? y[OUT_N_L + w] : 1.0;
     }
 }
@@ -675,7 +676,8 @@ static void contact_apply(ModelData *data, WheelsetContact *c, double s[4], cons
     memcpy(s, sp, sizeof sp);
     for (int w = 0; w < 2; w++) {
         const double N = wheel_N(&data->m, s, u->r, u->dr, w);
-        if ((c->closed[w] && N < -data->tol) || (!c->closed[w] && N > data->tol)) toggle(c, w, t, b);
+        if ((c->closed[w] && N < -data->tol) || (!c->closed[w] && N > data->tol))
+            toggle(c, w, t, b);
     }
 }
 
@@ -696,7 +698,8 @@ static void unilateral_outputs(ModelInstance *comp, const Inputs *u) {
     memcpy(s, D->s, sizeof s);
     /* force coupling, co-simulation: the state just after the rails of this time acted, the
      * contacts switched too; motion coupling: the state before any jump */
-    if (comp->type == CoSimulation && !WHEELSET_MOTION) contact_apply(D, &c, s, u, comp->st.time, NULL);
+    if (comp->type == CoSimulation && !WHEELSET_MOTION)
+        contact_apply(D, &c, s, u, comp->st.time, NULL);
     outputs(comp, s, u, c.closed);
 }
 
@@ -727,7 +730,8 @@ static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisati
                                  &x_ev, s_ev, &who, s_end);
         if (r < 0) {
             snprintf(failure, len, "the matrix exponential or the state overflowed inside the "
-                     "step [%.17g, %.17g] s (the wheelset's parameters are too extreme)", t, t + dt);
+                     "step [%.17g, %.17g] s (the wheelset's parameters are too extreme)", t,
+                     t + dt);
             return Error;
         }
         if (r == 0) {
@@ -1082,7 +1086,8 @@ static bool lifted_acc_partial(const ModelInstance *comp, int r, ValueReference 
 #if WHEELSET_MOTION
         if (j >= IN_dr_L) *value = data->contact.closed[j - IN_dr_L] ? m->Ddr[i][j - IN_dr_L] : 0.0;
         else if (j >= IN_dw_L) *value = m->Ddw[i][j - IN_dw_L];
-        else if (j >= IN_r_L) *value = data->contact.closed[j - IN_r_L] ? m->Dr[i][j - IN_r_L] : 0.0;
+        else if (j >= IN_r_L)
+            *value = data->contact.closed[j - IN_r_L] ? m->Dr[i][j - IN_r_L] : 0.0;
         else *value = m->Dw[i][j - IN_w_L];
 #else
         if (j >= IN_dr_L) {
