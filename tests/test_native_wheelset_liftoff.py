@@ -6,7 +6,10 @@ peak, the logged event times within 1e-9 s, at dt 1e-4, 1e-3, 1e-2 (the events l
 doStep: their times do not depend on dt); FMI 2 == FMI 3 bit for bit; without lift-off the
 unilateral run is the linear one bit for bit; model exchange through solve_ivp on the FMU's
 derivatives with its event indicators within 1e-7; the motion-coupled FMU over a lift of the
-plate's body above the left spring against the same kind of reference."""
+plate's body above the left spring against the same kind of reference; the law itself against
+the linear FMU where nothing lifts; FMU states carry the contact set (a forged flag refused);
+ME directional derivatives in the lifted set against finite differences; the sanitizer build
+through the C host; fmpy validate."""
 from __future__ import annotations
 
 import ctypes
