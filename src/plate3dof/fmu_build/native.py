@@ -83,8 +83,8 @@ MODELS: dict[str, NativeModel] = {
         "Rigid plate on four spring-damper supports, 3 DOF (bounce w, roll phi_x, pitch phi_y), "
         "with mass, support and excitation asymmetry; co-simulation: exact first-order-hold "
         "step with the damper-jump rule; model exchange: the continuous model (plate3dof, "
-        "native C)", ("plate_model.c", "plate_contact.c", "linalg.c", "pyrepr.c"),
-        ("plate_model.h", "plate_contact.h", "linalg.h", "pyrepr.h"), PLATE_STATES,
+        "native C)", ("plate_model.c", "plate_contact.c", "root_brent.c", "linalg.c", "pyrepr.c"),
+        ("plate_model.h", "plate_contact.h", "root_brent.h", "linalg.h", "pyrepr.h"), PLATE_STATES,
         event_indicators=tuple(f"z{j}" for j in range(1, 5))),
     "copy": NativeModel(
         "copy", {2: "Plate3dofCopy2", 3: "Plate3dofCopy3"},
@@ -145,10 +145,12 @@ def _wheelset_model() -> NativeModel:
         "feedthrough from the forces) and the wheel-rail forces; co-simulation: exact "
         "first-order-hold step with the damper-jump rule; model exchange: the continuous "
         "model (plate3dof, native C)",
-        sources=("linalg.c", "pyrepr.c"), headers=("linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
+        sources=("root_brent.c", "linalg.c", "pyrepr.c"),
+        headers=("root_brent.h", "linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
         table=WHEELSET_VARIABLES, parameters=WHEELSET_PARAMETERS, outputs=WHEELSET_OUTPUTS,
         inputs=WHEELSET_INPUTS, defines=(), generated=(), default_experiment=(0.0, 1.0, 1e-4),
-        resources=(), me_dependencies=wheelset_me_dependencies)
+        resources=(), me_dependencies=wheelset_me_dependencies,
+        event_indicators=("zN_L", "zN_R"))
 
 
 MODELS["wheelset"] = _wheelset_model()
@@ -171,15 +173,32 @@ def _spring_wheelset_model() -> NativeModel:
         "co-simulation: exact first-order-hold step, the plate's motion a continuous input, "
         "the damper-jump rule for the rails; model exchange: the continuous model (plate3dof, "
         "native C)",
-        sources=("linalg.c", "pyrepr.c"), headers=("linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
+        sources=("root_brent.c", "linalg.c", "pyrepr.c"),
+        headers=("root_brent.h", "linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
         table=SPRING_WHEELSET_VARIABLES, parameters=SPRING_WHEELSET_PARAMETERS,
         outputs=SPRING_WHEELSET_OUTPUTS, inputs=SPRING_WHEELSET_INPUTS,
         defines=(("WHEELSET_MOTION", "1  /* the motion-coupled form */"),), generated=(),
         default_experiment=(0.0, 1.0, 1e-4), resources=(),
-        me_dependencies=spring_wheelset_me_dependencies)
+        me_dependencies=spring_wheelset_me_dependencies, event_indicators=("zN_L", "zN_R"))
 
 
 MODELS["wheelset_spring"] = _spring_wheelset_model()
+
+
+def _unilateral_wheelset() -> NativeModel:
+    """The force-coupled wheelset with unilateral = true by default: for the fuzzer, as
+    plate_unilateral (its random sequences run the wheels' lift-off code from the first call)."""
+    from dataclasses import replace
+
+    base = MODELS["wheelset"]
+    table = tuple(v._replace(start=True) if v.name == "unilateral" else v for v in base.table)
+    return replace(base, identifiers={2: "Plate3dofWheelsetUnilateral2",
+                                      3: "Plate3dofWheelsetUnilateral3"},
+                   description=base.description + "; unilateral wheel-rail contacts (lift-off) "
+                   "by default", table=table)
+
+
+MODELS["wheelset_unilateral"] = _unilateral_wheelset()
 # what build_all builds: the plate, every source and both wheelsets (the copy FMU only for the
 # benchmarks)
 DEFAULT_MODELS: tuple[str, ...] = ("plate", *(m for m in MODELS if m.startswith("source_")),
