@@ -50,3 +50,14 @@ def test_missing_tool_fails_in_ci_mode():
         r = pytest_run(WINE_TEST, PLATE3DOF_HIDE_TOOLS="wine", **env)
         assert r.returncode == 1, (env, r.stdout[-3000:])
         assert "1 error" in r.stdout and "needs system tool wine" in r.stdout, env
+
+
+def test_the_compiler_warm_up_builds_every_target(capsys):
+    """tasks.py's background warm-up (zig's C libraries for the five targets, while pip
+    installs the rest) compiles its probe for every platform: a failure would only print, so
+    the test reads what it printed (zig's Mach-O linker once crashed on a probe that exported
+    nothing)."""
+    from plate3dof.fmu_build.toolchain import TARGETS, warm_compiler_cache
+
+    warm_compiler_cache(TARGETS)
+    assert "warm-up failed" not in capsys.readouterr().out

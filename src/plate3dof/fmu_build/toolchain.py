@@ -134,12 +134,23 @@ def warm_compiler_cache(platforms: Iterable[str] = tuple(TARGETS)) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         (d / "warm.c").write_text('#include <math.h>\n#include <stdio.h>\n#include <stdlib.h>\n'
+                                  # exported: zig's Mach-O linker crashes on a dylib
+                                  # without one exported symbol (exit 139, measured)
+                                  '__attribute__((visibility("default"))) '
                                   'int warm(char *b, double x) { free(malloc(8)); '
                                   'return snprintf(b, 32, "%g", exp(x)); }\n')
+        def warm(name: str) -> str | None:   # best effort: a failure here is the build's to say
+            try:
+                compile_binary(name, d, ["warm.c"], d / f"warm-{name}{TARGETS[name].ext}")
+            except (OSError, RuntimeError) as e:
+                return f"{name}: {e}"
+            return None
+
         names = sorted(platforms, key=lambda n: not n.endswith("windows"))   # the longest first
         with ThreadPoolExecutor(max_workers=2) as pool:
-            list(pool.map(lambda n: compile_binary(n, d, ["warm.c"], d / f"warm-{n}{TARGETS[n].ext}"),
-                          names))
+            failed = [f for f in pool.map(warm, names) if f]
+    for f in failed:
+        print(f"warm-up failed (the FMU build will retry): {f}", flush=True)
 
 
 # Mach-O universal ("fat") binary: big-endian header, one entry per slice, slices page-aligned
