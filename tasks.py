@@ -18,10 +18,8 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 import tomllib
 import venv
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -111,14 +109,14 @@ def ensure_tools() -> list[str]:
 # The main job: build every FMU and SSP, then the paper's matrix (library, then through the
 # SSP), the travelling wedge and ISO road example, the railway wagon through its SSP, and the
 # ride-comfort analysis of the wagon and the lab plate (frequency domain), and lift-off.
-# Stages run one after the other; the lanes of a stage run side by side (one per core: most
-# steps are single-threaded), each lane's steps in order. The library-only examples need no FMU,
-# so they run while the FMUs build.
-MAIN_JOB: tuple[tuple[tuple[list[str], ...], ...], ...] = (
-    ((["build_fmu.py"],),
-     (["examples/paper_matrix.py"], ["examples/ride_wagon.py"], ["examples/liftoff.py"])),
-    ((["examples/paper_matrix_ssp.py"],),
-     (["examples/road_and_wedge.py"], ["examples/railway_wagon.py"])),
+MAIN_JOB = (
+    ["build_fmu.py"],
+    ["examples/paper_matrix.py"],
+    ["examples/paper_matrix_ssp.py"],
+    ["examples/road_and_wedge.py"],
+    ["examples/railway_wagon.py"],
+    ["examples/ride_wagon.py"],
+    ["examples/liftoff.py"],
 )
 
 
@@ -169,20 +167,6 @@ def run(*args: str) -> int:
     return subprocess.run([str(PY), *args], cwd=ROOT, env=tool_env()).returncode
 
 
-def run_lane(steps: tuple[list[str], ...]) -> tuple[int, str]:
-    """One lane of a main-job stage: its steps in order, output kept to print whole (lanes run
-    side by side); stops at the first failing step. Returns (exit status, output)."""
-    out = []
-    for step in steps:
-        t0 = time.perf_counter()
-        proc = subprocess.run([str(PY), *step], cwd=ROOT, env=tool_env(), text=True,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-        out.append(f"tasks: {' '.join(step)} ({time.perf_counter() - t0:.0f} s)\n{proc.stdout}")
-        if proc.returncode:
-            return proc.returncode, "".join(out)
-    return 0, "".join(out)
-
-
 #: the test command's pytest options (before the caller's, which may override them): one
 #: worker per core (pytest-xdist), each test file on one worker (its module fixtures are built
 #: once, its tests keep their order), the 20 slowest tests listed at the end
@@ -206,19 +190,12 @@ def main(argv: list[str]) -> int:
     try:
         if argv[0] == "test":
             return test(argv[1:])
-        t0 = time.perf_counter()
-        for stage in MAIN_JOB:
-            print("tasks: " + " | ".join(", ".join(" ".join(s) for s in lane) for lane in stage),
-                  flush=True)
-            with ThreadPoolExecutor(max_workers=len(stage)) as pool:
-                results = list(pool.map(run_lane, stage))
-            for rc, text in results:
-                print(text, end="", flush=True)
-            failed = [rc for rc, _ in results if rc]
-            if failed:
-                return failed[0]
-        print(f"tasks: main job done in {time.perf_counter() - t0:.0f} s; results in out/ "
-              "(tables: */results.md, plots: */*.png)")
+        for step in MAIN_JOB:
+            print(f"tasks: {' '.join(step)}", flush=True)
+            rc = run(*step)
+            if rc:
+                return rc
+        print("tasks: main job done; results in out/ (tables: */results.md, plots: */*.png)")
         return 0
     finally:
         if warm is not None and warm.wait() != 0:   # long done by now; its failure is not ours
