@@ -110,30 +110,10 @@ static const ContactSet *get_set(const PlateModel *m, ContactSets *cs, int i)
     return st;
 }
 
-/* the exact step of length tau for set st (augmented exponential, plate_discretise's) */
+/* the exact step of length tau for set st (the augmented exponential of plate_discretise) */
 static int discretise(const PlateModel *m, const ContactSet *st, double tau, PlateDiscretisation *d)
 {
-    LaMat Z, E;
-    memset(Z, 0, sizeof Z);
-    for (int i = 0; i < 6; i++)
-        for (int j = 0; j < 6; j++) Z[i][j] = st->A[i][j] * tau;
-    for (int i = 0; i < 3; i++) {
-        for (int j = 0; j < 3; j++) Z[3 + i][6 + j] = m->Minv[i][j] * tau;
-        Z[6 + i][9 + i] = tau;
-    }
-    la_expm(12, Z, E);
-    d->dt = tau;
-    for (int i = 0; i < 6; i++) {
-        for (int j = 0; j < 6; j++) d->Phi[i][j] = E[i][j];
-        for (int j = 0; j < 3; j++) {
-            d->Gamma0[i][j] = E[i][6 + j];
-            d->Gamma1[i][j] = E[i][9 + j];
-        }
-    }
-    for (int i = 0; i < 6; i++)
-        for (int j = 0; j < 12; j++)
-            if (!isfinite(E[i][j])) return 1;
-    return 0;
+    return plate_discretise_system(st->A, m->Minv, tau, d);
 }
 
 /* the cached discretisation of set i for length tau (the model's own d_dt for the closed set) */

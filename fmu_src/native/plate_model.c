@@ -470,13 +470,19 @@ int plate_model_build(PlateModel *m, const double p[N_PAR], double xA, double yA
 int plate_discretise(const PlateModel *m, double dt, PlateDiscretisation *d)
 {
     if (!(dt > 0 && isfinite(dt))) return 1;
+    return plate_discretise_system(m->A, m->Minv, dt, d) ? 2 : 0;
+}
+
+int plate_discretise_system(const double A[6][6], const double Minv[3][3], double dt,
+                            PlateDiscretisation *d)
+{
     /* augmented system (s, F, F1): sd = A s + [0; M^-1] F, dF/dt = F1, dF1/dt = 0 */
     LaMat Z, E;
     memset(Z, 0, sizeof Z);
     for (int i = 0; i < 6; i++)
-        for (int j = 0; j < 6; j++) Z[i][j] = m->A[i][j] * dt;
+        for (int j = 0; j < 6; j++) Z[i][j] = A[i][j] * dt;
     for (int i = 0; i < 3; i++) {
-        for (int j = 0; j < 3; j++) Z[3 + i][6 + j] = m->Minv[i][j] * dt;
+        for (int j = 0; j < 3; j++) Z[3 + i][6 + j] = Minv[i][j] * dt;
         Z[6 + i][9 + i] = dt;
     }
     la_expm(12, Z, E);
@@ -490,7 +496,7 @@ int plate_discretise(const PlateModel *m, double dt, PlateDiscretisation *d)
     }
     for (int i = 0; i < 6; i++)
         for (int j = 0; j < 12; j++)
-            if (!isfinite(E[i][j])) return 2;
+            if (!isfinite(E[i][j])) return 1;
     return 0;
 }
 
