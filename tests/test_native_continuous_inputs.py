@@ -127,18 +127,9 @@ def test_motions_read_after_dostep_do_not_move_when_inputs_are_set(fmus, version
     assert np.all(moved[False][[i for i in range(len(MOTIONS)) if i not in rates]] == 0.0)
 
 
-@pytest.mark.parametrize("continuous", [True, False])
-def test_cs_directional_derivatives_are_finite_differences(fmus, continuous):
-    """At a communication point after a few steps: d y / d h_j and d y / d dh_j from
-    fmi2GetDirectionalDerivative against central differences of the outputs (the jump rule's
-    C Br + Dh by default, Dh with continuous inputs: the motions then depend on no input)."""
-    h, dh = samples()
-    fmu = Plate(fmus[2], 2)
-    fmu.init(h[0], continuous)
-    for k in range(5):
-        fmu.set(INPUT_NAMES, [*h[k], *dh[k]])
-        fmu.step()
-    u = np.concatenate([h[5], dh[5]])
+def derivative_pairs(fmu: Plate, u: np.ndarray):
+    """For each input at the input vector u: (central difference of every output, the FMU's
+    fmi2GetDirectionalDerivative), after checking that they agree within 1e-6 of the largest."""
     out = [fmu.vr[n] for n in OUTPUT_NAMES]
     for i, name in enumerate(INPUT_NAMES):
         eps = 1e-6 if i < 4 else 1e-4
@@ -151,8 +142,23 @@ def test_cs_directional_derivatives_are_finite_differences(fmus, continuous):
         fd = (ys[0] - ys[1]) / (2 * eps)
         fmu.set(INPUT_NAMES, u)
         dd = np.array(fmu.fmu.getDirectionalDerivative(out, [fmu.vr[name]], [1.0]))
-        scale = np.abs(fd).max()
-        assert np.abs(dd - fd).max() <= 1e-6 * scale, name
+        assert np.abs(dd - fd).max() <= 1e-6 * np.abs(fd).max(), name
+        yield fd, dd
+
+
+@pytest.mark.parametrize("continuous", [True, False])
+def test_cs_directional_derivatives_are_finite_differences(fmus, continuous):
+    """At a communication point after a few steps: d y / d h_j and d y / d dh_j from
+    fmi2GetDirectionalDerivative against central differences of the outputs (the jump rule's
+    C Br + Dh by default, Dh with continuous inputs: the motions then depend on no input)."""
+    h, dh = samples()
+    fmu = Plate(fmus[2], 2)
+    fmu.init(h[0], continuous)
+    for k in range(5):
+        fmu.set(INPUT_NAMES, [*h[k], *dh[k]])
+        fmu.step()
+    u = np.concatenate([h[5], dh[5]])
+    for i, (fd, dd) in enumerate(derivative_pairs(fmu, u)):
         dw1 = OUTPUT_NAMES.index("dw1")
         if continuous:
             assert dd[dw1] == 0.0
@@ -243,19 +249,7 @@ def test_ramp_start_directional_derivatives_in_initialization_are_finite_differe
     for name in ("start_on_inputs", "start_on_ramp"):
         fmu.fmu.setBoolean([fmu.vr[name]], [True])
     u = np.array([3e-3, -1e-3, 2e-3, 4e-3, 0.05, -0.02, 0.11, 0.03])
-    out = [fmu.vr[n] for n in OUTPUT_NAMES]
-    for i, name in enumerate(INPUT_NAMES):
-        eps = 1e-6 if i < 4 else 1e-4
-        ys = []
-        for sign in (1, -1):
-            v = u.copy()
-            v[i] += sign * eps
-            fmu.set(INPUT_NAMES, v)
-            ys.append(fmu.get(OUTPUT_NAMES))
-        fd = (ys[0] - ys[1]) / (2 * eps)
-        fmu.set(INPUT_NAMES, u)
-        dd = np.array(fmu.fmu.getDirectionalDerivative(out, [fmu.vr[name]], [1.0]))
-        assert np.abs(dd - fd).max() <= 1e-6 * np.abs(fd).max(), name
+    for i, (fd, dd) in enumerate(derivative_pairs(fmu, u)):
         if i >= 4:   # the initial rates move with dh: a ramp start, not a start at rest
             assert abs(fd[OUTPUT_NAMES.index("dw")]) > 1e-3
 
