@@ -40,18 +40,7 @@ def pytest_configure(config: pytest.Config) -> None:
                             "failed instead with CI=true or PLATE3DOF_REQUIRE_TOOLS=1")
 
 
-#: the files that compile Windows binaries, run last (in this order: the longest first) so that
-#: zig's C library for Windows is in the cache by then: tasks.py builds it in the background
-#: from the start of the install (143 CPU-s, one core, measured), and a test that asks first
-#: builds it again itself (157 CPU-s of one test's setup in a fresh clone's run)
-WINDOWS_LAST = ("test_native_source_hosts.py", "test_native_platforms.py", "test_native_host.py",
-                "test_native_fmu.py", "test_native_wheelset_host.py",
-                "test_native_spring_wheelset_host.py")
-
-
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    late = {name: i + 1 for i, name in enumerate(WINDOWS_LAST)}
-    items.sort(key=lambda item: late.get(item.path.name, 0))   # stable: a file keeps its order
     for item in items:
         for mark in item.iter_markers("needs_tool"):
             check_names(tuple(mark.args), item.nodeid)
