@@ -120,12 +120,14 @@ MAIN_JOB = (
 )
 
 
-def ensure_env() -> subprocess.Popen | None:
+def ensure_env(warm: bool = False) -> subprocess.Popen | None:
     """Make .venv and install the project into it (again only when pyproject.toml changed).
     On a fresh install the C compiler (ziglang) and the build's own needs (numpy, scipy) come
-    first; zig then builds its C libraries for the five targets in the background (a cold
-    Windows MinGW alone is about 2 CPU-minutes) while pip installs the rest. Returns that
-    background process, or None."""
+    first; with `warm` (the main job, which builds every platform first thing) zig then builds
+    its C libraries for the five targets in the background (a cold Windows MinGW alone is
+    about 2.4 CPU-minutes, on one core) while pip installs the rest. Returns that background
+    process, or None. Not for the tests: their workers ask for MinGW before it is done and
+    build it again themselves (167 CPU-s measured, beside the warm-up's 143)."""
     stamp = VENV / ".plate3dof-installed"
     want = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
     if stamp.exists() and stamp.read_text() == want and PY.exists():
@@ -136,20 +138,20 @@ def ensure_env() -> subprocess.Popen | None:
     pip = [str(PY), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     first = [*project["dependencies"], *project["optional-dependencies"]["native"]]
-    warm = None
-    if subprocess.run([*pip, *first]).returncode == 0:
+    background = None
+    if subprocess.run([*pip, *first]).returncode == 0 and warm:
         print("tasks: warming zig's cache for the five targets in the background "
               "(build/warm-compiler.log)", flush=True)
         log = ROOT / "build" / "warm-compiler.log"
         log.parent.mkdir(exist_ok=True)
-        warm = subprocess.Popen(
+        background = subprocess.Popen(
             [str(PY), "-c", "from plate3dof.fmu_build.toolchain import warm_compiler_cache as w; w()"],
             env={**tool_env(), "PYTHONPATH": str(ROOT / "src")}, cwd=ROOT,
             stdout=log.open("w"), stderr=subprocess.STDOUT)
     print("tasks: installing plate3dof[all] into .venv", flush=True)
     subprocess.run([*pip, "-e", f"{ROOT}[all]"], check=True)
     stamp.write_text(want)
-    return warm
+    return background
 
 
 def tool_env() -> dict[str, str]:
@@ -186,7 +188,7 @@ def main(argv: list[str]) -> int:
     if not argv or argv[0] not in ("main", "test"):
         print(__doc__)
         return 2
-    warm = ensure_env()
+    warm = ensure_env(warm=argv[0] == "main")
     try:
         if argv[0] == "test":
             return test(argv[1:])
