@@ -29,27 +29,6 @@ void contact_reset_sets(const PlateModel *m, ContactSets *cs)
     for (int i = 0; i < CONTACT_SETS; i++) cs->set[i].valid = 0;
 }
 
-/* the largest eigenvalue of Minv X (X symmetric positive semi-definite: Minv X is similar to a
- * symmetric PSD matrix) by power iteration */
-static double largest_eig(const double Minv[3][3], const double X[3][3])
-{
-    double A[3][3], v[3] = {1.0, 0.7, 0.3}, lam = 0.0;
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) {
-            A[i][j] = 0.0;
-            for (int k = 0; k < 3; k++) A[i][j] += Minv[i][k] * X[k][j];
-        }
-    for (int it = 0; it < 500; it++) {
-        double w[3], n = 0.0;
-        for (int i = 0; i < 3; i++) w[i] = A[i][0] * v[0] + A[i][1] * v[1] + A[i][2] * v[2];
-        for (int i = 0; i < 3; i++) n = fmax(n, fabs(w[i]));
-        if (!(n > 0)) return 0.0;
-        lam = n / fmax(fmax(fabs(v[0]), fabs(v[1])), fabs(v[2]));
-        for (int i = 0; i < 3; i++) v[i] = w[i] / n;
-    }
-    return lam;
-}
-
 /* sum_j c_j g_j g_j^T support by support (plate_model.c's support_sum) */
 static void support_sum(const double G[3][4], const double c[4], double S[3][3])
 {
@@ -104,7 +83,7 @@ static const ContactSet *get_set(const PlateModel *m, ContactSets *cs, int i)
     }
     /* |lambda| of lambda^2 m + lambda b + k = 0 (Rayleigh quotients of M, B, K) is at most
      * max(sqrt(k/m), b/m) <= max(sqrt(eig Minv K), eig Minv B): a bound of the spectral radius */
-    double rho = fmax(sqrt(largest_eig(m->Minv, K)), largest_eig(m->Minv, B));
+    double rho = fmax(sqrt(plate_largest_eigenvalue(m->Minv, K)), plate_largest_eigenvalue(m->Minv, B));
     st->h_sample = rho > 0 ? 0.5 / rho : INFINITY;
     st->valid = 1;
     return st;

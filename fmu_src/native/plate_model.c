@@ -642,3 +642,24 @@ void plate_on_ramp(const PlateModel *m, const double h[4], const double dh[4], d
     solve3((const double (*)[3])m->K, f, s);
     for (int i = 0; i < 3; i++) s[3 + i] = qd[i];
 }
+
+/* the largest eigenvalue of Minv X (X symmetric positive semi-definite: Minv X is similar to a
+ * symmetric PSD matrix) by power iteration */
+double plate_largest_eigenvalue(const double Minv[3][3], const double X[3][3])
+{
+    double A[3][3], v[3] = {1.0, 0.7, 0.3}, lam = 0.0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            A[i][j] = 0.0;
+            for (int k = 0; k < 3; k++) A[i][j] += Minv[i][k] * X[k][j];
+        }
+    for (int it = 0; it < 500; it++) {
+        double w[3], n = 0.0;
+        for (int i = 0; i < 3; i++) w[i] = A[i][0] * v[0] + A[i][1] * v[1] + A[i][2] * v[2];
+        for (int i = 0; i < 3; i++) n = fmax(n, fabs(w[i]));
+        if (!(n > 0)) return 0.0;
+        lam = n / fmax(fmax(fabs(v[0]), fabs(v[1])), fabs(v[2]));
+        for (int i = 0; i < 3; i++) v[i] = w[i] / n;
+    }
+    return lam;
+}

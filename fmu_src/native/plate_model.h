@@ -57,6 +57,8 @@ int plate_model_build(PlateModel *m, const double p[N_PAR], double xA, double yA
  * Returns 0, 1 if dt is not > 0 and finite (d untouched), 2 if the exponential overflowed
  * (d not usable). (Extended from void: the caller can refuse the step with a reason.) */
 int plate_discretise(const PlateModel *m, double dt, PlateDiscretisation *d);
+/* the largest eigenvalue of Minv X, X symmetric positive semi-definite (power iteration) */
+double plate_largest_eigenvalue(const double Minv[3][3], const double X[3][3]);
 /* the same for any system sd = A s + [0; Minv F] (a contact set's A): 1 if not finite */
 int plate_discretise_system(const double A[6][6], const double Minv[3][3], double dt,
                             PlateDiscretisation *d);

@@ -131,21 +131,7 @@ void model_invalid_outputs(ModelInstance *comp) {
 /* The highest natural frequency [Hz]: the largest eigenvalue of Minv K (similar to a symmetric
  * positive semi-definite matrix) by power iteration; only for a new step size. */
 static double highest_frequency(const PlateModel *m) {
-    double A[3][3], v[3] = {1.0, 0.7, 0.3}, lam = 0.0;
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) {
-            A[i][j] = 0.0;
-            for (int k = 0; k < 3; k++) A[i][j] += m->Minv[i][k] * m->K[k][j];
-        }
-    for (int it = 0; it < 500; it++) {
-        double w[3], n = 0.0;
-        for (int i = 0; i < 3; i++) w[i] = A[i][0] * v[0] + A[i][1] * v[1] + A[i][2] * v[2];
-        for (int i = 0; i < 3; i++) n = fmax(n, fabs(w[i]));
-        if (!(n > 0)) return 0.0;
-        lam = n / fmax(fmax(fabs(v[0]), fabs(v[1])), fabs(v[2]));
-        for (int i = 0; i < 3; i++) v[i] = w[i] / n;
-    }
-    return sqrt(lam) / (2.0 * 3.14159265358979323846);
+    return sqrt(plate_largest_eigenvalue(m->Minv, m->K)) / (2.0 * 3.14159265358979323846);
 }
 
 /* continuous_inputs: one exact step in which the springs see the new samples, h + dh (t - t_k),
