@@ -18,12 +18,14 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 import tomllib
 import venv
 from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
+_START = time.monotonic()
 VENV = ROOT / ".venv"
 PY = VENV / ("Scripts/python.exe" if sys.platform == "win32" else "bin/python")
 
@@ -53,6 +55,11 @@ SYSTEM_TOOLS: dict[str, SystemTool] = {
                                why="runs the aarch64 Linux FMU binaries"),
     "valgrind": SystemTool(("valgrind",), ("valgrind",), why="memory and instruction checks"),
 }
+
+def say(message: str) -> None:
+    """One line on the console, with the seconds since the command started (where the time goes)."""
+    print(f"tasks [{time.monotonic() - _START:.0f} s]: {message}", flush=True)
+
 
 #: a comma-separated list of tool names treated as missing (to try the suite without them)
 HIDE_ENV = "PLATE3DOF_HIDE_TOOLS"
@@ -90,19 +97,18 @@ def ensure_tools() -> list[str]:
                and hasattr(os, "geteuid") and os.geteuid() == 0)
     if wanted and can_apt:
         pkgs = [p for n in wanted for p in SYSTEM_TOOLS[n].debian]
-        print(f"tasks: installing system tools {', '.join(wanted)}: apt-get install "
-              f"{' '.join(pkgs)}", flush=True)
+        say(f"installing system tools {', '.join(wanted)}: apt-get install {' '.join(pkgs)}")
         env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
         ok = subprocess.run(["apt-get", "update", "-qq"], env=env).returncode == 0
         ok = ok and subprocess.run(["apt-get", "install", "-y", "-qq", *pkgs], env=env,
                                    stdout=subprocess.DEVNULL).returncode == 0
         if not ok:
-            print("tasks: apt-get failed; running the tests anyway", flush=True)
+            say("apt-get failed; running the tests anyway")
         missing = missing_tools()
     for name in missing:
         t = SYSTEM_TOOLS[name]
-        print(f"tasks: system tool {name} missing (Debian/Ubuntu: apt-get install "
-              f"{' '.join(t.debian)}): the tests that need it will be skipped", flush=True)
+        say(f"system tool {name} missing (Debian/Ubuntu: apt-get install {' '.join(t.debian)}): "
+            "the tests that need it will be skipped")
     return missing
 
 
@@ -120,35 +126,33 @@ MAIN_JOB = (
 )
 
 
-def ensure_env(warm: bool = False) -> subprocess.Popen | None:
+def ensure_env() -> subprocess.Popen | None:
     """Make .venv and install the project into it (again only when pyproject.toml changed).
-    On a fresh install the C compiler (ziglang) and the build's own needs (numpy, scipy) come
-    first; with `warm` (the main job, which builds every platform first thing) zig then builds
-    its C libraries for the five targets in the background (a cold Windows MinGW alone is
-    about 2.4 CPU-minutes, on one core) while pip installs the rest. Returns that background
-    process, or None. Not for the tests: their workers ask for MinGW before it is done and
-    build it again themselves (167 CPU-s measured, beside the warm-up's 143)."""
+    On a fresh install the C compiler (ziglang) comes first, alone, and zig then builds its C
+    runtimes for the five targets in the background (toolchain.py run as a script: it needs
+    only the standard library), on one core, while pip installs the rest on the other: a cold
+    Windows MinGW alone is about 70 CPU-s. A build that asks for a runtime still being built
+    waits on zig's cache lock and takes it (measured: 0.3 CPU-s for the second of two
+    concurrent cold builds), so the tests and the main job both gain. Returns that background
+    process, or None."""
     stamp = VENV / ".plate3dof-installed"
     want = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
     if stamp.exists() and stamp.read_text() == want and PY.exists():
         return None
     if not PY.exists():
-        print("tasks: creating .venv", flush=True)
+        say("creating .venv")
         venv.EnvBuilder(with_pip=True).create(VENV)
     pip = [str(PY), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    first = [*project["dependencies"], *project["optional-dependencies"]["native"]]
     background = None
-    if subprocess.run([*pip, *first]).returncode == 0 and warm:
-        print("tasks: warming zig's cache for the five targets in the background "
-              "(build/warm-compiler.log)", flush=True)
+    if subprocess.run([*pip, *project["optional-dependencies"]["native"]]).returncode == 0:
+        say("warming zig's cache for the five targets in the background (build/warm-compiler.log)")
         log = ROOT / "build" / "warm-compiler.log"
         log.parent.mkdir(exist_ok=True)
         background = subprocess.Popen(
-            [str(PY), "-c", "from plate3dof.fmu_build.toolchain import warm_compiler_cache as w; w()"],
-            env={**tool_env(), "PYTHONPATH": str(ROOT / "src")}, cwd=ROOT,
-            stdout=log.open("w"), stderr=subprocess.STDOUT)
-    print("tasks: installing plate3dof[all] into .venv", flush=True)
+            [str(PY), str(ROOT / "src" / "plate3dof" / "fmu_build" / "toolchain.py")],
+            env=tool_env(), cwd=ROOT, stdout=log.open("w"), stderr=subprocess.STDOUT)
+    say("installing plate3dof[all] into .venv")
     subprocess.run([*pip, "-e", f"{ROOT}[all]"], check=True)
     stamp.write_text(want)
     return background
@@ -178,9 +182,10 @@ PYTEST_DEFAULTS = ("-n", str(max(1, min(os.cpu_count() or 1, 8))), "--dist", "lo
 
 def test(args: list[str]) -> int:
     ensure_tools()
+    say("pytest " + " ".join((*PYTEST_DEFAULTS, *args)))
     rc = run("-m", "pytest", *PYTEST_DEFAULTS, *args)
     if rc == 5:   # pytest: no test was collected; never a pass
-        print("tasks: pytest collected no tests", flush=True)
+        say("pytest collected no tests")
     return rc
 
 
@@ -188,20 +193,20 @@ def main(argv: list[str]) -> int:
     if not argv or argv[0] not in ("main", "test"):
         print(__doc__)
         return 2
-    warm = ensure_env(warm=argv[0] == "main")
+    warm = ensure_env()
     try:
         if argv[0] == "test":
             return test(argv[1:])
         for step in MAIN_JOB:
-            print(f"tasks: {' '.join(step)}", flush=True)
+            say(" ".join(step))
             rc = run(*step)
             if rc:
                 return rc
-        print("tasks: main job done; results in out/ (tables: */results.md, plots: */*.png)")
+        say("main job done; results in out/ (tables: */results.md, plots: */*.png)")
         return 0
     finally:
         if warm is not None and warm.wait() != 0:   # long done by now; its failure is not ours
-            print("tasks: the compiler warm-up failed (build/warm-compiler.log)", flush=True)
+            say("the compiler warm-up failed (build/warm-compiler.log)")
 
 
 if __name__ == "__main__":

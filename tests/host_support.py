@@ -18,6 +18,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS
+
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "c_host" / "fmi2_host.c"
 
@@ -50,24 +52,27 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
     into the same program, e.g. an FMU's C sources)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     inc = [f"-I{fmi_headers()}", *(f"-I{p}" for p in include), *(f"-D{d}" for d in defines)]
-    common = ["-std=c11", "-O2", "-g", "-Wall", *inc]
+    common = ["-std=c11", "-Wall", *inc]
+    # zig: the FMUs' runtime flags, so zig links the C runtime it built for them (a host with -g
+    # made it build MinGW again, 80 CPU-s); gcc (sanitizers) keeps its symbols for the reports
+    zig = [*RUNTIME_FLAGS, *common]
     if target == "linux":
         exe = out_dir / ("fmi2_host_asan" if sanitize else "fmi2_host")
-        cmd = [*target_cc("x86_64-linux"), *common, str(HOST_C),
+        cmd = [*target_cc("x86_64-linux"), *zig, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "aarch64-linux":   # run under qemu-aarch64 (run_host(..., qemu=True))
         exe = out_dir / "fmi2_host_aarch64"
-        cmd = [*target_cc("aarch64-linux"), *common, str(HOST_C),
+        cmd = [*target_cc("aarch64-linux"), *zig, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "windows":
         exe = out_dir / "fmi2_host.exe"
-        cmd = [*target_cc("x86_64-windows"), *common, str(HOST_C),
+        cmd = [*target_cc("x86_64-windows"), *zig, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe)]
     elif target == "gcc":
         exe = out_dir / ("fmi2_host_gcc_asan" if sanitize else "fmi2_host_gcc")
         san = ["-fsanitize=address,undefined", "-fno-omit-frame-pointer",
                "-fno-sanitize-recover=all"] if sanitize else []
-        cmd = ["gcc", *common, *san, str(HOST_C), *map(str, extra_sources), "-o", str(exe),
+        cmd = ["gcc", "-O2", "-g", *common, *san, str(HOST_C), *map(str, extra_sources), "-o", str(exe),
                "-ldl", "-lm"]
     else:
         raise ValueError(f"target = {target!r} breaks the rule: one of 'linux', 'aarch64-linux', "

@@ -5,7 +5,9 @@ system C compiler for the host only, and it says so), the flags, one compile, an
 thin Mach-O libraries into the universal binary FMI 2.0's darwin64 folder needs.
 
 plate3dof.fmu_build.native (the FMUs) and plate3dof.fmu_build.native_sources (the sources'
-C core for the tests) both compile through here; this module imports neither.
+C core for the tests) both compile through here; this module imports neither, and nothing
+beyond the standard library (and ziglang), so tasks.py can run it as a script to warm zig's
+cache while pip still installs numpy and the rest.
 """
 from __future__ import annotations
 
@@ -101,8 +103,13 @@ def compiler_command(platform_name: str) -> list[str]:
     return host_compiler()
 
 
-CFLAGS = ("-O2", "-ffp-contract=off", "-std=c11", "-fvisibility=hidden", "-shared", "-Wall", "-Wextra",
-          "-Wno-unused-parameter")
+#: the flags that choose which build of its C runtime zig links (it builds one per optimisation
+#: and debug-info mode: Windows' MinGW costs about 70 CPU-s from a cold cache, measured). Every
+#: zig build of the project takes these (the FMUs, the tests' C hosts, the warm-up), so each
+#: target's runtime is built once: a host built with -g made zig build MinGW a second time.
+RUNTIME_FLAGS = ("-O2", "-g0", "-s")
+CFLAGS = (*RUNTIME_FLAGS, "-ffp-contract=off", "-std=c11", "-fvisibility=hidden", "-shared", "-Wall",
+          "-Wextra", "-Wno-unused-parameter")
 
 
 def compile_binary(platform_name: str, src_dir: Path, sources: Sequence[str], out: Path) -> Path:
@@ -112,7 +119,7 @@ def compile_binary(platform_name: str, src_dir: Path, sources: Sequence[str], ou
         cmd.append("-fPIC")
     # relative paths from the sources folder and no debug info: the same sources give the same
     # bytes whatever the folder they were built in
-    cmd += ["-g0", "-s", "-I", ".", *sources, "-o", str(Path(out).resolve())]
+    cmd += ["-I", ".", *sources, "-o", str(Path(out).resolve())]
     if platform_name.endswith("linux"):
         cmd += [f"-Wl,-soname,{Path(out).name}", "-lm"]
     elif platform_name.endswith("darwin"):   # not the build folder's path
@@ -175,3 +182,6 @@ def universal_macho(slices: dict[str, bytes]) -> bytes:
     head = header + entries
     return head + b"\0" * ((1 << _FAT_ALIGN) - len(head)) + body
 
+
+if __name__ == "__main__":   # `python toolchain.py`: the warm-up, before plate3dof's own needs are installed
+    warm_compiler_cache()
