@@ -10,6 +10,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -207,6 +208,15 @@ def run_host(exe: Path, args: Sequence[str], *, env: Mapping[str, str] | None = 
     if wine:
         cmd = [wine_command(), str(exe), *args]
         env = {**(os.environ if env is None else env), "WINEDEBUG": "-all"}
+        keep_wineserver(cmd[0], env)
+        # files, not pipes: the services wine starts for its server inherit the program's
+        # output and live as long as the server, so reading a pipe to its end waited for them
+        with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+            r = subprocess.run(cmd, stdout=out, stderr=err, env=env, timeout=timeout)
+            out.seek(0)
+            err.seek(0)
+            return subprocess.CompletedProcess(cmd, r.returncode, out.read().decode(errors="replace"),
+                                               err.read().decode(errors="replace"))
     elif qemu:   # -L: the aarch64 glibc (ld-linux, libc, libm, libdl) of Debian's cross package
         cmd = [qemu_command(), "-L", str(aarch64_sysroot()), str(exe), *args]
     else:
@@ -230,6 +240,29 @@ def aarch64_sysroot() -> Path:
         raise FileNotFoundError(f"no aarch64 glibc in {root} (Debian: apt-get install "
                                 "libc6-arm64-cross)")
     return root
+
+
+#: seconds the wine server of the tests' prefix stays up after its last program ended
+WINESERVER_LINGER = 30
+
+
+def keep_wineserver(wine: str, env: Mapping[str, str]) -> None:
+    """Start the prefix's wine server as a lasting one (`wineserver -p30`), unless one runs.
+    Wine's own server quits 3 s after its last program, taking the prefix's services with it,
+    and each run of the host started them again: 2.7 s a run against 0.05 s with the server kept
+    (measured; run_host reads the output from files, as those services hold it open). Called
+    before every wine run: when a server runs, `wineserver -p` says so (exit 2) and changes
+    nothing, so the first run of a session starts the lasting one, and it ends by itself
+    WINESERVER_LINGER seconds after the tests stop using it."""
+    server = Path(wine).with_name("wineserver")
+    if not server.exists():
+        server = Path(shutil.which("wineserver") or "wineserver")
+    try:   # no pipes: the server forks into the background and would hold them open
+        subprocess.run([str(server), f"-p{WINESERVER_LINGER}"], env=dict(env), timeout=60,
+                       stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
+    except (OSError, subprocess.TimeoutExpired):   # no server program: wine starts its own
+        pass
 
 
 def wine_command() -> str:

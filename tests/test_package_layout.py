@@ -221,18 +221,45 @@ def test_the_graph_sees_the_project_imports():
 
 
 def test_every_module_imports_alone():
-    """Each module in a fresh interpreter, nothing imported before it: an import that works
+    """Each module imported first, no other module of plate3dof before it: an import that works
     only after another module was loaded first (the mark of a circle papered over) fails here.
-    The modules that need an optional package the environment lacks are named, not hidden."""
+    One interpreter loads the third-party modules the package loads (numpy, scipy, ...) and forks
+    a child per module, where a fresh interpreter per module cost 21 CPU-s, mostly numpy and
+    scipy again. The modules that need an optional package the environment lacks are named,
+    not hidden."""
     names = [n for n in _modules() if not n.endswith("__main__")]
-    code = ("import importlib, json, subprocess, sys\n"
-            "from concurrent.futures import ThreadPoolExecutor\n"
+    ours = "lambda m: m == 'plate3dof' or m.startswith('plate3dof.')\n"
+    code = ("import importlib, json, os, sys\n"
+            f"names = {names!r}\n"
+            f"ours = {ours}"
+            "for n in names:\n"
+            "    try: importlib.import_module(n)\n"
+            "    except Exception: pass\n"
+            "print(json.dumps(sorted(m for m in sys.modules if not ours(m))))\n")
+    proc = _python(code)
+    assert proc.returncode == 0, proc.stderr
+    third_party = json.loads(proc.stdout)
+    code = ("import importlib, json, os, sys\n"
+            f"ours = {ours}"
+            f"for m in {third_party!r}:\n"
+            "    try: importlib.import_module(m)\n"
+            "    except Exception: pass\n"
+            "assert not any(map(ours, sys.modules))\n"
             f"names = {names!r}\n"
             "def one(n):\n"
-            "    r = subprocess.run([sys.executable, '-c', 'import ' + n], capture_output=True, text=True)\n"
-            "    return n, r.returncode, r.stderr.strip().splitlines()[-1:] \n"
-            "with ThreadPoolExecutor(2) as pool:\n"
-            "    print(json.dumps(list(pool.map(one, names))))\n")
+            "    r, w = os.pipe()\n"
+            "    pid = os.fork()\n"
+            "    if pid == 0:\n"
+            "        os.close(r)\n"
+            "        try:\n"
+            "            importlib.import_module(n); err = ''\n"
+            "        except BaseException as e:\n"
+            "            err = f'{type(e).__name__}: {e}'\n"
+            "        os.write(w, err.encode()); os._exit(1 if err else 0)\n"
+            "    os.close(w)\n"
+            "    with os.fdopen(r) as f: err = f.read()\n"
+            "    return n, os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]), err\n"
+            "print(json.dumps([one(n) for n in names]))\n")
     proc = _python(code)
     assert proc.returncode == 0, proc.stderr
     results = json.loads(proc.stdout)
