@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import tempfile
 import warnings
@@ -35,7 +36,7 @@ from .native_config import config_header, variability
 from ..paths import build_dir, native_dir
 from . import toolchain
 # the toolchain's names, also importable from here as before the toolchain had its own module
-from .toolchain import (CFLAGS, MACOS_MIN, TARGETS, Target, compile_binary,  # noqa: F401
+from .toolchain import (CFLAGS, MACOS_MIN, TARGETS, Target, compile_binary, compile_object,  # noqa: F401
                         compiler_command, fmi_headers_dir, have_zig, host_compiler, host_platform,
                         universal_macho)
 
@@ -464,6 +465,25 @@ def _source_folder(identifier: str, src: dict[str, bytes], fallback: Path) -> Pa
         return folder
 
 
+def _includes(src: dict[str, bytes], name: str, seen: set[str] | None = None) -> set[str]:
+    """The sources folder's files `name` includes, directly or through another (#include "...")."""
+    seen = set() if seen is None else seen
+    for inc in re.findall(rb'^[ \t]*#[ \t]*include[ \t]*"([^"]+)"', src[name], re.M):
+        inc = inc.decode()
+        if inc in src and inc not in seen:
+            seen.add(inc)
+            _includes(src, inc, seen)
+    return seen
+
+
+def shared_sources(src: dict[str, bytes], sources: Sequence[str]) -> list[str]:
+    """The C sources whose includes never reach config.h (the one generated, per-FMU header):
+    their objects are the same in every model and FMI version of a platform (sources.c of the six
+    source FMUs, with its tables: 0.8 s a compile), so build_native compiles each once per
+    platform, in one folder (zig's cache keys by path), and links it into every library."""
+    return [n for n in sources if "config.h" not in _includes(src, n)]
+
+
 def build_native(out_dir: Path, model: str = "plate", fmi_versions: Sequence[int] = (2, 3),
                  platforms: str | Iterable[str] = "all", jobs: int = 2) -> dict[str, Path]:
     """Build the native FMUs of one model; returns {model identifier: FMU path}.
@@ -477,25 +497,39 @@ def build_native(out_dir: Path, model: str = "plate", fmi_versions: Sequence[int
     with tempfile.TemporaryDirectory(prefix="plate3dof_native_") as tmp:
         jobs_list = []
         trees = {}
+        shared: dict[str, bytes] = {}
         for version in fmi_versions:
             guid = _guid(spec, version)
             src = source_tree(spec, version, guid)
             src_dir = _source_folder(spec.identifiers[version], src, Path(tmp) / f"fmi{version}")
             trees[version] = (guid, src, src_dir)
+            common = shared_sources(src, c_sources(spec, version))
+            for name in common:
+                for f in (name, *_includes(src, name)):
+                    shared[f] = src[f]
+            own = [n for n in c_sources(spec, version) if n not in common]
             for p in names:   # the file name is the library's own name (soname, DLL name)
                 out = Path(tmp) / f"fmi{version}" / p / f"{spec.identifiers[version]}{TARGETS[p].ext}"
                 out.parent.mkdir(parents=True)
-                jobs_list.append((version, p, src_dir, out))
+                objects = [Path(tmp) / "shared" / p / f"{n}.o" for n in common]
+                jobs_list.append((version, p, src_dir, own, objects, out))
+        shared_dir = _source_folder("shared", shared, Path(tmp) / "shared-src") if shared else None
+        objects = sorted({o for *_, objs, _ in jobs_list for o in objs})
         with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-            futures = [pool.submit(compile_binary, p, d, c_sources(spec, v), o)
-                       for v, p, d, o in jobs_list]
+            for o in objects:
+                o.parent.mkdir(parents=True, exist_ok=True)
+            for f in [pool.submit(compile_object, o.parent.name, shared_dir, o.stem, o)
+                      for o in objects]:
+                f.result()
+            futures = [pool.submit(compile_binary, p, d, own, o, objs)
+                       for v, p, d, own, objs, o in jobs_list]
             for f in futures:
                 f.result()
         for version in fmi_versions:
             guid, src, _ = trees[version]
             ident = spec.identifiers[version]
             files: dict[str, bytes] = {}
-            built = {p: out.read_bytes() for v, p, _, out in jobs_list if v == version}
+            built = {p: out.read_bytes() for v, p, *_, out in jobs_list if v == version}
             for p, data in built.items():
                 t = TARGETS[p]
                 if version == 3:

@@ -112,24 +112,39 @@ CFLAGS = (*RUNTIME_FLAGS, "-ffp-contract=off", "-std=c11", "-fvisibility=hidden"
           "-Wextra", "-Wno-unused-parameter")
 
 
-def compile_binary(platform_name: str, src_dir: Path, sources: Sequence[str], out: Path) -> Path:
-    """Compile one shared library from the flat sources folder (as shipped in the FMU)."""
+def _compile(platform_name: str, src_dir: Path, args: Sequence[str], what: str) -> None:
     cmd = compiler_command(platform_name) + list(CFLAGS)
     if not platform_name.endswith("windows"):
         cmd.append("-fPIC")
     # relative paths from the sources folder and no debug info: the same sources give the same
     # bytes whatever the folder they were built in
-    cmd += ["-I", ".", *sources, "-o", str(Path(out).resolve())]
-    if platform_name.endswith("linux"):
-        cmd += [f"-Wl,-soname,{Path(out).name}", "-lm"]
-    elif platform_name.endswith("darwin"):   # not the build folder's path
-        cmd.append(f"-Wl,-install_name,@rpath/{Path(out).name}")
+    cmd += ["-I", ".", *args]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=src_dir)
     if proc.returncode != 0:
-        raise RuntimeError(f"compiling the {platform_name} binary failed:\n{' '.join(cmd)}\n"
+        raise RuntimeError(f"compiling the {platform_name} {what} failed:\n{' '.join(cmd)}\n"
                            f"{proc.stdout}{proc.stderr}")
     if proc.stderr.strip():
         warnings.warn(f"compiler warnings for {platform_name}:\n{proc.stderr}")
+
+
+def compile_object(platform_name: str, src_dir: Path, source: str, out: Path) -> Path:
+    """Compile one C source of the sources folder into an object file, with the libraries'
+    flags: for a source many FMUs share, compiled once and linked into each (compile_binary's
+    `objects`)."""
+    _compile(platform_name, src_dir, ["-c", source, "-o", str(Path(out).resolve())], "object")
+    return out
+
+
+def compile_binary(platform_name: str, src_dir: Path, sources: Sequence[str], out: Path,
+                   objects: Sequence[Path] = ()) -> Path:
+    """Compile one shared library from the flat sources folder (as shipped in the FMU), with
+    `objects` (compile_object's) linked in."""
+    args = [*sources, *(str(Path(o).resolve()) for o in objects), "-o", str(Path(out).resolve())]
+    if platform_name.endswith("linux"):
+        args += [f"-Wl,-soname,{Path(out).name}", "-lm"]
+    elif platform_name.endswith("darwin"):   # not the build folder's path
+        args.append(f"-Wl,-install_name,@rpath/{Path(out).name}")
+    _compile(platform_name, src_dir, args, "binary")
     return out
 
 
