@@ -19,7 +19,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS
+from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS, compiler_env
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "c_host" / "fmi2_host.c"
@@ -78,7 +78,7 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
     else:
         raise ValueError(f"target = {target!r} breaks the rule: one of 'linux', 'aarch64-linux', "
                          "'windows', 'gcc'")
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True, env=compiler_env())
     if r.returncode != 0:
         raise RuntimeError(f"building the C test host failed ({' '.join(cmd)}):\n{r.stderr}")
     return exe

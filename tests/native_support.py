@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from plate3dof.fmu_build.native_config import config_header
+from plate3dof.fmu_build.toolchain import compiler_env
 from plate3dof.model import PlateModel
 from plate3dof.outputs import OUTPUT_NAMES, OutputMap
 from plate3dof.params import PARAMETER_NAMES, PlateParams
@@ -83,11 +84,13 @@ def _ptr(a: np.ndarray):
 
 
 def compiler() -> list[str]:
-    """The project's host compiler (plate3dof.fmu_build.toolchain.host_compiler), saying so when it is
-    the system's because the ziglang package is missing."""
-    from plate3dof.fmu_build.toolchain import have_zig, host_compiler
+    """The project's compiler for this machine, as the FMUs are built for it (plate3dof.fmu_build.
+    toolchain.compiler_command), saying so when it is the system's because the ziglang package
+    is missing."""
+    from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS, compiler_command, have_zig, host_platform
 
-    cmd = host_compiler()
+    # the FMUs' target and runtime flags: zig links the C runtime it built for them
+    cmd = [*compiler_command(host_platform()), *RUNTIME_FLAGS]
     if not have_zig():
         print(f"native_support: the ziglang package is not installed; using the system {cmd[0]}",
               file=sys.stderr)
@@ -100,11 +103,11 @@ def build_library(out: Path) -> Path:
     (out / "config.h").write_text(config_header())
     (out / "shim.c").write_text(_SHIM)
     lib = out / "libplate_core.so"
-    cmd = [*compiler(), "-std=c11", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
+    cmd = [*compiler(), "-std=c11", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
            f"-I{out}", f"-I{NATIVE_DIR}", str(NATIVE_DIR / "plate_model.c"),
            str(NATIVE_DIR / "linalg.c"), str(NATIVE_DIR / "pyrepr.c"), str(out / "shim.c"),
            "-o", str(lib), "-lm"]
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True, env=compiler_env())
     if r.returncode:
         raise RuntimeError(f"compiling the native core failed:\n{' '.join(cmd)}\n{r.stderr}")
     return lib
