@@ -19,7 +19,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS, compiler_env
+from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "c_host" / "fmi2_host.c"
@@ -51,8 +51,11 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
     "windows" (ziglang, x86_64-windows-gnu, to run under wine) or "gcc" (the system gcc; with
     sanitize=True AddressSanitizer + UndefinedBehaviorSanitizer, and extra_sources compiled
     into the same program, e.g. an FMU's C sources)."""
+    out_dir = Path(out_dir).resolve()   # absolute: the compiler runs in out_dir
     out_dir.mkdir(parents=True, exist_ok=True)
-    inc = [f"-I{fmi_headers()}", *(f"-I{p}" for p in include), *(f"-D{d}" for d in defines)]
+    extra_sources = [Path(p).resolve() for p in extra_sources]
+    inc = [f"-I{fmi_headers()}", *(f"-I{Path(p).resolve()}" for p in include),
+           *(f"-D{d}" for d in defines)]
     common = ["-std=c11", "-Wall", *inc]
     # zig: the FMUs' runtime flags, so zig links the C runtime it built for them (a host with -g
     # made it build MinGW again, 80 CPU-s); gcc (sanitizers) keeps its symbols for the reports
@@ -78,7 +81,8 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
     else:
         raise ValueError(f"target = {target!r} breaks the rule: one of 'linux', 'aarch64-linux', "
                          "'windows', 'gcc'")
-    r = subprocess.run(cmd, capture_output=True, text=True, env=compiler_env())
+    # in out_dir, not the checkout: see toolchain.RUNTIME_FLAGS on the working directory
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=out_dir)
     if r.returncode != 0:
         raise RuntimeError(f"building the C test host failed ({' '.join(cmd)}):\n{r.stderr}")
     return exe

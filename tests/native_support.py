@@ -24,7 +24,6 @@ import math
 import numpy as np
 
 from plate3dof.fmu_build.native_config import config_header
-from plate3dof.fmu_build.toolchain import compiler_env
 from plate3dof.model import PlateModel
 from plate3dof.outputs import OUTPUT_NAMES, OutputMap
 from plate3dof.params import PARAMETER_NAMES, PlateParams
@@ -107,7 +106,7 @@ def build_library(out: Path) -> Path:
            f"-I{out}", f"-I{NATIVE_DIR}", str(NATIVE_DIR / "plate_model.c"),
            str(NATIVE_DIR / "linalg.c"), str(NATIVE_DIR / "pyrepr.c"), str(out / "shim.c"),
            "-o", str(lib), "-lm"]
-    r = subprocess.run(cmd, capture_output=True, text=True, env=compiler_env())
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=out)   # toolchain.RUNTIME_FLAGS
     if r.returncode:
         raise RuntimeError(f"compiling the native core failed:\n{' '.join(cmd)}\n{r.stderr}")
     return lib

@@ -22,7 +22,7 @@ import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Iterable, Sequence
 
 
 @dataclass(frozen=True)
@@ -92,21 +92,6 @@ def host_compiler() -> list[str]:
     return [cc]
 
 
-def compiler_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The environment of a compiler run (`base`, by default this process's): with ziglang,
-    ZIG_LIB_DIR set to the package's lib folder, absolute. Left to find that folder itself, zig
-    keyed its cache of C runtimes by the working directory as well: the same command from three
-    folders built MinGW three times (70 CPU-s each, measured), so the FMUs (compiled in their
-    sources folders), the tests' hosts and the warm-up each had their own. With the variable set
-    the key is the same from every folder (measured: 0.12 s from each of three)."""
-    env = dict(os.environ if base is None else base)
-    if have_zig():
-        import ziglang
-
-        env.setdefault("ZIG_LIB_DIR", str(Path(ziglang.__file__).resolve().parent / "lib"))
-    return env
-
-
 def compiler_command(platform_name: str) -> list[str]:
     """The compiler for one platform: ziglang's cc, else the system cc for the host only."""
     if have_zig():
@@ -122,6 +107,10 @@ def compiler_command(platform_name: str) -> list[str]:
 #: and debug-info mode: Windows' MinGW costs about 70 CPU-s from a cold cache, measured). Every
 #: zig build of the project takes these (the FMUs, the tests' C hosts, the warm-up), so each
 #: target's runtime is built once: a host built with -g made zig build MinGW a second time.
+#: The working directory counts too: run from a folder that holds zig's own lib folder (the
+#: checkout, with .venv inside), zig keyed the runtime by the relative path and built it again
+#: (strace: the same command from the checkout and from elsewhere linked two libmingw32.lib).
+#: So every compile runs in its own output or sources folder (compile_binary's cwd=src_dir).
 RUNTIME_FLAGS = ("-O2", "-g0", "-s")
 CFLAGS = (*RUNTIME_FLAGS, "-ffp-contract=off", "-std=c11", "-fvisibility=hidden", "-shared", "-Wall",
           "-Wextra", "-Wno-unused-parameter")
@@ -134,7 +123,7 @@ def _compile(platform_name: str, src_dir: Path, args: Sequence[str], what: str) 
     # relative paths from the sources folder and no debug info: the same sources give the same
     # bytes whatever the folder they were built in
     cmd += ["-I", ".", *args]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=src_dir, env=compiler_env())
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=src_dir)
     if proc.returncode != 0:
         raise RuntimeError(f"compiling the {platform_name} {what} failed:\n{' '.join(cmd)}\n"
                            f"{proc.stdout}{proc.stderr}")
