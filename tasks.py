@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 import venv
@@ -181,7 +182,6 @@ PYTEST_DEFAULTS = ("-n", str(max(1, min(os.cpu_count() or 1, 8))), "--dist", "lo
 
 
 def test(args: list[str]) -> int:
-    ensure_tools()
     say("pytest " + " ".join((*PYTEST_DEFAULTS, *args)))
     rc = run("-m", "pytest", *PYTEST_DEFAULTS, *args)
     if rc == 5:   # pytest: no test was collected; never a pass
@@ -193,9 +193,14 @@ def main(argv: list[str]) -> int:
     if not argv or argv[0] not in ("main", "test"):
         print(__doc__)
         return 2
+    # the test command's system tools (apt-get: 29 s on a fresh machine) beside pip's install
+    tools = threading.Thread(target=ensure_tools) if argv[0] == "test" else None
+    if tools:
+        tools.start()
     warm = ensure_env()
     try:
-        if argv[0] == "test":
+        if tools:
+            tools.join()
             return test(argv[1:])
         for step in MAIN_JOB:
             say(" ".join(step))
