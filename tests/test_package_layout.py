@@ -229,21 +229,17 @@ def test_every_module_imports_alone():
     not hidden."""
     names = [n for n in _modules() if not n.endswith("__main__")]
     ours = "lambda m: m == 'plate3dof' or m.startswith('plate3dof.')\n"
-    code = ("import importlib, json, os, sys\n"
-            f"names = {names!r}\n"
-            f"ours = {ours}"
-            "for n in names:\n"
-            "    try: importlib.import_module(n)\n"
-            "    except Exception: pass\n"
-            "print(json.dumps(sorted(m for m in sys.modules if not ours(m))))\n")
+    def try_imports(modules: list[str]) -> str:
+        return ("import importlib, json, os, sys\n"
+                f"ours = {ours}"
+                f"for m in {modules!r}:\n"
+                "    try: importlib.import_module(m)\n"
+                "    except Exception: pass\n")
+    code = try_imports(names) + "print(json.dumps(sorted(m for m in sys.modules if not ours(m))))\n"
     proc = _python(code)
     assert proc.returncode == 0, proc.stderr
     third_party = json.loads(proc.stdout)
-    code = ("import importlib, json, os, sys\n"
-            f"ours = {ours}"
-            f"for m in {third_party!r}:\n"
-            "    try: importlib.import_module(m)\n"
-            "    except Exception: pass\n"
+    code = (try_imports(third_party) +
             "assert not any(map(ours, sys.modules))\n"
             f"names = {names!r}\n"
             "def one(n):\n"
