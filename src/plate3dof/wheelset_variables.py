@@ -19,6 +19,7 @@ from .variables import Variable
 from .wheelset import WHEELSET_PARAMETER_NAMES, WheelsetParams
 
 SIDES = ("L", "R")
+_SIDE = {"L": "left", "R": "right"}
 WHEELSET_INPUTS: tuple[str, ...] = ("Q_L", "Q_R", "r_L", "r_R", "dr_L", "dr_R")
 WHEELSET_PARAMETERS: tuple[str, ...] = WHEELSET_PARAMETER_NAMES
 
@@ -64,6 +65,17 @@ def generic_output_map() -> tuple:
     return C, D, Dcs
 
 
+def _with_contact(deps: dict[str, tuple[str, ...]],
+                  inputs: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+    """The contact flags depend on what N_L and N_R depend on; the unilateral force F_j
+    transmitted on what N_j does."""
+    both = set(deps["N_L"]) | set(deps["N_R"])
+    deps["contact_lost"] = tuple(n for n in (*_STATE_NAMES, *inputs) if n in both)
+    for s in SIDES:
+        deps[f"F_{s}"], deps[f"contact_{s}"] = deps[f"N_{s}"], deps["contact_lost"]
+    return deps
+
+
 def _dependencies() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ...]]]:
     """Direct dependencies of each output: co-simulation (on the inputs, the jump rule
     included) and model exchange (on the states and inputs, no jump). The contact flag
@@ -74,12 +86,7 @@ def _dependencies() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ..
         cs[n] = tuple(u for j, u in enumerate(WHEELSET_INPUTS) if Dcs[i, j] != 0)
         me[n] = tuple([s for k, s in enumerate(_STATE_NAMES) if C[i, k] != 0] +
                       [u for j, u in enumerate(WHEELSET_INPUTS) if D[i, j] != 0])
-    for deps in (cs, me):
-        both = set(deps["N_L"]) | set(deps["N_R"])
-        deps["contact_lost"] = tuple(n for n in (*_STATE_NAMES, *WHEELSET_INPUTS) if n in both)
-        for s in SIDES:   # unilateral: the force transmitted is N's (or 0), the state N's sign
-            deps[f"F_{s}"], deps[f"contact_{s}"] = deps[f"N_{s}"], deps["contact_lost"]
-    return cs, me
+    return _with_contact(cs, WHEELSET_INPUTS), _with_contact(me, WHEELSET_INPUTS)
 
 
 _OUTPUT_META = {   # name: (unit, description)
@@ -115,26 +122,53 @@ def _unilateral_table(deps: dict[str, tuple[str, ...]]) -> list[Variable]:
     """Wheel lift-off (issue 19, docs/native_wheelset.md): the switch and what the unilateral
     contact adds, for both wheelset FMUs. Appended after the linear model's variables, so their
     value references stay as they were."""
-    side = {"L": "left", "R": "right"}
     table = [Variable("unilateral", "parameter", "1",
                       "wheel-rail contact law: false = the linear Kelvin element (a wheel can "
                       "pull on the rail); true = each wheel transmits max(0, N_j) and lifts off "
                       "while N_j < 0, with exact event times (plate3dof.unilateral's rules)",
                       type="Boolean", start=False, variability="fixed")]
-    table += [Variable(f"contact_{s}", "output", "1", f"true while the {side[s]} wheel is on "
+    table += [Variable(f"contact_{s}", "output", "1", f"true while the {_SIDE[s]} wheel is on "
                        "the rail (always true in the linear model)", type="Boolean",
                        variability="discrete", depends=deps["contact_lost"]) for s in SIDES]
-    table += [Variable(f"F_{s}", "output", "N", f"wheel-rail force transmitted at the {side[s]} "
+    table += [Variable(f"F_{s}", "output", "N", f"wheel-rail force transmitted at the {_SIDE[s]} "
                        f"wheel: N_{s} while it is on the rail, 0 while lifted (the linear model: "
                        f"N_{s})", depends=deps[f"N_{s}"]) for s in SIDES]
-    table += [Variable(f"n_liftoff_{s}", "output", "1", f"number of lift-offs of the {side[s]} "
+    table += [Variable(f"n_liftoff_{s}", "output", "1", f"number of lift-offs of the {_SIDE[s]} "
                        "wheel so far", variability="discrete") for s in SIDES]
-    table += [Variable(f"t_flight_{s}", "output", "s", f"total time the {side[s]} wheel has been "
+    table += [Variable(f"t_flight_{s}", "output", "s", f"total time the {_SIDE[s]} wheel has been "
                        "off the rail so far") for s in SIDES]
-    table += [Variable(f"zN_{s}", "local", "N", f"event indicator of the {side[s]} wheel (model "
+    table += [Variable(f"zN_{s}", "local", "N", f"event indicator of the {_SIDE[s]} wheel (model "
                        f"exchange): N_{s} with unilateral = true (its zero crossings are the "
                        "contact events), 1 otherwise (no events)") for s in SIDES]
     return table
+
+
+def _static_loads() -> list[Variable]:
+    return [Variable(f"N0_{s}", "calculatedParameter", "N",
+                     f"static {_SIDE[s]} wheel load: N0_L + N0_R = Q0_L + Q0_R + m_ws g, "
+                     "e0 (N0_L - N0_R) = y_L Q0_L - y_R Q0_R") for s in SIDES]
+
+
+def _rail_heights() -> list[Variable]:
+    return [Variable(f"r_{s}", "input", "m", f"rail height under the {_SIDE[s]} wheel "
+                     "(positive up)", start=0.0) for s in SIDES]
+
+
+def _rail_rates() -> list[Variable]:
+    return [Variable(f"dr_{s}", "input", "m/s",
+                     f"rate of r_{s}; held over the step with r_{s} as r_{s} + dr_{s} (t - t_k)",
+                     start=0.0) for s in SIDES]
+
+
+def _output_table(names: tuple[str, ...], meta: dict[str, tuple[str, str]],
+                  deps: dict[str, tuple[str, ...]]) -> list[Variable]:
+    """The outputs, the linear contact's flag and what lift-off adds: the same in both forms."""
+    table = [Variable(n, "output", *meta[n], depends=deps[n]) for n in names]
+    table.append(Variable("contact_lost", "output", "1",
+                          "true while a wheel-rail force N_L or N_R < 0 (the linear contact "
+                          "pulls on the rail; a real wheel would lift)", type="Boolean",
+                          variability="discrete", depends=deps["contact_lost"]))
+    return table + _unilateral_table(deps)
 
 
 def _wheelset_table() -> tuple[Variable, ...]:
@@ -148,27 +182,13 @@ def _wheelset_table() -> tuple[Variable, ...]:
         "riding the initial inputs' ramp r + dr (t - t0) under Q (no jump, no transient; at "
         "rest in equilibrium when dr = 0)", type="Boolean",
         start=False, variability="fixed"))
-    table += [Variable(f"N0_{s}", "calculatedParameter", "N",
-                       f"static {'left' if s == 'L' else 'right'} wheel load: N0_L + N0_R = Q0_L + "
-                       "Q0_R + m_ws g, e0 (N0_L - N0_R) = y_L Q0_L - y_R Q0_R") for s in SIDES]
+    table += _static_loads()
     table += [Variable(f"Q_{s}", "input", "N",
-                       f"force of the {'left' if s == 'L' else 'right'} axle-box spring on the "
-                       "wheelset, pushing down (the plate's output Q_j of that support; "
-                       "compression positive); held over a step", start=start[f"Q0_{s}"])
-              for s in SIDES]
-    table += [Variable(f"r_{s}", "input", "m",
-                       f"rail height under the {'left' if s == 'L' else 'right'} wheel "
-                       "(positive up)", start=0.0) for s in SIDES]
-    table += [Variable(f"dr_{s}", "input", "m/s",
-                       f"rate of r_{s}; held over the step with r_{s} as r_{s} + dr_{s} (t - t_k)",
-                       start=0.0) for s in SIDES]
-    table += [Variable(n, "output", *_OUTPUT_META[n], depends=_CS_DEPENDS[n])
-              for n in WHEELSET_OUTPUTS]
-    table.append(Variable("contact_lost", "output", "1",
-                          "true while a wheel-rail force N_L or N_R < 0 (the linear contact "
-                          "pulls on the rail; a real wheel would lift)", type="Boolean",
-                          variability="discrete", depends=_CS_DEPENDS["contact_lost"]))
-    table += _unilateral_table(_CS_DEPENDS)
+                       f"force of the {_SIDE[s]} axle-box spring on the wheelset, pushing down "
+                       "(the plate's output Q_j of that support; compression positive); held "
+                       "over a step", start=start[f"Q0_{s}"]) for s in SIDES]
+    table += _rail_heights() + _rail_rates()
+    table += _output_table(WHEELSET_OUTPUTS, _OUTPUT_META, _CS_DEPENDS)
     return tuple(table)
 
 
@@ -247,12 +267,7 @@ def _spring_dependencies() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[
     for i, n in enumerate(SPRING_WHEELSET_OUTPUTS):
         cs[n] = tuple(u for j, u in enumerate(SPRING_WHEELSET_INPUTS) if D[i, j] != 0)
         me[n] = tuple([s for k, s in enumerate(_STATE_NAMES) if C[i, k] != 0] + list(cs[n]))
-    for deps in (cs, me):
-        both = set(deps["N_L"]) | set(deps["N_R"])
-        deps["contact_lost"] = tuple(n for n in (*_STATE_NAMES, *SPRING_WHEELSET_INPUTS) if n in both)
-        for s in SIDES:   # unilateral: the force transmitted is N's (or 0), the state N's sign
-            deps[f"F_{s}"], deps[f"contact_{s}"] = deps[f"N_{s}"], deps["contact_lost"]
-    return cs, me
+    return _with_contact(cs, SPRING_WHEELSET_INPUTS), _with_contact(me, SPRING_WHEELSET_INPUTS)
 
 
 # Every output is computed from the state before any jump (in co-simulation: where the last
@@ -275,30 +290,18 @@ def _spring_wheelset_table() -> tuple[Variable, ...]:
         "over the first step); true = riding the initial inputs' ramps w + dw (t - t0), "
         "r + dr (t - t0) (no jump, no transient; at rest in equilibrium when dw = dr = 0)",
         type="Boolean", start=False, variability="fixed"))
-    table += [Variable(f"N0_{s}", "calculatedParameter", "N",
-                       f"static {'left' if s == 'L' else 'right'} wheel load: N0_L + N0_R = Q0_L + "
-                       "Q0_R + m_ws g, e0 (N0_L - N0_R) = y_L Q0_L - y_R Q0_R") for s in SIDES]
-    side = {"L": "left", "R": "right"}
+    table += _static_loads()
     table += [Variable(f"w_{s}", "input", "m",
-                       f"height of the plate's body above the {side[s]} axle-box spring (the "
+                       f"height of the plate's body above the {_SIDE[s]} axle-box spring (the "
                        "plate's output w_j of that support); a continuous input: a mismatch with "
                        "where the last step's ramp ended is ramped out over the step", start=0.0)
               for s in SIDES]
-    table += [Variable(f"r_{s}", "input", "m", f"rail height under the {side[s]} wheel "
-                       "(positive up)", start=0.0) for s in SIDES]
+    table += _rail_heights()
     table += [Variable(f"dw_{s}", "input", "m/s",
                        f"rate of w_{s} (the plate's dw_j); the step's ramp of w_{s} ends at "
                        f"w_{s} + dw_{s} dt", start=0.0) for s in SIDES]
-    table += [Variable(f"dr_{s}", "input", "m/s",
-                       f"rate of r_{s}; held over the step with r_{s} as r_{s} + dr_{s} (t - t_k)",
-                       start=0.0) for s in SIDES]
-    table += [Variable(n, "output", *_SPRING_OUTPUT_META[n], depends=_SPRING_CS_DEPENDS[n])
-              for n in SPRING_WHEELSET_OUTPUTS]
-    table.append(Variable("contact_lost", "output", "1",
-                          "true while a wheel-rail force N_L or N_R < 0 (the linear contact "
-                          "pulls on the rail; a real wheel would lift)", type="Boolean",
-                          variability="discrete", depends=_SPRING_CS_DEPENDS["contact_lost"]))
-    table += _unilateral_table(_SPRING_CS_DEPENDS)
+    table += _rail_rates()
+    table += _output_table(SPRING_WHEELSET_OUTPUTS, _SPRING_OUTPUT_META, _SPRING_CS_DEPENDS)
     return tuple(table)
 
 
