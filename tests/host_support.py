@@ -277,6 +277,18 @@ def wine_command() -> str:
     return require_tool("wine")
 
 
+#: a sanitizer report ends the run with an error, leaks are checked
+SANITIZER_ENV = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
+                 "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+
+
+def sanitized_host(fmu: Path, out: Path, ident: str) -> tuple[Path, Path, dict[str, str]]:
+    """The FMU's sources (sanitized_fmu) and the C host, both built by gcc with ASan + UBSan,
+    and the environment to run them in: (library, host, environment)."""
+    lib = sanitized_fmu(fmu, out, ident)
+    return lib, build_host(out, target="gcc", sanitize=True), {**os.environ, **SANITIZER_ENV}
+
+
 def sanitized_fmu(fmu: Path, out: Path, ident: str) -> Path:
     """The FMU's own sources/ folder compiled with the system gcc, ASan + UBSan, into a .so."""
     src = out / "sources"

@@ -9,7 +9,6 @@ each instance run side by side against the same instance run alone.
 """
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import zipfile
@@ -20,7 +19,7 @@ import numpy as np
 import pytest
 
 from host_support import (HostFmu, build_host, fmi_headers, read_csv, run_host,
-                          sanitized_fmu, write_inputs)
+                          sanitized_host, write_inputs)
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.fmu_build.native import build_native
 from support.cache import cached_build
@@ -260,10 +259,7 @@ def test_sanitizer_build_runs_every_host_case_clean(native, work, version):
     out = work / f"asan{version}"
     out.mkdir()
     fmu = HostFmu.read(native[version], work / f"unzipped{version}")
-    lib = sanitized_fmu(native[version], out, fmu.model_identifier)
-    exe = build_host(out, target="gcc", sanitize=True)
-    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
-           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    lib, exe, env = sanitized_host(native[version], out, fmu.model_identifier)
     base = fmu.args(dt=DT, steps=40, inputs=INPUT_NAMES, outputs=OUTPUT_NAMES,
                     bool_outputs=["liftoff"], heaviside=[0.01, 0, 0.005, 0, 0.1, 0, 0, 0])
     base[base.index("--lib") + 1] = str(lib)

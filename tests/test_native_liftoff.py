@@ -10,7 +10,6 @@ scenarios; fmpy validate clean."""
 from __future__ import annotations
 
 import ctypes
-import os
 import re
 from functools import lru_cache
 from pathlib import Path
@@ -22,7 +21,7 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 from scipy.integrate import solve_ivp
 
-from host_support import HostFmu, build_host, read_csv, run_host, sanitized_fmu, write_inputs
+from host_support import HostFmu, build_host, read_csv, run_host, sanitized_host, write_inputs
 from native_support import FMULogs
 from plate3dof import lab_plate, simulate_exact
 from plate3dof.fmu_build.native import build_native
@@ -488,10 +487,7 @@ def test_sanitizer_build_clean_over_the_scenarios(fmus, work, version):
     out = work / f"asan{version}"
     out.mkdir()
     fmu = HostFmu.read(fmus[version], work / f"unzipped{version}")
-    lib = sanitized_fmu(fmus[version], out, fmu.model_identifier)
-    exe = build_host(out, target="gcc", sanitize=True)
-    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
-           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    lib, exe, env = sanitized_host(fmus[version], out, fmu.model_identifier)
     for name in SCENARIOS:
         for dt in (1e-2, 1e-3):
             args, csv = host_case(fmu, out, name, dt, "asan")

@@ -5,15 +5,14 @@ host's checks of refused calls and FMU state, and a gcc ASan/UBSan build of the 
 sources through all of it."""
 from __future__ import annotations
 
-import os
 import subprocess
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from host_support import HostFmu, build_host, read_csv, run_host, wine_command, write_inputs
+from host_support import (HostFmu, build_host, read_csv, run_host, sanitized_host, wine_command,
+                          write_inputs)
 from plate3dof.fmu_build.native import build_native
 from plate3dof.wheelset_variables import SPRING_WHEELSET_INPUTS as INPUTS
 from plate3dof.wheelset_variables import SPRING_WHEELSET_OUTPUTS as OUTPUTS
@@ -112,28 +111,15 @@ def test_host_checks_refused_calls_and_state(native, host, work, version):
     assert "parameter b_R = -2.0 breaks the rule: b_R >= 0 (axle-box damping)" in r.stderr
 
 
+@pytest.mark.needs_tool("gcc")
 @pytest.mark.parametrize("version", VERSIONS)
 def test_sanitizer_build_runs_the_reference_and_every_check_clean(native, work, version):
     """The FMU's own sources/ compiled with gcc -fsanitize=address,undefined, run by the host
     built the same way: the reference run (within 1e-12 of the library's peaks) and every
     check exit 0 with no sanitizer report, leak checking on."""
     out = work / f"asan{version}"
-    src = out / "sources"
-    src.mkdir(parents=True)
-    with zipfile.ZipFile(native[version]) as z:
-        for n in z.namelist():
-            if n.startswith("sources/") and not n.endswith("/"):
-                (src / Path(n).name).write_bytes(z.read(n))
     fmu = HostFmu.read(native[version], work / f"unzipped{version}")
-    lib = out / f"{fmu.model_identifier}.so"
-    cmd = ["gcc", "-std=c11", "-O1", "-g", "-shared", "-fPIC", "-fsanitize=address,undefined",
-           "-fno-omit-frame-pointer", "-fno-sanitize-recover=all", "-I", str(src),
-           *sorted(str(p) for p in src.glob("*.c")), "-o", str(lib), "-lm"]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    exe = build_host(out, target="gcc", sanitize=True)
-    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
-           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    lib, exe, env = sanitized_host(native[version], out, fmu.model_identifier)
     u, ref = reference()
     infile = write_inputs(out / "in.txt", u)
     base = fmu.args(dt=DT, steps=STEPS, inputs=INPUTS, outputs=OUTPUTS,

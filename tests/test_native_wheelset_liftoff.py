@@ -103,9 +103,8 @@ def reference(law: Law, breaks, t_grid):
     closed = np.array([True, True])
     s = np.zeros(4)
     events, t0 = [], 0.0
-    rows = {}
-    n_lift, flight, t_open = np.zeros(2), np.zeros(2), np.zeros(2)
-    log = []   # (t_start, t_end, closed, n_lift, flight, t_open) per segment
+    n_lift, flight = np.zeros(2), np.zeros(2)
+    log = []   # (t_start, t_end, closed, n_lift, flight, dense solution) per segment
     stops = [b for b in breaks if 0 < b < t_grid[-1]] + [t_grid[-1]]
     for t_stop in stops:
         while t0 < t_stop:
@@ -450,15 +449,10 @@ def test_sanitizer_build_clean_over_the_lift_off(fmus, tmp_path, version):
     the force pulse at dt 1e-2 and 1e-3, plain and with the host's state check (get/set/
     serialize bit for bit) while the wheel flies and bounces, exit 0 without a sanitizer
     report, leak checking on; the results those of the fmpy run (held to solve_ivp above)."""
-    import os
-
-    from host_support import HostFmu, build_host, read_csv, run_host, sanitized_fmu, write_inputs
+    from host_support import HostFmu, read_csv, run_host, sanitized_host, write_inputs
 
     fmu = HostFmu.read(fmus["force", version], tmp_path / "unzipped")
-    lib = sanitized_fmu(fmus["force", version], tmp_path, fmu.model_identifier)
-    exe = build_host(tmp_path, target="gcc", sanitize=True)
-    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:halt_on_error=1",
-           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+    lib, exe, env = sanitized_host(fmus["force", version], tmp_path, fmu.model_identifier)
     for dt in (1e-2, 1e-3):
         _, u = force_inputs(dt, DEPTH)
         csv = tmp_path / f"asan_{dt}.csv"
