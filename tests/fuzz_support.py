@@ -13,6 +13,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from host_support import SANITIZER_ENV
 from plate3dof.fmu_build.native import MODELS, source_tree
 
 FUZZER_C = Path(__file__).resolve().parent / "fuzz" / "fmi_fuzz.c"
@@ -22,8 +23,6 @@ FUZZ_MODELS: tuple[str, ...] = tuple(m for m in ("plate", "plate_unilateral", "c
                                      if m in MODELS) + \
     tuple(sorted(m for m in MODELS if m.startswith("source_")))
 SANITIZER_MARKERS = ("AddressSanitizer", "LeakSanitizer", "runtime error:")
-SANITIZER_ENV = {"ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1:abort_on_error=0",
-                 "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
 
 
 def have_gcc() -> bool:
