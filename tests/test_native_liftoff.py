@@ -19,7 +19,6 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
-from scipy.integrate import solve_ivp
 
 from host_support import HostFmu, build_host, read_csv, run_host, sanitized_host, write_inputs
 from native_support import FMULogs
@@ -31,6 +30,7 @@ from plate3dof.variables import INPUT_NAMES
 from plate3dof.vehicle_system import wagon_system
 from plate3dof.vehicles import wagon
 from support.cache import cached_build
+from support.model_exchange import integrate_with_events
 
 VERSIONS = (2, 3)
 LEVER = 0.5   # angles count as the displacement 0.5 m away
@@ -345,78 +345,17 @@ def me_run(fmu: Path, version: int, p, segments, t_out, h0):
     updateDiscreteStates until done, continuous-time mode. Input changes are time events.
     Returns the outputs at t_out and the logged events."""
     s = Instance(fmu, version, "me")
-    f = s.fmu
     zero4 = np.zeros(4)
     s.start(p, True, h0, zero4)
-
-    def update():
-        if version == 2:
-            while f.newDiscreteStates()[0]:
-                pass
-        else:
-            while f.updateDiscreteStates()[0]:
-                pass
-
-    update()
-    f.enterContinuousTimeMode()
-    get_dx = f.getDerivatives if version == 2 else f.getContinuousStateDerivatives
-    x, dx, z = np.zeros(6), np.zeros(6), np.zeros(4)
-    x_ptr = x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-    f.getContinuousStates(x_ptr, 6)
-    dx_ptr = dx.ctypes.data_as(type(x_ptr))
-    z_ptr = z.ctypes.data_as(type(x_ptr))
-
-    def put(t, y):
-        f.setTime(t)
-        x[:] = y
-        f.setContinuousStates(x_ptr, 6)
-
-    def rhs(t, y):
-        put(t, y)
-        get_dx(dx_ptr, 6)
-        return dx.copy()
-
-    def indicators(t, y):
-        put(t, y)
-        f.getEventIndicators(z_ptr, 4)
-        return z.copy()
-
-    events = [lambda t, y, j=j: indicators(t, y)[j] for j in range(4)]
-    for e in events:
-        e.terminal = True
     y_out = np.full((len(t_out), len(NAMES)), np.nan)
-    t, y = 0.0, x.copy()
-    bounds = [seg[0] for seg in segments[1:]] + [t_out[-1]]
-    for (t_seg, h), t_end in zip(segments, bounds):
-        if t_seg > 0:   # a time event: the new input in event mode
-            put(t_seg, y)
-            f.enterEventMode()
-            s.set_inputs(h, zero4)
-            update()
-            f.enterContinuousTimeMode()
-        while t < t_end:
-            z0 = indicators(t, y)
-            sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=1e-12, atol=1e-15,
-                            dense_output=True, events=events)
-            t_stop = sol.t[-1]
-            last = sol.status == 0 and t_stop == t_out[-1]   # else t_stop belongs to what follows
-            mask = (t_out >= t) & ((t_out <= t_stop) if last else (t_out < t_stop))
-            for k in np.flatnonzero(mask):
-                put(t_out[k], sol.sol(t_out[k]))
-                y_out[k] = s.outputs()
-            t, y = t_stop, sol.y[:, -1]
-            if sol.status == 1:   # an indicator's zero: make sure we stand just past it
-                j = next(j for j in range(4) if len(sol.t_events[j]))
-                dt_nudge = 1e-13
-                while np.sign(indicators(t, y)[j]) == np.sign(z0[j]):
-                    y = solve_ivp(rhs, (t, t + dt_nudge), y, method="DOP853", rtol=1e-12,
-                                  atol=1e-15).y[:, -1]
-                    t += dt_nudge
-                    dt_nudge *= 2
-                put(t, y)
-                f.enterEventMode()
-                update()
-                f.enterContinuousTimeMode()
+    ends = [seg[0] for seg in segments[1:]] + [t_out[-1]]
+    plan = [(t_seg, t_end, lambda h=h: s.set_inputs(h, zero4))
+            for (t_seg, h), t_end in zip(segments, ends)]
+
+    def record(k, _x):
+        y_out[k] = s.outputs()
+
+    integrate_with_events(s.fmu, version, 6, 4, plan, t_out, record)
     ev = s.events()
     s.close()
     return y_out, ev

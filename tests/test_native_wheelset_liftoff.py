@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 from plate3dof.wheelset_variables import (SPRING_WHEELSET_INPUTS, WHEELSET_INPUTS,
                                           wagon_front_springs, wagon_front_wheelset)
 from support.fmu_instance import FMUInstance
+from support.model_exchange import integrate_with_events
 
 VERSIONS = (2, 3)
 DTS = (1e-4, 1e-3, 1e-2)
@@ -329,69 +330,15 @@ def test_me_with_the_fmus_event_indicators_as_solve_ivp(fmus, version):
     s.input_names = WHEELSET_INPUTS
     s.start(True, P, np.r_[q_pulse(0.0, DEPTH), 0, 0, 0, 0])
     f = s.fmu
-
-    def update():
-        while (f.newDiscreteStates() if version == 2 else f.updateDiscreteStates())[0]:
-            pass
-
-    update()
-    f.enterContinuousTimeMode()
-    get_dx = f.getDerivatives if version == 2 else f.getContinuousStateDerivatives
-    x, dx, z = np.zeros(4), np.zeros(4), np.zeros(2)
-    x_ptr = x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-    dx_ptr, z_ptr = dx.ctypes.data_as(type(x_ptr)), z.ctypes.data_as(type(x_ptr))
-    f.getContinuousStates(x_ptr, 4)
-
-    def put(t, y):
-        f.setTime(t)
-        x[:] = y
-        f.setContinuousStates(x_ptr, 4)
-
-    def rhs(t, y):
-        put(t, y)
-        get_dx(dx_ptr, 4)
-        return dx.copy()
-
-    def indicators(t, y):
-        put(t, y)
-        f.getEventIndicators(z_ptr, 2)
-        return z.copy()
-
-    events = [lambda t, y, j=j: indicators(t, y)[j] for j in range(2)]
-    for e in events:
-        e.terminal = True
     grid = np.arange(int(round(T_END / 1e-3)) + 1) * 1e-3
     xs = np.full((len(grid), 4), np.nan)
-    t, y = 0.0, x.copy()
-    for t_seg, t_end in ((0.0, PULSE[0]), (PULSE[0], PULSE[1]), (PULSE[1], T_END)):
-        if t_seg > 0:   # a time event: the new force in event mode
-            put(t_seg, y)
-            f.enterEventMode()
-            s.set(["Q_L", "Q_R"], q_pulse(t_seg, DEPTH))
-            update()
-            f.enterContinuousTimeMode()
-        while t < t_end:
-            z0 = indicators(t, y)
-            sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=1e-12, atol=1e-15,
-                            dense_output=True, events=events)
-            t_stop = sol.t[-1]
-            last = sol.status == 0 and t_stop == grid[-1]
-            mask = (grid >= t) & ((grid <= t_stop) if last else (grid < t_stop))
-            for k in np.flatnonzero(mask):
-                xs[k] = sol.sol(grid[k])
-            t, y = t_stop, sol.y[:, -1]
-            if sol.status == 1:   # stand just past the zero, then the event iteration
-                j = next(j for j in range(2) if len(sol.t_events[j]))
-                nudge = 1e-13
-                while np.sign(indicators(t, y)[j]) == np.sign(z0[j]):
-                    y = solve_ivp(rhs, (t, t + nudge), y, method="DOP853", rtol=1e-12,
-                                  atol=1e-15).y[:, -1]
-                    t += nudge
-                    nudge *= 2
-                put(t, y)
-                f.enterEventMode()
-                update()
-                f.enterContinuousTimeMode()
+    plan = [(t_seg, t_end, lambda t_seg=t_seg: s.set(["Q_L", "Q_R"], q_pulse(t_seg, DEPTH)))
+            for t_seg, t_end in ((0.0, PULSE[0]), (PULSE[0], PULSE[1]), (PULSE[1], T_END))]
+
+    def record(k, x):
+        xs[k] = x
+
+    integrate_with_events(f, version, 4, 2, plan, grid, record)
     ev = s.events()
     f.terminate()
     f.freeInstance()
