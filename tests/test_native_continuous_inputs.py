@@ -43,16 +43,8 @@ class Plate(FMUInstance):
         super().__init__(path, version, instance_name="plate")
 
     def init(self, h0, continuous: bool, ramp: bool = False, dh0=(0.0,) * 4) -> None:
-        if self.version == 2:
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-        else:
-            self.fmu.enterInitializationMode(startTime=0.0)
-        params = {**P5.as_dict(), "xA": XA, "yA": YA}
-        self.set(list(params), list(params.values()))
-        self.fmu.setBoolean([self.vr["start_on_inputs"]], [True])
-        self.fmu.setBoolean([self.vr["continuous_inputs"]], [continuous])
-        self.fmu.setBoolean([self.vr["start_on_ramp"]], [ramp])
+        self.enter_initialization({**P5.as_dict(), "xA": XA, "yA": YA}, start_on_inputs=True,
+                                  continuous_inputs=continuous, start_on_ramp=ramp)
         self.set(INPUT_NAMES, [*h0, *dh0])
         self.fmu.exitInitializationMode()
 

@@ -9,7 +9,6 @@ solve_ivp on the model-exchange derivatives.
 """
 from __future__ import annotations
 
-import ctypes
 import math
 
 import numpy as np
@@ -57,14 +56,7 @@ class SpringWheelset(FMUInstance):
         self.t = 0.0
 
     def enter_init(self, params: dict | None = None, start_on_inputs: bool = False) -> None:
-        if self.version == 2:
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-        else:
-            self.fmu.enterInitializationMode(startTime=0.0)
-        if params:
-            self.set(list(params), list(params.values()))
-        self.fmu.setBoolean([self.vr["start_on_inputs"]], [start_on_inputs])
+        self.enter_initialization(params, start_on_inputs=start_on_inputs)
 
     def init(self, params=None, u0=None, start_on_inputs: bool = False) -> None:
         self.enter_init(params, start_on_inputs)
@@ -86,23 +78,6 @@ class SpringWheelset(FMUInstance):
                 self.t += dt
         return np.array(ys)
 
-    def derivative(self, unknowns, knowns, seed) -> np.ndarray:
-        u = [self.vr[n] for n in unknowns]
-        k = [self.vr[n] for n in knowns]
-        if self.version == 2:
-            return np.array(self.fmu.getDirectionalDerivative(u, k, list(seed)))
-        return np.array(self.fmu.getDirectionalDerivative(u, k, list(seed), len(u)))
-
-    def set_states(self, x) -> None:
-        self.fmu.setContinuousStates((ctypes.c_double * 4)(*x), 4)
-
-    def state_derivatives(self) -> np.ndarray:
-        dx = (ctypes.c_double * 4)()
-        if self.version == 2:
-            self.fmu.getDerivatives(dx, 4)
-        else:
-            self.fmu.getContinuousStateDerivatives(dx, 4)
-        return np.array(dx)
 
 
 def scenario(dt: float = 1e-3, steps: int = 200) -> np.ndarray:

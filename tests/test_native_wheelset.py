@@ -8,7 +8,6 @@ derivatives; CVode (fmpy) for model exchange.
 """
 from __future__ import annotations
 
-import ctypes
 import importlib.util
 import math
 from pathlib import Path
@@ -71,14 +70,7 @@ class Wheelset(FMUInstance):
         return bool(self.fmu.getBoolean([self.vr["contact_lost"]])[0])
 
     def enter_init(self, params: dict | None = None, start_on_inputs: bool = False) -> None:
-        if self.version == 2:
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-        else:
-            self.fmu.enterInitializationMode(startTime=0.0)
-        if params:
-            self.set(list(params), list(params.values()))
-        self.fmu.setBoolean([self.vr["start_on_inputs"]], [start_on_inputs])
+        self.enter_initialization(params, start_on_inputs=start_on_inputs)
 
     def init(self, params: dict | None = None, u0=None, start_on_inputs: bool = False) -> None:
         self.enter_init(params, start_on_inputs)
@@ -106,28 +98,6 @@ class Wheelset(FMUInstance):
                 self.step(dt)
         return np.array(ys), np.array(lost)
 
-    def derivative(self, unknowns, knowns, seed) -> np.ndarray:
-        u = [self.vr[n] for n in unknowns]
-        k = [self.vr[n] for n in knowns]
-        if self.version == 2:
-            return np.array(self.fmu.getDirectionalDerivative(u, k, list(seed)))
-        return np.array(self.fmu.getDirectionalDerivative(u, k, list(seed), len(u)))
-
-    def states(self) -> np.ndarray:
-        x = (ctypes.c_double * 4)()
-        self.fmu.getContinuousStates(x, 4)
-        return np.array(x)
-
-    def set_states(self, x) -> None:
-        self.fmu.setContinuousStates((ctypes.c_double * 4)(*x), 4)
-
-    def state_derivatives(self) -> np.ndarray:
-        dx = (ctypes.c_double * 4)()
-        if self.version == 2:
-            self.fmu.getDerivatives(dx, 4)
-        else:
-            self.fmu.getContinuousStateDerivatives(dx, 4)
-        return np.array(dx)
 
     def close(self) -> None:
         self.fmu.terminate()

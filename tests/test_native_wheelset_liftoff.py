@@ -148,16 +148,9 @@ def reference(law: Law, breaks, t_grid):
 # ---- the FMU -------------------------------------------------------------------------------------
 class Wheelset(FMUInstance):
     def start(self, unilateral: bool, params: dict, u0) -> None:
-        f = self.fmu
-        if self.version == 2:
-            f.setupExperiment(startTime=0.0)
-            f.enterInitializationMode()
-        else:
-            f.enterInitializationMode(startTime=0.0)
-        self.set(list(params), list(params.values()))
-        f.setBoolean([self.vr["unilateral"]], [unilateral])
+        self.enter_initialization(params, unilateral=unilateral)
         self.set(self.input_names, u0)
-        f.exitInitializationMode()
+        self.fmu.exitInitializationMode()
 
     def outputs(self) -> np.ndarray:
         b = self.fmu.getBoolean([self.vr[n] for n in DISCRETE[:2]])
