@@ -10,6 +10,7 @@ import numpy as np
 from plate3dof import lab_plate, simulate_closed_form, time_grid
 from plate3dof.report import key_figures
 from plate3dof.scenarios import excitation_case
+from support.messages import one_clear_line
 
 EXE = Path(sys.executable).with_name("plate3dof")   # the console script of pyproject.toml
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -21,16 +22,6 @@ def cli(*args, cwd=None, ok=True) -> subprocess.CompletedProcess:
     if ok:
         assert r.returncode == 0, r.stderr
     return r
-
-
-def _one_clear_line(r: subprocess.CompletedProcess, code: int, *words: str) -> str:
-    assert r.returncode == code, (r.returncode, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
-    assert "Traceback" not in r.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
 
 
 def _read(path: Path) -> dict[str, np.ndarray]:
@@ -94,18 +85,18 @@ def test_run_writes_the_closed_form_solution_and_figures(tmp_path):
     assert (tmp_path / "again.png").read_bytes()[:8] == PNG
 
 
-def test_run_errors_are_one_clear_line(tmp_path):
+def test_run_errors_areone_clear_line(tmp_path):
     # one rule (docs/cli.md): whatever the user gave that is refused exits 2
-    _one_clear_line(cli("run", "--set", "Jx=-1", ok=False), 2, "plate3dof run: error:",
+    one_clear_line(cli("run", "--set", "Jx=-1", ok=False), 2, "plate3dof run: error:",
                     "parameter Jx = -1.0 breaks the rule")
-    _one_clear_line(cli("run", "--plate", "M9", ok=False), 2, "M9", "M0, M1")
-    _one_clear_line(cli("run", "--source", "sine", ok=False), 2, "'sine' unknown")
-    _one_clear_line(cli("run", "--frobnicate", ok=False), 2, "unrecognized arguments: --frobnicate",
+    one_clear_line(cli("run", "--plate", "M9", ok=False), 2, "M9", "M0, M1")
+    one_clear_line(cli("run", "--source", "sine", ok=False), 2, "'sine' unknown")
+    one_clear_line(cli("run", "--frobnicate", ok=False), 2, "unrecognized arguments: --frobnicate",
                     "plate3dof run --help")
-    _one_clear_line(cli("run", "--set", "k1", ok=False), 2, "NAME=VALUE")
-    _one_clear_line(cli("run", "--ssp", tmp_path / "none.ssp", ok=False), 2, "not found")
-    _one_clear_line(cli("plot", tmp_path / "none.csv", ok=False), 2, "not found")
-    _one_clear_line(cli(ok=False), 2, "plate3dof: error:")
+    one_clear_line(cli("run", "--set", "k1", ok=False), 2, "NAME=VALUE")
+    one_clear_line(cli("run", "--ssp", tmp_path / "none.ssp", ok=False), 2, "not found")
+    one_clear_line(cli("plot", tmp_path / "none.csv", ok=False), 2, "not found")
+    one_clear_line(cli(ok=False), 2, "plate3dof: error:")
 
 
 SWEEP = """\
@@ -146,11 +137,11 @@ def test_sweep_writes_the_table_and_plots_it(tmp_path):
 
 def test_bad_sweep_file_is_one_clear_line_and_non_zero(tmp_path):
     (tmp_path / "bad.toml").write_text(SWEEP.replace('k3 = [', 'k33 = ['))
-    line = _one_clear_line(cli("sweep", tmp_path / "bad.toml", ok=False), 2, "vary.k33")
+    line = one_clear_line(cli("sweep", tmp_path / "bad.toml", ok=False), 2, "vary.k33")
     assert line.startswith("plate3dof sweep: error: ")
     (tmp_path / "broken.toml").write_text("method = \n")
-    _one_clear_line(cli("sweep", tmp_path / "broken.toml", ok=False), 2, "not valid TOML")
-    _one_clear_line(cli("sweep", tmp_path / "missing.toml", ok=False), 2, "not found")
+    one_clear_line(cli("sweep", tmp_path / "broken.toml", ok=False), 2, "not valid TOML")
+    one_clear_line(cli("sweep", tmp_path / "missing.toml", ok=False), 2, "not found")
 
 
 def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
@@ -215,7 +206,7 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
                           prof.dh(s5["time"]), r.step_size)
     ys5 = np.column_stack([s5[f"{plate}.{n}"] for n in OUTPUT_NAMES])
     assert max(peak_relative_errors(ys5, ref5.y, 0.5).values()) <= 1e-12
-    _one_clear_line(cli("run", "--ssp", ssp, "--set", "k1=-1", ok=False), 2, "k1 = -1.0")
+    one_clear_line(cli("run", "--ssp", ssp, "--set", "k1=-1", ok=False), 2, "k1 = -1.0")
 
 
 def test_wagon_on_run_and_modes():
@@ -231,11 +222,11 @@ def test_wagon_on_run_and_modes():
     ref = key_figures(simulate_closed_form(wagon(), excitation_case("E0", 0.01), t))
     printed = float(next(l for l in r.stdout.splitlines() if "peak_w" in l).split()[2])
     assert math.isclose(printed, 1e3 * ref["peak_w"], rel_tol=1e-5)
-    _one_clear_line(cli("run", "--wagon", "--plate", "M5", ok=False), 2, "--wagon")
+    one_clear_line(cli("run", "--wagon", "--plate", "M5", ok=False), 2, "--wagon")
 
 
 def test_build_refuses_an_unknown_platform():
-    _one_clear_line(cli("build", "--native", "x86_64-linux,vax-vms", ok=False), 2,
+    one_clear_line(cli("build", "--native", "x86_64-linux,vax-vms", ok=False), 2,
                     "--native 'x86_64-linux,vax-vms'", "aarch64-darwin")
 
 

@@ -16,6 +16,7 @@ from plate3dof import ParameterError, PlateParams, lab_plate, modes
 from plate3dof.params import check_point, format_value, natural_frequencies
 from plate3dof.profiles import SOURCES
 from plate3dof.sweep import SweepError, sweep_from_dict
+from support.messages import one_clear_line as refused
 
 EXE = Path(sys.executable).with_name("plate3dof")
 BASE = lab_plate("M0").as_dict()
@@ -24,17 +25,6 @@ BASE = lab_plate("M0").as_dict()
 def cli(*args, cwd=None) -> subprocess.CompletedProcess:
     return subprocess.run([str(EXE), *map(str, args)], capture_output=True, text=True, cwd=cwd,
                           timeout=300)
-
-
-def refused(r: subprocess.CompletedProcess, code: int, *words: str) -> str:
-    """One line on stderr, the exit status, no traceback, no numpy warning, the words."""
-    assert r.returncode == code, (r.returncode, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
-    assert "Traceback" not in r.stderr and "RuntimeWarning" not in r.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
 
 
 # --- messages print numbers ------------------------------------------------------------------------

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import importlib.util
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -21,6 +20,7 @@ import pytest
 
 from plate3dof import ParameterError, lab_plate, modes
 from plate3dof.cli import main
+from support.messages import one_clear_line
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = Path(sys.executable).with_name("plate3dof")
@@ -33,13 +33,7 @@ def cli(*args, cwd=None) -> subprocess.CompletedProcess:
 
 def refused(r, *words: str) -> str:
     """Exit 2, one line on stderr, no traceback, the words in it."""
-    assert r.returncode == 2, (r.returncode, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
-    assert "Traceback" not in r.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
+    return one_clear_line(r, 2, *words)
 
 
 def warnings_of(stderr: str) -> list[str]:
