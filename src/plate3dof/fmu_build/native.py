@@ -93,20 +93,19 @@ MODELS: dict[str, NativeModel] = {
         "of the FMI calls for the benchmarks)", (), (), ()),
 }
 
-def _unilateral_plate() -> NativeModel:
-    """The plate with unilateral = true by default (its table's one entry changed): for the
-    fuzzer (tests/fuzz_support.FUZZ_MODELS), so that its random sequences run the lift-off code
+def _unilateral_by_default(base: NativeModel, identifier: str, what: str) -> NativeModel:
+    """`base` with unilateral = true by default (its table's one entry changed): for the fuzzer
+    (tests/fuzz_support.FUZZ_MODELS), so that its random sequences run the lift-off code
     (contact events, indicators, states with an open contact set) from the first call."""
     from dataclasses import replace
 
-    base = MODELS["plate"]
     table = tuple(v._replace(start=True) if v.name == "unilateral" else v for v in base.table)
-    return replace(base, identifiers={2: "Plate3dofNativeUnilateral2", 3: "Plate3dofNativeUnilateral3"},
-                   description=base.description + "; unilateral supports (lift-off) by default",
-                   table=table)
+    return replace(base, identifiers={v: f"{identifier}{v}" for v in (2, 3)},
+                   description=f"{base.description}; {what} (lift-off) by default", table=table)
 
 
-MODELS["plate_unilateral"] = _unilateral_plate()
+MODELS["plate_unilateral"] = _unilateral_by_default(MODELS["plate"], "Plate3dofNativeUnilateral",
+                                                     "unilateral supports")
 
 
 def _source_models() -> dict[str, NativeModel]:
@@ -158,14 +157,18 @@ MODELS["wheelset"] = _wheelset_model()
 
 
 def _spring_wheelset_model() -> NativeModel:
-    """The motion-coupled wheelset (plate3dof.motion_coupling): the wheelset's model.c with
-    WHEELSET_MOTION, carrying the plate's two axle-box springs; for generic masters."""
+    """The motion-coupled wheelset (plate3dof.motion_coupling): the wheelset's model.c and
+    sources with WHEELSET_MOTION, carrying the plate's two axle-box springs; for generic
+    masters. Its own variables, the rest the wheelset's."""
+    from dataclasses import replace
+
     from ..wheelset_variables import (SPRING_WHEELSET_INPUTS, SPRING_WHEELSET_OUTPUTS,
                                       SPRING_WHEELSET_PARAMETERS, SPRING_WHEELSET_VARIABLES,
-                                      WHEELSET_STATES, spring_wheelset_me_dependencies)
+                                      spring_wheelset_me_dependencies)
 
-    return NativeModel(
-        name="wheelset", identifiers={2: "Plate3dofWheelsetSpring2", 3: "Plate3dofWheelsetSpring3"},
+    return replace(
+        MODELS["wheelset"],
+        identifiers={2: "Plate3dofWheelsetSpring2", 3: "Plate3dofWheelsetSpring3"},
         description="One rigid wheelset with its two axle boxes on the rail (bounce z, roll "
         "theta), a Kelvin wheel-rail element per wheel, carrying the plate's two axle-box "
         "spring-dampers; inputs the plate's body motion above the springs and the rail heights "
@@ -174,32 +177,17 @@ def _spring_wheelset_model() -> NativeModel:
         "co-simulation: exact first-order-hold step, the plate's motion a continuous input, "
         "the damper-jump rule for the rails; model exchange: the continuous model (plate3dof, "
         "native C)",
-        sources=("root_brent.c", "linalg.c", "pyrepr.c"),
-        headers=("root_brent.h", "linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
         table=SPRING_WHEELSET_VARIABLES, parameters=SPRING_WHEELSET_PARAMETERS,
         outputs=SPRING_WHEELSET_OUTPUTS, inputs=SPRING_WHEELSET_INPUTS,
-        defines=(("WHEELSET_MOTION", "1  /* the motion-coupled form */"),), generated=(),
-        default_experiment=(0.0, 1.0, 1e-4), resources=(),
-        me_dependencies=spring_wheelset_me_dependencies, event_indicators=("zN_L", "zN_R"))
+        defines=(("WHEELSET_MOTION", "1  /* the motion-coupled form */"),),
+        me_dependencies=spring_wheelset_me_dependencies)
 
 
 MODELS["wheelset_spring"] = _spring_wheelset_model()
 
 
-def _unilateral_wheelset() -> NativeModel:
-    """The force-coupled wheelset with unilateral = true by default: for the fuzzer, as
-    plate_unilateral (its random sequences run the wheels' lift-off code from the first call)."""
-    from dataclasses import replace
-
-    base = MODELS["wheelset"]
-    table = tuple(v._replace(start=True) if v.name == "unilateral" else v for v in base.table)
-    return replace(base, identifiers={2: "Plate3dofWheelsetUnilateral2",
-                                      3: "Plate3dofWheelsetUnilateral3"},
-                   description=base.description + "; unilateral wheel-rail contacts (lift-off) "
-                   "by default", table=table)
-
-
-MODELS["wheelset_unilateral"] = _unilateral_wheelset()
+MODELS["wheelset_unilateral"] = _unilateral_by_default(
+    MODELS["wheelset"], "Plate3dofWheelsetUnilateral", "unilateral wheel-rail contacts")
 # what build_all builds: the plate, every source and both wheelsets (the copy FMU only for the
 # benchmarks)
 DEFAULT_MODELS: tuple[str, ...] = ("plate", *(m for m in MODELS if m.startswith("source_")),
