@@ -231,6 +231,20 @@ def test_build_is_deterministic(tmp_path, monkeypatch):
     assert a.read_bytes() == b.read_bytes()
 
 
+def test_models_built_in_one_pool_equal_their_own_builds(tmp_path):
+    """build_natives (several models' compiles in one pool, sharing one folder of the objects
+    that need no config.h) gives each FMU the bytes of that model built alone; a source model
+    (sources.c shared) and the plate (none shared) together."""
+    from plate3dof.fmu_build.native import build_native, build_natives
+    together = build_natives(tmp_path / "one", ("plate", "source_rail"), platforms="host")
+    alone = {**build_native(tmp_path / "a", "plate", platforms="host"),
+             **build_native(tmp_path / "b", "source_rail", platforms="host")}
+    assert sorted(together) == sorted(alone) == ["Plate3dofNative2", "Plate3dofNative3",
+                                                 "SourceRailNative2", "SourceRailNative3"]
+    for ident, path in together.items():
+        assert path.read_bytes() == alone[ident].read_bytes(), ident
+
+
 # ---- co-simulation: a run, and FMI 2 against FMI 3 ----------------------------------------------
 
 def test_cs_fmi2_equals_fmi3_and_library(fmu_dir):

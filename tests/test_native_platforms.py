@@ -22,7 +22,7 @@ import pytest
 
 from host_support import HostFmu, build_host, read_csv, run_host, write_inputs
 from plate3dof import lab_plate, simulate_exact
-from plate3dof.fmu_build.native import DEFAULT_MODELS, build_native, fmu_file
+from plate3dof.fmu_build.native import DEFAULT_MODELS, build_natives, fmu_file
 from plate3dof.outputs import OUTPUT_NAMES, peak_relative_errors
 from plate3dof.params import PARAMETER_NAMES, PlateParams
 from plate3dof.profiles.tables import OUTPUT_VARIABLES
@@ -73,10 +73,8 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
     """Every native FMU of the default build (the plate and each source, FMI 2 and 3), with
     every platform's binaries: {FMU file name: path}."""
     out = tmp_path_factory.mktemp("platforms")
-    built = {}
-    for model in DEFAULT_MODELS:
-        for path in build_native(out, model, (2, 3), platforms="all").values():
-            built[path.name] = path
+    built = {p.name: p
+             for p in build_natives(out, DEFAULT_MODELS, (2, 3), platforms="all").values()}
     assert len(built) == 2 * len(DEFAULT_MODELS)
     return built
 

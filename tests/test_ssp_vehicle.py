@@ -35,13 +35,10 @@ NATIVE_MODELS = ("plate", "source_rail", "source_obstacles", "wheelset", "wheels
 @pytest.fixture(scope="module")
 def native_fmus(tmp_path_factory) -> dict[str, Path]:
     """The host's native FMUs (built here: no pythonfmu needed), by file name."""
-    from plate3dof.fmu_build.native import build_native
+    from plate3dof.fmu_build.native import build_natives
 
     fmu_dir = tmp_path_factory.mktemp("vehicle_fmu")
-    fmus = {}
-    for model in NATIVE_MODELS:
-        fmus.update({p.name: p for p in build_native(fmu_dir, model=model, platforms="host").values()})
-    return fmus
+    return {p.name: p for p in build_natives(fmu_dir, NATIVE_MODELS, platforms="host").values()}
 
 
 @pytest.fixture(scope="module")

@@ -198,8 +198,8 @@ def build_all(out_dir: Path = Path("build/fmu"), fmu_src: Path | None = None,
                 raise ValueError(f"two scripts define the model name {fmu.stem}")
             out[fmu.stem] = fmu
     if native is not None:
-        from .native import DEFAULT_MODELS, build_native
+        from .native import DEFAULT_MODELS, build_natives
 
-        for model in DEFAULT_MODELS:   # the plate and the six track sources
-            out.update(build_native(Path(out_dir), model=model, platforms=native))
+        # the plate, the six track sources and the two wheelsets, in one pool of compiles
+        out.update(build_natives(Path(out_dir), DEFAULT_MODELS, platforms=native))
     return out

@@ -12,6 +12,7 @@ builds the host platform only (and says so): plate3dof.fmu_build.toolchain.
     build_native(out_dir)                          # Plate3dofNative2.fmu, Plate3dofNative3.fmu
     build_native(out_dir, platforms="host")        # this machine's binary only (fast tests)
     build_native(out_dir, model="copy", fmi_versions=(2,))
+    build_natives(out_dir, DEFAULT_MODELS)         # several models in one pool of compiles
 """
 from __future__ import annotations
 
@@ -477,7 +478,15 @@ def build_native(out_dir: Path, model: str = "plate", fmi_versions: Sequence[int
     """Build the native FMUs of one model; returns {model identifier: FMU path}.
 
     platforms: "all" (the default: every platform of TARGETS), "host", or a list of names."""
-    spec = MODELS[model]
+    return build_natives(out_dir, (model,), fmi_versions, platforms, jobs)
+
+
+def build_natives(out_dir: Path, models: Sequence[str], fmi_versions: Sequence[int] = (2, 3),
+                  platforms: str | Iterable[str] = "all", jobs: int = 2) -> dict[str, Path]:
+    """Build the native FMUs of several models in one pool of compiles; returns {model
+    identifier: FMU path}. The Windows links go last: from a cold cache they wait for zig's
+    MinGW (tasks.py's warm-up builds it during the install), and in one pool every other
+    platform's compiles of every model run meanwhile, where one pool per model waited at each."""
     names = _platforms(platforms)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -486,60 +495,76 @@ def build_native(out_dir: Path, model: str = "plate", fmi_versions: Sequence[int
         jobs_list = []
         trees = {}
         shared: dict[str, bytes] = {}
-        for version in fmi_versions:
-            guid = _guid(spec, version)
-            src = source_tree(spec, version, guid)
-            src_dir = _source_folder(spec.identifiers[version], src, Path(tmp) / f"fmi{version}")
-            trees[version] = (guid, src, src_dir)
-            common = shared_sources(src, c_sources(spec, version))
-            for name in common:
-                for f in (name, *_includes(src, name)):
-                    shared[f] = src[f]
-            own = [n for n in c_sources(spec, version) if n not in common]
-            for p in names:   # the file name is the library's own name (soname, DLL name)
-                out = Path(tmp) / f"fmi{version}" / p / f"{spec.identifiers[version]}{TARGETS[p].ext}"
-                out.parent.mkdir(parents=True)
-                objects = [Path(tmp) / "shared" / p / f"{n}.o" for n in common]
-                jobs_list.append((version, p, src_dir, own, objects, out))
+        for model in models:
+            spec = MODELS[model]
+            for version in fmi_versions:
+                ident = spec.identifiers[version]
+                guid = _guid(spec, version)
+                src = source_tree(spec, version, guid)
+                src_dir = _source_folder(ident, src, Path(tmp) / ident)
+                trees[model, version] = (guid, src)
+                common = shared_sources(src, c_sources(spec, version))
+                for name in common:
+                    for f in (name, *_includes(src, name)):
+                        if shared.setdefault(f, src[f]) != src[f]:
+                            raise ValueError(f"two models share the source {f} with other contents")
+                own = [n for n in c_sources(spec, version) if n not in common]
+                for p in names:   # the file name is the library's own name (soname, DLL name)
+                    out = Path(tmp) / ident / p / f"{ident}{TARGETS[p].ext}"
+                    out.parent.mkdir(parents=True)
+                    objects = [Path(tmp) / "shared" / p / f"{n}.o" for n in common]
+                    jobs_list.append((model, version, p, src_dir, own, objects, out))
         shared_dir = _source_folder("shared", shared, Path(tmp) / "shared-src") if shared else None
         objects = sorted({o for *_, objs, _ in jobs_list for o in objs})
+        last = lambda p: p.endswith("windows")   # noqa: E731
         with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
             for o in objects:
                 o.parent.mkdir(parents=True, exist_ok=True)
             for f in [pool.submit(compile_object, o.parent.name, shared_dir, o.stem, o)
-                      for o in objects]:
+                      for o in sorted(objects, key=lambda o: last(o.parent.name))]:
                 f.result()
             futures = [pool.submit(compile_binary, p, d, own, o, objs)
-                       for v, p, d, own, objs, o in jobs_list]
+                       for *_, p, d, own, objs, o in sorted(jobs_list, key=lambda j: last(j[2]))]
             for f in futures:
                 f.result()
-        for version in fmi_versions:
-            guid, src, _ = trees[version]
-            ident = spec.identifiers[version]
-            files: dict[str, bytes] = {}
-            built = {p: out.read_bytes() for v, p, *_, out in jobs_list if v == version}
-            for p, data in built.items():
-                t = TARGETS[p]
-                if version == 3:
-                    files[f"binaries/{t.fmi3}/{ident}{t.ext}"] = data
-                elif not p.endswith("darwin"):
-                    files[f"binaries/{t.fmi2}/{ident}{t.ext}"] = data
-            darwin = {p: d for p, d in built.items() if p.endswith("darwin")}
-            if version == 2 and darwin:   # FMI 2: one darwin64 folder, so one universal binary
-                files[f"binaries/darwin64/{ident}.dylib"] = (universal_macho(darwin)
-                                                             if len(darwin) > 1 else
-                                                             next(iter(darwin.values())))
-            for name, data in src.items():
-                files[f"sources/{name}"] = data
-            for name, path in spec.resources:
-                files[f"resources/{name}"] = Path(path).read_bytes()
-            sources = c_sources(spec, version)
-            if version == 3:
-                files["sources/buildDescription.xml"] = build_description(spec, sources)
-            root = model_description(spec, version, guid, sources)
-            files["modelDescription.xml"] = _xml_bytes(root)
-            result[ident] = write_zip(out_dir / f"{ident}.fmu", files)
+        for model in models:
+            spec = MODELS[model]
+            for version in fmi_versions:
+                guid, src = trees[model, version]
+                ident = spec.identifiers[version]
+                built = {p: out.read_bytes() for m, v, p, *_, out in jobs_list
+                         if (m, v) == (model, version)}
+                result[ident] = write_zip(out_dir / f"{ident}.fmu",
+                                          _fmu_files(spec, version, guid, src, built))
     return result
+
+
+def _fmu_files(spec: NativeModel, version: int, guid: str, src: dict[str, bytes],
+               built: dict[str, bytes]) -> dict[str, bytes]:
+    """The FMU's files: each platform's binary where FMI puts it, the sources, the resources,
+    the buildDescription (FMI 3) and the modelDescription."""
+    ident = spec.identifiers[version]
+    files: dict[str, bytes] = {}
+    for p, data in built.items():
+        t = TARGETS[p]
+        if version == 3:
+            files[f"binaries/{t.fmi3}/{ident}{t.ext}"] = data
+        elif not p.endswith("darwin"):
+            files[f"binaries/{t.fmi2}/{ident}{t.ext}"] = data
+    darwin = {p: d for p, d in built.items() if p.endswith("darwin")}
+    if version == 2 and darwin:   # FMI 2: one darwin64 folder, so one universal binary
+        files[f"binaries/darwin64/{ident}.dylib"] = (universal_macho(darwin) if len(darwin) > 1
+                                                     else next(iter(darwin.values())))
+    for name, data in src.items():
+        files[f"sources/{name}"] = data
+    for name, path in spec.resources:
+        files[f"resources/{name}"] = Path(path).read_bytes()
+    sources = c_sources(spec, version)
+    if version == 3:
+        files["sources/buildDescription.xml"] = build_description(spec, sources)
+    root = model_description(spec, version, guid, sources)
+    files["modelDescription.xml"] = _xml_bytes(root)
+    return files
 
 
 def source_digest(model: str = "plate") -> str:
