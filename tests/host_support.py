@@ -19,8 +19,6 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS
-
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "c_host" / "fmi2_host.c"
 
@@ -37,11 +35,12 @@ def fmi_headers() -> Path:
 
 
 def target_cc(platform_name: str) -> list[str]:
-    """The FMUs' compiler for one platform (plate3dof.fmu_build.toolchain.compiler_command): the host is
-    built by the command the FMUs are built by."""
-    from plate3dof.fmu_build.toolchain import compiler_command
+    """The FMUs' compiler for one platform with their runtime flags (plate3dof.fmu_build.
+    toolchain.runtime_compiler): the host is built by the command the FMUs are built by, so zig
+    links the C runtime it built for them (a host with -g made it build MinGW again, 80 CPU-s)."""
+    from plate3dof.fmu_build.toolchain import runtime_compiler
 
-    return compiler_command(platform_name)
+    return runtime_compiler(platform_name)
 
 
 def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
@@ -57,25 +56,23 @@ def build_host(out_dir: Path, target: str = "linux", *, sanitize: bool = False,
     inc = [f"-I{fmi_headers()}", *(f"-I{Path(p).resolve()}" for p in include),
            *(f"-D{d}" for d in defines)]
     common = ["-std=c11", "-Wall", *inc]
-    # zig: the FMUs' runtime flags, so zig links the C runtime it built for them (a host with -g
-    # made it build MinGW again, 80 CPU-s); gcc (sanitizers) keeps its symbols for the reports
-    zig = [*RUNTIME_FLAGS, *common]
     if target == "linux":
         exe = out_dir / ("fmi2_host_asan" if sanitize else "fmi2_host")
-        cmd = [*target_cc("x86_64-linux"), *zig, str(HOST_C),
+        cmd = [*target_cc("x86_64-linux"), *common, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "aarch64-linux":   # run under qemu-aarch64 (run_host(..., qemu=True))
         exe = out_dir / "fmi2_host_aarch64"
-        cmd = [*target_cc("aarch64-linux"), *zig, str(HOST_C),
+        cmd = [*target_cc("aarch64-linux"), *common, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe), "-ldl", "-lm"]
     elif target == "windows":
         exe = out_dir / "fmi2_host.exe"
-        cmd = [*target_cc("x86_64-windows"), *zig, str(HOST_C),
+        cmd = [*target_cc("x86_64-windows"), *common, str(HOST_C),
                *map(str, extra_sources), "-o", str(exe)]
     elif target == "gcc":
         exe = out_dir / ("fmi2_host_gcc_asan" if sanitize else "fmi2_host_gcc")
         san = ["-fsanitize=address,undefined", "-fno-omit-frame-pointer",
                "-fno-sanitize-recover=all"] if sanitize else []
+        # gcc (sanitizers) keeps its symbols for the reports
         cmd = ["gcc", "-O2", "-g", *common, *san, str(HOST_C), *map(str, extra_sources), "-o", str(exe),
                "-ldl", "-lm"]
     else:

@@ -84,12 +84,11 @@ def _ptr(a: np.ndarray):
 
 def compiler() -> list[str]:
     """The project's compiler for this machine, as the FMUs are built for it (plate3dof.fmu_build.
-    toolchain.compiler_command), saying so when it is the system's because the ziglang package
+    toolchain.runtime_compiler), saying so when it is the system's because the ziglang package
     is missing."""
-    from plate3dof.fmu_build.toolchain import RUNTIME_FLAGS, compiler_command, have_zig, host_platform
+    from plate3dof.fmu_build.toolchain import have_zig, host_platform, runtime_compiler
 
-    # the FMUs' target and runtime flags: zig links the C runtime it built for them
-    cmd = [*compiler_command(host_platform()), *RUNTIME_FLAGS]
+    cmd = runtime_compiler(host_platform())
     if not have_zig():
         print(f"native_support: the ziglang package is not installed; using the system {cmd[0]}",
               file=sys.stderr)
@@ -106,7 +105,7 @@ def build_library(out: Path) -> Path:
            f"-I{out}", f"-I{NATIVE_DIR}", str(NATIVE_DIR / "plate_model.c"),
            str(NATIVE_DIR / "linalg.c"), str(NATIVE_DIR / "pyrepr.c"), str(out / "shim.c"),
            "-o", str(lib), "-lm"]
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=out)   # toolchain.RUNTIME_FLAGS
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=out)   # runtime_compiler
     if r.returncode:
         raise RuntimeError(f"compiling the native core failed:\n{' '.join(cmd)}\n{r.stderr}")
     return lib

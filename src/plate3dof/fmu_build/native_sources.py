@@ -33,7 +33,7 @@ from ..profiles.heaviside import CASES
 from ..profiles.measured import EXAMPLE_CSV
 from ..profiles.tables import SOURCES, SourceSpec
 from ..scenarios import EXCITATION_CASES
-from .toolchain import RUNTIME_FLAGS, compiler_command, host_platform
+from .toolchain import host_platform, runtime_compiler
 
 NATIVE_DIR = native_dir()   # fmu_src/native of the checkout, or the wheel's copy (plate3dof.paths)
 SOURCES_C = NATIVE_DIR / "sources.c"
@@ -134,10 +134,9 @@ def compile_library(out_dir: Path, extra_flags: Sequence[str] = ()) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     write_tables(out_dir)
     lib = out_dir / ("sources.dll" if os.name == "nt" else "libsources.so")
-    # the FMUs' target and runtime flags, so zig links the C runtime it built for them
-    cmd = [*compiler_command(host_platform()), *RUNTIME_FLAGS, "-std=c11", "-ffp-contract=off", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
+    cmd = [*runtime_compiler(host_platform()), "-std=c11", "-ffp-contract=off", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
            f"-I{out_dir}", f"-I{NATIVE_DIR}", str(SOURCES_C), "-o", str(lib), "-lm", *extra_flags]
-    res = subprocess.run(cmd, capture_output=True, text=True, cwd=out_dir)   # toolchain.RUNTIME_FLAGS
+    res = subprocess.run(cmd, capture_output=True, text=True, cwd=out_dir)   # runtime_compiler
     if res.returncode != 0:
         raise RuntimeError(f"compiling {SOURCES_C} failed:\n{' '.join(cmd)}\n{res.stderr}")
     return lib

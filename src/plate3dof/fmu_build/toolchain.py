@@ -112,12 +112,21 @@ def compiler_command(platform_name: str) -> list[str]:
 #: (strace: the same command from the checkout and from elsewhere linked two libmingw32.lib).
 #: So every compile runs in its own output or sources folder (compile_binary's cwd=src_dir).
 RUNTIME_FLAGS = ("-O2", "-g0", "-s")
-CFLAGS = (*RUNTIME_FLAGS, "-ffp-contract=off", "-std=c11", "-fvisibility=hidden", "-shared", "-Wall",
-          "-Wextra", "-Wno-unused-parameter")
+#: the FMU libraries' own flags, after RUNTIME_FLAGS (CFLAGS: both)
+LIBRARY_FLAGS = ("-ffp-contract=off", "-std=c11", "-fvisibility=hidden", "-shared", "-Wall",
+                 "-Wextra", "-Wno-unused-parameter")
+CFLAGS = (*RUNTIME_FLAGS, *LIBRARY_FLAGS)
+
+
+def runtime_compiler(platform_name: str) -> list[str]:
+    """compiler_command with RUNTIME_FLAGS: what every other program or library built for a
+    platform (the tests' C hosts and C cores) starts its command with, so zig links the C
+    runtime it built for the FMUs; run it in the output folder (RUNTIME_FLAGS says why)."""
+    return [*compiler_command(platform_name), *RUNTIME_FLAGS]
 
 
 def _compile(platform_name: str, src_dir: Path, args: Sequence[str], what: str) -> None:
-    cmd = compiler_command(platform_name) + list(CFLAGS)
+    cmd = runtime_compiler(platform_name) + list(LIBRARY_FLAGS)
     if not platform_name.endswith("windows"):
         cmd.append("-fPIC")
     # relative paths from the sources folder and no debug info: the same sources give the same
