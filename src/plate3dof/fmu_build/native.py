@@ -468,7 +468,7 @@ def _includes(src: dict[str, bytes], name: str, seen: set[str] | None = None) ->
 def shared_sources(src: dict[str, bytes], sources: Sequence[str]) -> list[str]:
     """The C sources whose includes never reach config.h (the one generated, per-FMU header):
     their objects are the same in every model and FMI version of a platform (sources.c of the six
-    source FMUs, with its tables: 0.8 s a compile), so build_native compiles each once per
+    source FMUs, with its tables: 0.8 s a compile), so build_natives compiles each once per
     platform, in one folder (zig's cache keys by path), and links it into every library."""
     return [n for n in sources if "config.h" not in _includes(src, n)]
 
@@ -503,12 +503,13 @@ def build_natives(out_dir: Path, models: Sequence[str], fmi_versions: Sequence[i
                 src = source_tree(spec, version, guid)
                 src_dir = _source_folder(ident, src, Path(tmp) / ident)
                 trees[model, version] = (guid, src)
-                common = shared_sources(src, c_sources(spec, version))
+                sources = c_sources(spec, version)
+                common = shared_sources(src, sources)
                 for name in common:
                     for f in (name, *_includes(src, name)):
                         if shared.setdefault(f, src[f]) != src[f]:
                             raise ValueError(f"two models share the source {f} with other contents")
-                own = [n for n in c_sources(spec, version) if n not in common]
+                own = [n for n in sources if n not in common]
                 for p in names:   # the file name is the library's own name (soname, DLL name)
                     out = Path(tmp) / ident / p / f"{ident}{TARGETS[p].ext}"
                     out.parent.mkdir(parents=True)
