@@ -85,14 +85,14 @@ def test_run_writes_the_closed_form_solution_and_figures(tmp_path):
     assert (tmp_path / "again.png").read_bytes()[:8] == PNG
 
 
-def test_run_errors_areone_clear_line(tmp_path):
+def test_run_errors_are_one_clear_line(tmp_path):
     # one rule (docs/cli.md): whatever the user gave that is refused exits 2
     one_clear_line(cli("run", "--set", "Jx=-1", ok=False), 2, "plate3dof run: error:",
-                    "parameter Jx = -1.0 breaks the rule")
+                   "parameter Jx = -1.0 breaks the rule")
     one_clear_line(cli("run", "--plate", "M9", ok=False), 2, "M9", "M0, M1")
     one_clear_line(cli("run", "--source", "sine", ok=False), 2, "'sine' unknown")
     one_clear_line(cli("run", "--frobnicate", ok=False), 2, "unrecognized arguments: --frobnicate",
-                    "plate3dof run --help")
+                   "plate3dof run --help")
     one_clear_line(cli("run", "--set", "k1", ok=False), 2, "NAME=VALUE")
     one_clear_line(cli("run", "--ssp", tmp_path / "none.ssp", ok=False), 2, "not found")
     one_clear_line(cli("plot", tmp_path / "none.csv", ok=False), 2, "not found")
@@ -227,7 +227,7 @@ def test_wagon_on_run_and_modes():
 
 def test_build_refuses_an_unknown_platform():
     one_clear_line(cli("build", "--native", "x86_64-linux,vax-vms", ok=False), 2,
-                    "--native 'x86_64-linux,vax-vms'", "aarch64-darwin")
+                   "--native 'x86_64-linux,vax-vms'", "aarch64-darwin")
 
 
 def test_plot_takes_the_main_jobs_own_tables(tmp_path):

@@ -32,7 +32,7 @@ def cli(*args, cwd=None) -> subprocess.CompletedProcess:
 
 
 def refused(r, *words: str) -> str:
-    """Exit 2, one line on stderr, no traceback, the words in it."""
+    """Exit 2, one line on stderr with the words, no traceback, no RuntimeWarning."""
     return one_clear_line(r, 2, *words)
 
 
