@@ -28,9 +28,9 @@ NATIVE = ROOT / "fmu_src" / "native"
 pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc with ASan/UBSan")
 
 PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
-               "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed")
+               "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null")
 # the cases that apply to a model without inputs, states or tunable parameters
-SOURCE_CASES = ("state-body", "stop-time", "instantiate-logged", "states-freed")
+SOURCE_CASES = ("state-body", "stop-time", "instantiate-logged", "states-freed", "adjoint-null")
 
 
 @pytest.fixture(scope="module")

@@ -718,8 +718,13 @@ Status inst_get_event_indicators(ModelInstance *comp, const char *fn, double z[]
 Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReference unknowns[],
                         size_t nUnknowns, const ValueReference knowns[], size_t nKnowns,
                         const double seed[], double sensitivity[], bool adjoint) {
-    Status s = inst_check_arrays(comp, fn, AFTER_INSTANTIATION, nUnknowns, unknowns, sensitivity);
-    if (s == OK) s = inst_check_arrays(comp, fn, ANY_STATE, nKnowns, knowns, seed);
+    /* a directional derivative seeds the knowns and senses the unknowns, an adjoint one the
+     * other way round (FMI 3.0.2 section 3.2.11): each array is checked against its own length */
+    size_t nSeed = adjoint ? nUnknowns : nKnowns, nOut = adjoint ? nKnowns : nUnknowns;
+    Status s = inst_check_arrays(comp, fn, AFTER_INSTANTIATION, nUnknowns, unknowns, unknowns);
+    if (s == OK) s = inst_check_arrays(comp, fn, ANY_STATE, nKnowns, knowns, knowns);
+    if (s == OK) s = inst_check_arrays(comp, fn, ANY_STATE, nSeed, seed, seed);
+    if (s == OK) s = inst_check_arrays(comp, fn, ANY_STATE, nOut, sensitivity, sensitivity);
     if (s != OK) return s;
     for (size_t i = 0; i < nUnknowns; i++)
         if (!valid_vr(comp, fn, unknowns[i], TYPE_REAL, &s)) return s;
@@ -727,7 +732,6 @@ Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReferenc
         if (!valid_vr(comp, fn, knowns[j], TYPE_REAL, &s)) return s;
     refresh(comp);
     if (!comp->st.parametersValid) return fail(comp, fn, "%s", comp->st.failure);
-    size_t nOut = adjoint ? nKnowns : nUnknowns;
     for (size_t k = 0; k < nOut; k++) sensitivity[k] = 0.0;
     for (size_t i = 0; i < nUnknowns; i++) {
         for (size_t j = 0; j < nKnowns; j++) {

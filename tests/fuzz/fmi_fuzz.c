@@ -1179,6 +1179,30 @@ static int cases(const char *name) {
 #endif
         free_instance(c);
         expect(1, "two states left to freeInstance");
+    } else if (!strcmp(name, "adjoint-null")) {   /* issue 33 finding 1 */
+#if FMI_VERSION == 3
+        /* an adjoint derivative senses the knowns (nSensitivity = nKnowns), seeds the unknowns:
+         * with no unknowns and one known, a NULL sensitivity is a NULL array of one element */
+        ModelInstance *c = started(cs, 0, 0);
+        unsigned in = first_of(CAUSALITY_INPUT, TYPE_REAL);
+        if (in == N_VARIABLES) in = first_of(CAUSALITY_OUTPUT, TYPE_REAL);
+        fmi3ValueReference known = in;
+        fmi3Float64 seed = 1.0, sens = 7.0;
+        long logged = log_errors;
+        expect(fmi3GetAdjointDerivative(c, NULL, 0, &known, 1, &seed, 0, NULL, 1) == fmi3Error,
+               "adjoint: a NULL sensitivity for one known is refused");
+        expect(log_errors > logged, "with the reason logged");
+        logged = log_errors;
+        expect(fmi3GetAdjointDerivative(c, NULL, 0, &known, 1, NULL, 0, &sens, 1) == fmi3OK
+               && sens == 0.0, "adjoint: no unknowns, no seeds: the known's sensitivity is 0");
+        expect(fmi3GetDirectionalDerivative(c, NULL, 0, &known, 1, &seed, 1, NULL, 0) == fmi3OK,
+               "directional: no unknowns, no sensitivities: OK");
+        expect(fmi3GetDirectionalDerivative(c, NULL, 0, &known, 1, NULL, 1, NULL, 0) == fmi3Error
+               && log_errors > logged, "directional: a NULL seed for one known is refused");
+        free_instance(c);
+#else
+        printf("SKIP fmi2GetDirectionalDerivative has no adjoint form\n");
+#endif
     } else {
         fprintf(stderr, "unknown case %s\n", name);
         return 2;
