@@ -8,6 +8,15 @@ UndefinedBehaviorSanitizer (tests/fuzz_support.py).
   calls outside the state table are accepted, NULL instances are not explained, NaN outputs
   read with OK, saved states leak). The references are independent of the FMU: finite
   differences of its own outputs, the standard's state table, LeakSanitizer.
+- One regression case per finding of issue 33 that concerns the glue (each fails on the glue of
+  commit 215966b): a refused event update that switched contacts (newdiscrete-null), calls the
+  standard allows refused (init-mode-calls, set-state-variable) or forbids accepted
+  (event-mode-settime, number-of-outside), model exchange past stopTime (me-stop-time), a
+  saved state's header outside its checksum (state-header), non-finite event indicators and
+  initial states read with OK (nonfinite-indicators). References: the standards' text (FMI
+  2.0.4 section 3.2.3, FMI 3.0.2 sections 2.2.1, 2.3 and 3.2.1), closed forms (a plate at rest
+  in equilibrium has zero derivatives; the derivative of a state that is another state's
+  derivative is that state).
 - A short seeded fuzz run per model and FMI version: random legal and illegal call sequences
   with hostile values and corrupted or forged serialized states, judged against the fuzzer's own
   copy of the standard's state tables (tests/fuzz/run_fuzz.py runs the long one).
@@ -28,9 +37,16 @@ NATIVE = ROOT / "fmu_src" / "native"
 pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc with ASan/UBSan")
 
 PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
-               "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null")
+               "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null",
+               # issue 33, findings 4, 5, 6, 10, 11 (each fails on the glue of commit 215966b)
+               "init-mode-calls", "set-state-variable", "event-mode-settime", "number-of-outside",
+               "me-stop-time", "state-header", "nonfinite-indicators")
 # the cases that apply to a model without inputs, states or tunable parameters
 SOURCE_CASES = ("state-body", "stop-time", "instantiate-logged", "states-freed", "adjoint-null")
+# model exchange with unilateral contacts (event indicators that change sign, contacts that
+# switch in the event update): issue 33 findings 2, 4, 5, 6, 10, 11 on the plate and a wheelset
+UNILATERAL_CASES = ("newdiscrete-null", "nonfinite-indicators", "me-stop-time",
+                    "event-mode-settime", "number-of-outside", "state-header", "set-state-variable")
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +85,19 @@ def test_source_regression_case(fuzzers, version, case):
     assert all(line.startswith(("PASS", "SKIP")) for line in r.stdout.splitlines()), r.stdout
 
 
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", ["plate_unilateral", "wheelset_unilateral"])
+@pytest.mark.parametrize("case", UNILATERAL_CASES)
+def test_unilateral_regression_case(fuzzers, model, version, case):
+    r = run(fuzzers(model, version), "case", case)
+    _clean(r, case)
+    lines = r.stdout.splitlines()
+    assert lines and r.returncode == 0, (r.returncode, r.stdout, r.stderr[-2000:])
+    assert all(line.startswith(("PASS", "SKIP")) for line in lines), r.stdout
+    if case == "newdiscrete-null":   # a contact is switched: the case is not skipped
+        assert all(line.startswith("PASS") for line in lines), r.stdout
+
+
 # a short run per model: the plate and one source of each FMI version in full, the rest briefly
 SHORT = [("plate", 2, 400), ("plate", 3, 400), ("plate_unilateral", 3, 200),
          ("wheelset_unilateral", 3, 200),
@@ -102,7 +131,9 @@ def test_fuzzer_catches_planted_defects(tmp_path):
                          "#define MASK_fmi2SetContinuousStates (FOR_ME | EVENT | CONT)")
     assert loose != fmi2
     (src / "fmi2Functions.c").write_text(loose)
-    r = run(compile_fuzzer(src, 2, tmp_path / "fuzz"), "fuzz", "1", "300")
+    # 1000 sequences: an ME host past stopTime cannot enter event mode (issue 33 finding 6), so
+    # event mode, where the planted SetContinuousStates is caught, is rarer than it was
+    r = run(compile_fuzzer(src, 2, tmp_path / "fuzz"), "fuzz", "1", "1000")
     c = counters(r.stdout)
     assert c["changed"] > 0 and c["forbidden"] > 0 and r.returncode == 3, r.stdout
 

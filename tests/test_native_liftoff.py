@@ -318,8 +318,9 @@ def test_forged_contact_state_refused(fmus, version):
     forged = bytearray(after)
     off = cands[0]
     forged[off:off + 4] = struct.pack("<i", 2)
-    body = bytes(forged[header + 8:])
-    forged[header:header + 8] = struct.pack("<Q", _fnv1a(body))
+    # format 3: the checksum covers the header (its checksum field as 0) and the body
+    forged[header:header + 8] = bytes(8)
+    forged[header:header + 8] = struct.pack("<Q", _fnv1a(bytes(forged)))
     n_before = len(s.logs.errors())
     with pytest.raises(Exception):
         f.deserializeFMUState(bytes(forged))

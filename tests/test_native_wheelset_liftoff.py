@@ -512,7 +512,9 @@ def test_forged_contact_state_refused(fmus, version):
     header = 4 + 4 + 8 + 4 + 4 + 64   # instance.h: tag, version, size, type, fmiVersion, token
     forged = bytearray(after)
     forged[cands[0]:cands[0] + 4] = struct.pack("<i", 2)
-    forged[header:header + 8] = struct.pack("<Q", _fnv1a(bytes(forged[header + 8:])))
+    # format 3: the checksum covers the header (its checksum field as 0) and the body
+    forged[header:header + 8] = bytes(8)
+    forged[header:header + 8] = struct.pack("<Q", _fnv1a(bytes(forged)))
     n_before = len(s.logs.errors())
     with pytest.raises(Exception):
         f.deserializeFMUState(bytes(forged))

@@ -46,12 +46,14 @@
 #define MASK_fmi2NewDiscreteStates (FOR_ME | EVENT)
 #define MASK_fmi2EnterContinuousTimeMode (FOR_ME | EVENT)
 #define MASK_fmi2CompletedIntegratorStep (FOR_ME | CONT)
-#define MASK_fmi2SetTime (FOR_ME | EVENT | CONT)
+/* event mode: condition 8, "only for a Pure Discrete-Time FMU" (this one has states) */
+#define MASK_fmi2SetTime (FOR_ME | CONT)
 #define MASK_fmi2SetContinuousStates (FOR_ME | CONT)
 #define MASK_fmi2GetEventIndicators (FOR_ME | INIT | EVENT | CONT | TERM)
 #define MASK_fmi2GetContinuousStates (FOR_ME | INIT | EVENT | CONT | TERM)
-#define MASK_fmi2GetDerivatives (FOR_ME | EVENT | CONT | TERM)
-#define MASK_fmi2GetNominalsOfContinuousStates (FOR_ME | INST | EVENT | CONT | TERM)
+/* initialization mode: both x in the table of section 3.2.3 (and its FMI 2.0.1 note) */
+#define MASK_fmi2GetDerivatives (FOR_ME | INIT | EVENT | CONT | TERM)
+#define MASK_fmi2GetNominalsOfContinuousStates (FOR_ME | INST | INIT | EVENT | CONT | TERM)
 /* co-simulation */
 #define MASK_fmi2SetRealInputDerivatives (FOR_CS | INST | INIT | STEP)
 #define MASK_fmi2GetRealOutputDerivatives (FOR_CS | STEP | TERM)
@@ -163,7 +165,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         s = inst_get_one(COMP, fn, TYPE, vr[i], &v);                                       \
         if (s == OK) value[i] = (ctype)(convert);                                          \
     }                                                                                      \
-    return (fmi2Status)s;
+    return (fmi2Status)inst_evaluated(COMP, fn, nvr, s);
 
 /* every element checked before any is set: a refused call changes nothing */
 #define SET_CONVERTED(fn, TYPE, convert)                                                   \
@@ -264,8 +266,9 @@ fmi2Status fmi2EnterEventMode(fmi2Component c) {
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     CHECK(fmi2NewDiscreteStates);
+    /* the arguments before the update: a refused call switches no contact */
+    if (!eventInfo) return (fmi2Status)inst_null_argument(COMP, "fmi2NewDiscreteStates", "eventInfo");
     Status s = inst_update_discrete_states(COMP, "fmi2NewDiscreteStates");
-    if (s == OK && !eventInfo) s = inst_unsupported(COMP, "fmi2NewDiscreteStates", "NULL eventInfo");
     if (s != OK) return (fmi2Status)s;
     /* a state event switches the model without a jump of the continuous states */
     eventInfo->newDiscreteStatesNeeded = fmi2False;
@@ -286,9 +289,11 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
                                        fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
     CHECK(fmi2CompletedIntegratorStep);
     (void)noSetFMUStatePriorToCurrentPoint;
+    if (!enterEventMode || !terminateSimulation)
+        return (fmi2Status)inst_null_argument(COMP, "fmi2CompletedIntegratorStep",
+                                              !enterEventMode ? "enterEventMode"
+                                                              : "terminateSimulation");
     Status s = inst_completed_integrator_step(COMP, "fmi2CompletedIntegratorStep");
-    if (s == OK && (!enterEventMode || !terminateSimulation))
-        s = inst_unsupported(COMP, "fmi2CompletedIntegratorStep", "NULL output argument");
     if (s != OK) return (fmi2Status)s;
     *enterEventMode = fmi2False;
     *terminateSimulation = fmi2False;

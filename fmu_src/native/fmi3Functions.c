@@ -87,14 +87,17 @@
 /* model exchange */
 #define MASK_fmi3EnterContinuousTimeMode (FOR_ME | EVENT)
 #define MASK_fmi3CompletedIntegratorStep (FOR_ME | CONT)
-#define MASK_fmi3SetTime (FOR_ME | EVENT | CONT)
+#define MASK_fmi3SetTime (FOR_ME | CONT)   /* section 3.2.1; event mode (2.3.5) lists it not */
 #define MASK_fmi3SetContinuousStates (FOR_ME | CONT)
 #define MASK_fmi3GetContinuousStateDerivatives (FOR_ME | INIT | EVENT | CONT | TERM)
 #define MASK_fmi3GetEventIndicators (FOR_ME | INIT | EVENT | CONT | TERM)
 #define MASK_fmi3GetContinuousStates (FOR_ME | INIT | EVENT | CONT | TERM)
-#define MASK_fmi3GetNominalsOfContinuousStates (FOR_ME | INIT | EVENT | CONT)
-#define MASK_fmi3GetNumberOfEventIndicators (FOR_ME | INST | INIT | EVENT | CONT | TERM)
-#define MASK_fmi3GetNumberOfContinuousStates (FOR_ME | INST | INIT | EVENT | CONT | TERM)
+/* sections 2.3.3 (initialization mode), 2.3.4 (initialized: event and continuous-time mode),
+ * 2.3.8 (terminated) */
+#define MASK_fmi3GetNominalsOfContinuousStates (FOR_ME | INIT | EVENT | CONT | TERM)
+/* listed in sections 2.3.2 (instantiated) and 2.3.5 (event mode) only */
+#define MASK_fmi3GetNumberOfEventIndicators (FOR_ME | INST | EVENT)
+#define MASK_fmi3GetNumberOfContinuousStates (FOR_ME | INST | EVENT)
 /* co-simulation */
 #define MASK_fmi3EnterStepMode (FOR_CS)   /* from event mode, which this FMU has not */
 #define MASK_fmi3GetOutputDerivatives (FOR_CS | STEP | TERM)
@@ -244,7 +247,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         s = inst_get_one(COMP, fn, TYPE, vr[i], &v);                                       \
         if (s == OK) values[i] = (ctype)(convert);                                         \
     }                                                                                      \
-    return (fmi3Status)s;
+    return (fmi3Status)inst_evaluated(COMP, fn, nvr, s);
 
 #define SET_CONVERTED(fn, TYPE, convert)                                                   \
     Status s = counts(COMP, fn, nvr, nValues);                                             \
@@ -529,16 +532,27 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
                                     fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime) {
     CHECK(fmi3UpdateDiscreteStates);
     const char *fn = "fmi3UpdateDiscreteStates";
+    /* FMI 3.0.2 section 2.2.1: no argument may be NULL unless the standard allows it, and
+     * section 2.3.5 allows none here: refused before the update, so no contact switches */
+    const void *out[] = {discreteStatesNeedUpdate, terminateSimulation,
+                         nominalsOfContinuousStatesChanged, valuesOfContinuousStatesChanged,
+                         nextEventTimeDefined, nextEventTime};
+    static const char *const names[] = {"discreteStatesNeedUpdate", "terminateSimulation",
+                                        "nominalsOfContinuousStatesChanged",
+                                        "valuesOfContinuousStatesChanged", "nextEventTimeDefined",
+                                        "nextEventTime"};
+    for (size_t i = 0; i < sizeof out / sizeof out[0]; i++)
+        if (!out[i]) return (fmi3Status)inst_null_argument(COMP, fn, names[i]);
     Status s = inst_update_discrete_states(COMP, fn);
     if (s != OK) return (fmi3Status)s;
     /* a state event switches the model without a jump of the continuous states (and with
-     * nothing left to iterate); FMI 3 allows NULL for the flags a host ignores */
-    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = fmi3False;
-    if (terminateSimulation) *terminateSimulation = fmi3False;
-    if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = fmi3False;
-    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = fmi3False;
-    if (nextEventTimeDefined) *nextEventTimeDefined = fmi3False;
-    if (nextEventTime) *nextEventTime = 0.0;
+     * nothing left to iterate) */
+    *discreteStatesNeedUpdate = fmi3False;
+    *terminateSimulation = fmi3False;
+    *nominalsOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = fmi3False;
+    *nextEventTimeDefined = fmi3False;
+    *nextEventTime = 0.0;
     return fmi3OK;
 }
 
@@ -554,10 +568,14 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance,
                                        fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
     CHECK(fmi3CompletedIntegratorStep);
     (void)noSetFMUStatePriorToCurrentPoint;
+    if (!enterEventMode || !terminateSimulation)   /* FMI 3.0.2 section 2.2.1 */
+        return (fmi3Status)inst_null_argument(COMP, "fmi3CompletedIntegratorStep",
+                                              !enterEventMode ? "enterEventMode"
+                                                              : "terminateSimulation");
     Status s = inst_completed_integrator_step(COMP, "fmi3CompletedIntegratorStep");
     if (s != OK) return (fmi3Status)s;
-    if (enterEventMode) *enterEventMode = fmi3False;
-    if (terminateSimulation) *terminateSimulation = fmi3False;
+    *enterEventMode = fmi3False;
+    *terminateSimulation = fmi3False;
     return fmi3OK;
 }
 
@@ -640,6 +658,12 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     /* the state check is inst_*'s, with MASK_fmi3DoStep */
     (void)noSetFMUStatePriorToCurrentPoint;
+    /* FMI 3.0.2 section 2.2.1: no output may be NULL; refused before the step is taken */
+    const void *out[] = {eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime};
+    static const char *const names[] = {"eventHandlingNeeded", "terminateSimulation",
+                                        "earlyReturn", "lastSuccessfulTime"};
+    for (size_t i = 0; i < sizeof out / sizeof out[0]; i++)
+        if (!out[i]) return (fmi3Status)inst_null_argument(COMP, "fmi3DoStep", names[i]);
     Status s = inst_do_step(COMP, "fmi3DoStep", MASK_fmi3DoStep, currentCommunicationPoint, communicationStepSize);
     if (s == OK || inst_check(COMP, "fmi3DoStep", ANY_STATE) == OK) {
         if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;

@@ -27,7 +27,7 @@ typedef struct SavedState {
     InstanceState st;
 } SavedState;
 
-#define SERIALIZED_SIZE (sizeof(FMUStateHeader) + sizeof(InstanceState))
+#define SERIALIZED_SIZE SERIALIZED_STATE_SIZE
 
 typedef struct {        /* ModelInstance behind a tag */
     uint32_t tag;
@@ -343,6 +343,8 @@ Status inst_reset(ModelInstance *comp, const char *fn) {
 
 /* ---- values -------------------------------------------------------------------------------- */
 
+static Status me_past_stop(ModelInstance *comp, const char *fn);
+
 #define GET_STATES AFTER_INSTANTIATION
 #define SET_STATES (StateInstantiated | StateInitializationMode | StateEventMode | \
                     StateContinuousTimeMode | StateStepComplete)
@@ -381,11 +383,11 @@ Status inst_get_reals(ModelInstance *comp, const char *fn, int allowedStates,
             return s;
         }
     }
-    if (z == 0.0) return OK;
+    if (z == 0.0) return n > 0 ? me_past_stop(comp, fn) : OK;
     for (size_t i = 0; i < n; i++)   /* which one, and did the FMU compute it? */
         if (vr[i] < N_VARIABLES && !isfinite(value[i]) &&
             check_computed(comp, fn, vr[i], value[i]) != OK) return Warning;
-    return OK;
+    return n > 0 ? me_past_stop(comp, fn) : OK;
 }
 
 Status inst_get_one(ModelInstance *comp, const char *fn, VariableType type, ValueReference vr,
@@ -397,10 +399,28 @@ Status inst_get_one(ModelInstance *comp, const char *fn, VariableType type, Valu
     return OK;
 }
 
+/* the index of a model-exchange instance's continuous state held by variable vr, or -1 */
+static int state_index(const ModelInstance *comp, ValueReference vr) {
+    if (comp->type != ModelExchange) return -1;
+    for (int i = 0; i < N_STATES; i++)
+        if (STATE_VR[i] == vr) return i;
+    return -1;
+}
+
 /* may this variable be set now? */
 static Status settable(ModelInstance *comp, const char *fn, ValueReference vr, double value) {
     const VariableInfo *v = &VARIABLES[vr];
     ModelState st = comp->st.state;
+    /* a continuous-time state: in continuous-time mode (FMI 2.0.4 section 3.2.3, condition 5;
+     * FMI 3.0.2 section 3.2.1), in FMI 3 also in event mode (section 2.3.5: "continuous-time
+     * states with reinit = false", this FMU's states) */
+    if (state_index(comp, vr) >= 0 &&
+        (st == StateContinuousTimeMode || (st == StateEventMode && comp->fmiVersion == 3))) {
+        if (!isfinite(value))
+            return fail(comp, fn, "continuous state %s = %.17g refused: states must be finite",
+                        v->name, value);
+        return OK;
+    }
     switch (v->causality) {
     case CAUSALITY_INPUT:
         return OK;   /* every state in SET_STATES */
@@ -413,6 +433,10 @@ static Status settable(ModelInstance *comp, const char *fn, ValueReference vr, d
                         "continuous-time mode (value %.17g refused)", v->name, value);
         return OK;
     default:
+        if (state_index(comp, vr) >= 0)
+            return fail(comp, fn, "continuous state %s can be set only in continuous-time mode%s "
+                        "(value %.17g refused in %s)", v->name,
+                        comp->fmiVersion == 3 ? " and event mode" : "", value, state_name(st));
         return fail(comp, fn, "variable %s is not a parameter or an input: it cannot be set "
                     "(value %.17g refused)", v->name, value);
     }
@@ -428,6 +452,13 @@ Status inst_can_set(ModelInstance *comp, const char *fn, VariableType type, Valu
 static void apply_value(ModelInstance *comp, ValueReference vr, double value) {
     comp->st.values[vr] = value;
     comp->st.dirty = true;
+    int i = state_index(comp, vr);
+    if (i >= 0 && N_STATES > 0) {   /* the model holds the states (settable() allowed it) */
+        double x[N_STATES > 0 ? N_STATES : 1];
+        model_get_states(comp, x);
+        x[i] = value;
+        model_set_states(comp, x);
+    }
     if (VARIABLES[vr].causality == CAUSALITY_PARAMETER) comp->st.parametersChanged = true;
 }
 
@@ -538,6 +569,14 @@ Status inst_no_such_type(ModelInstance *comp, const char *fn, size_t n) {
     return fail(comp, fn, "this FMU has no variables of this type");
 }
 
+Status inst_null_argument(ModelInstance *comp, const char *fn, const char *name) {
+    Status s = inst_check(comp, fn, ANY_STATE);
+    if (s != OK) return s;
+    return fail(comp, fn, "argument %s is NULL: the result is written there (FMI 3.0.2 section "
+                "2.2.1: no argument may be NULL unless the standard allows it; FMI 2.0.4 allows "
+                "none here); nothing was changed", name);
+}
+
 Status inst_unsupported(ModelInstance *comp, const char *fn, const char *why) {
     Status s = inst_check(comp, fn, ANY_STATE);
     if (s != OK) return s;
@@ -576,6 +615,37 @@ Status inst_do_step(ModelInstance *comp, const char *fn, int allowedStates, doub
 
 /* ---- model exchange ------------------------------------------------------------------------ */
 
+/* Model exchange past stopTime (FMI 2.0.4 section 2.1.6, FMI 3.0.2 section 2.3.2: "if the
+ * environment tries to compute past stopTime the FMU has to return Error"). The host computes
+ * the solution; it advances it with CompletedIntegratorStep and EnterEventMode, which refuse a
+ * time past stopTime with Error (me_refuse_past_stop). A variable-step integrator also
+ * evaluates the right-hand side past its output time before it interpolates back to it (CVode
+ * in its normal mode, fmpy's default: fmpy defines stopTime for model exchange, its
+ * simulate_fmu passes set_stop_time=True to setupExperiment / enterInitializationMode): those
+ * trial evaluations (SetTime, GetReal and the other getters, GetDerivatives,
+ * GetEventIndicators, GetDirectionalDerivative) are answered with Warning and the reason
+ * logged, the values computed, so that such an integrator can reach stopTime itself. */
+static Status me_past_stop(ModelInstance *comp, const char *fn) {
+    if (comp->type != ModelExchange || !past_stop(comp, comp->st.time)) return OK;
+    logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: time %.17g is past stopTime = %.17g: "
+               "the values are an integrator's trial evaluation, not results (a step or an event "
+               "past stopTime is refused)", fn, comp->st.time, comp->st.stopTime);
+    return Warning;
+}
+
+static Status me_refuse_past_stop(ModelInstance *comp, const char *fn) {
+    if (!past_stop(comp, comp->st.time)) return OK;
+    return fail(comp, fn, "time %.17g is past stopTime = %.17g (set in %s): the solution cannot "
+                "advance past stopTime (FMI 2.0.4 section 2.1.6, FMI 3.0.2 section 2.3.2); "
+                "set the time back to stopTime or before", comp->st.time, comp->st.stopTime,
+                comp->fmiVersion == 2 ? "fmi2SetupExperiment" : "fmi3EnterInitializationMode");
+}
+
+Status inst_evaluated(ModelInstance *comp, const char *fn, size_t n, Status s) {
+    if (s != OK || n == 0) return s;
+    return me_past_stop(comp, fn);
+}
+
 static Status me_check(ModelInstance *comp, const char *fn, int allowedStates) {
     Status s = inst_check(comp, fn, ANY_STATE);
     if (s != OK) return s;
@@ -585,6 +655,7 @@ static Status me_check(ModelInstance *comp, const char *fn, int allowedStates) {
 
 Status inst_enter_event_mode(ModelInstance *comp, const char *fn) {
     Status s = me_check(comp, fn, StateEventMode | StateContinuousTimeMode);
+    if (s == OK) s = me_refuse_past_stop(comp, fn);
     if (s != OK) return s;
     comp->st.state = StateEventMode;
     return OK;
@@ -611,27 +682,20 @@ Status inst_update_discrete_states(ModelInstance *comp, const char *fn) {
 }
 
 Status inst_completed_integrator_step(ModelInstance *comp, const char *fn) {
-    return me_check(comp, fn, StateContinuousTimeMode);
+    Status s = me_check(comp, fn, StateContinuousTimeMode);
+    if (s == OK) s = me_refuse_past_stop(comp, fn);
+    return s;
 }
 
 Status inst_set_time(ModelInstance *comp, const char *fn, double time) {
-    Status s = me_check(comp, fn, StateEventMode | StateContinuousTimeMode);
+    /* continuous-time mode only: FMI 2.0.4 section 3.2.3 allows fmi2SetTime in event mode only
+     * for a pure discrete-time FMU (condition 8), FMI 3.0.2 section 2.3.5 not at all */
+    Status s = me_check(comp, fn, StateContinuousTimeMode);
     if (s != OK) return s;
     if (!isfinite(time)) return fail(comp, fn, "time %.17g is not finite", time);
-    /* ME past stopTime: told, not refused. Integrators evaluate the right-hand side past their
-     * output time (CVode in its normal mode, fmpy's default, overshoots stopTime by part of an
-     * internal step); an Error there makes fmpy raise inside CVode's callback and take the host
-     * down. Computing past stopTime stays an Error in co-simulation (DoStep). */
-    Status status = OK;
-    if (past_stop(comp, time)) {
-        logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: time %.17g is past stopTime = %.17g "
-                   "(an integrator's overshoot is fine; results past stopTime are not asked for)",
-                   fn, time, comp->st.stopTime);
-        status = Warning;
-    }
     comp->st.time = time;
     comp->st.dirty = true;
-    return status;
+    return me_past_stop(comp, fn);
 }
 
 static Status check_nx(ModelInstance *comp, const char *fn, size_t nx, size_t expected,
@@ -668,6 +732,13 @@ Status inst_get_states(ModelInstance *comp, const char *fn, double x[], size_t n
     if (s != OK) return s;
     refresh(comp);   /* in initialization mode: the initial state */
     if (N_STATES > 0) model_get_states(comp, x);
+    for (size_t i = 0; i < nx; i++)   /* computed in initialization mode (or restored) */
+        if (!isfinite(x[i])) {
+            logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: continuous state %s = %.17g is "
+                       "not finite (inputs or parameters beyond what double precision holds)",
+                       fn, VARIABLES[STATE_VR[i]].name, x[i]);
+            return Warning;
+        }
     return OK;
 }
 
@@ -686,7 +757,7 @@ Status inst_get_derivatives(ModelInstance *comp, const char *fn, double dx[], si
                        fn, VARIABLES[DERIVATIVE_VR[i]].name, dx[i]);
             return Warning;
         }
-    return OK;
+    return nx > 0 ? me_past_stop(comp, fn) : OK;
 }
 
 Status inst_get_nominals(ModelInstance *comp, const char *fn, double x[], size_t nx) {
@@ -707,10 +778,18 @@ Status inst_get_event_indicators(ModelInstance *comp, const char *fn, double z[]
     char why[256];
     if (!inputs_finite(comp, why, sizeof why)) return fail(comp, fn, "%s", why);
     model_get_event_indicators(comp, z);
+    for (size_t i = 0; i < nz; i++)
+        if (!isfinite(z[i])) {
+            logMessage(comp, Warning, LOG_STATUS_WARNING, "%s: event indicator %zu = %.17g is not "
+                       "finite (states, inputs or parameters beyond what double precision holds)",
+                       fn, i, z[i]);
+            return Warning;
+        }
+    return me_past_stop(comp, fn);
 #else
     (void)z;
-#endif
     return s;
+#endif
 }
 
 /* ---- directional and adjoint derivatives --------------------------------------------------- */
@@ -755,18 +834,29 @@ Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReferenc
                        sensitivity[k]);
             return Warning;
         }
-    return OK;
+    return nOut > 0 ? me_past_stop(comp, fn) : OK;
 }
 
 /* ---- FMU state ----------------------------------------------------------------------------- */
 
-uint64_t inst_checksum(const uint8_t *bytes, size_t n) {   /* FNV-1a, 64 bit */
-    uint64_t h = 14695981039346656037ull;
+static uint64_t fnv1a(uint64_t h, const uint8_t *bytes, size_t n) {
     for (size_t i = 0; i < n; i++) {
         h ^= bytes[i];
         h *= 1099511628211ull;
     }
     return h;
+}
+
+uint64_t inst_checksum(const uint8_t *bytes, size_t n) {   /* FNV-1a, 64 bit */
+    return fnv1a(14695981039346656037ull, bytes, n);
+}
+
+uint64_t inst_state_checksum(const uint8_t *bytes) {
+    FMUStateHeader h;   /* the header as written, its checksum field as 0 */
+    memcpy(&h, bytes, sizeof h);
+    h.checksum = 0;
+    uint64_t sum = inst_checksum((const uint8_t *)&h, sizeof h);
+    return fnv1a(sum, bytes + sizeof h, sizeof(InstanceState));
 }
 
 static void fill_header(const ModelInstance *comp, FMUStateHeader *h) {
@@ -779,7 +869,8 @@ static void fill_header(const ModelInstance *comp, FMUStateHeader *h) {
     strncpy(h->token, INSTANTIATION_TOKEN, STATE_TOKEN_LEN - 1);
 }
 
-static Status check_header(ModelInstance *comp, const char *fn, const FMUStateHeader *h) {
+/* the layout: ours, of this build's format */
+static Status check_format(ModelInstance *comp, const char *fn, const FMUStateHeader *h) {
     FMUStateHeader ref;
     fill_header(comp, &ref);
     if (h->tag != STATE_TAG || h->size != ref.size)
@@ -787,6 +878,14 @@ static Status check_header(ModelInstance *comp, const char *fn, const FMUStateHe
                     (unsigned long long)h->size, (unsigned long long)ref.size);
     if (h->version != ref.version)
         return fail(comp, fn, "FMU state format version %u, expected %u", h->version, ref.version);
+    return OK;
+}
+
+/* whose: this FMU build, FMI version and interface type (an ME instance has no step mode, a CS
+ * instance no continuous states: a state moves only between instances of one type) */
+static Status check_identity(ModelInstance *comp, const char *fn, const FMUStateHeader *h) {
+    FMUStateHeader ref;
+    fill_header(comp, &ref);
     if (memcmp(h->token, ref.token, STATE_TOKEN_LEN) != 0 || h->fmiVersion != ref.fmiVersion)
         return fail(comp, fn, "FMU state of another FMU build (token %.64s)", h->token);
     if (h->type != ref.type)
@@ -794,6 +893,11 @@ static Status check_header(ModelInstance *comp, const char *fn, const FMUStateHe
                     h->type == CoSimulation ? "co-simulation" : "model-exchange",
                     comp->type == CoSimulation ? "co-simulation" : "model-exchange");
     return OK;
+}
+
+static Status check_header(ModelInstance *comp, const char *fn, const FMUStateHeader *h) {
+    Status s = check_format(comp, fn, h);
+    return s != OK ? s : check_identity(comp, fn, h);
 }
 
 /* a bool field read as the byte it is: any other value than 0 or 1 would be undefined
@@ -946,8 +1050,10 @@ Status inst_serialize(ModelInstance *comp, const char *fn, const void *state, ui
         return fail(comp, fn, "buffer of %zu bytes, the FMU state needs %zu", size,
                     (size_t)SERIALIZED_SIZE);
     FMUStateHeader h = b->h;
+    h.checksum = 0;
+    memcpy(bytes, &h, sizeof h);
     memcpy(bytes + sizeof h, &b->st, sizeof b->st);
-    h.checksum = inst_checksum(bytes + sizeof h, sizeof b->st);
+    h.checksum = inst_state_checksum(bytes);
     memcpy(bytes, &h, sizeof h);
     return OK;
 }
@@ -961,10 +1067,13 @@ Status inst_deserialize(ModelInstance *comp, const char *fn, const uint8_t *byte
                     size, (size_t)SERIALIZED_SIZE);
     FMUStateHeader h;
     memcpy(&h, bytes, sizeof h);
-    if ((s = check_header(comp, fn, &h)) != OK) return s;
-    if (h.checksum != inst_checksum(bytes + sizeof h, sizeof(InstanceState)))
+    if ((s = check_format(comp, fn, &h)) != OK) return s;
+    /* the checksum before the header's claims: a header edited in transit is refused as corrupt,
+     * an intact state of another type, build or FMI version by name */
+    if (h.checksum != inst_state_checksum(bytes))
         return fail(comp, fn, "serialized FMU state refused: its checksum does not match its "
-                    "contents (corrupt or altered)");
+                    "header and contents (corrupt or altered)");
+    if ((s = check_identity(comp, fn, &h)) != OK) return s;
     SavedState *b = new_saved(comp);
     if (!b) return fail(comp, fn, "out of memory");
     memcpy(&b->st, bytes + sizeof h, sizeof b->st);

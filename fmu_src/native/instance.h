@@ -71,6 +71,11 @@ void inst_set_resources(ModelInstance *comp, const char *location);
 Status inst_no_such_type(ModelInstance *comp, const char *fn, size_t n);
 /* a function the FMU does not provide (declared so in the modelDescription) */
 Status inst_unsupported(ModelInstance *comp, const char *fn, const char *why);
+/* a NULL output argument (checked before anything changes), named in the logged error */
+Status inst_null_argument(ModelInstance *comp, const char *fn, const char *name);
+/* a getter's status s for n values read: Warning (logged) instead of OK when a model-exchange
+ * instance's time is past stopTime (see instance.c, me_past_stop) */
+Status inst_evaluated(ModelInstance *comp, const char *fn, size_t n, Status s);
 
 /* co-simulation */
 Status inst_do_step(ModelInstance *comp, const char *fn, int allowedStates, double t, double dt);
@@ -94,7 +99,9 @@ Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReferenc
                         const double seed[], double sensitivity[], bool adjoint);
 
 /* FMU state: an opaque copy of comp->st with a header. Serialized, it is this header followed
- * by the bytes of the InstanceState; checksum is FNV-1a (64 bit) over those bytes. */
+ * by the bytes of the InstanceState; checksum is FNV-1a (64 bit) over the header (its checksum
+ * field read as 0) and the body: a header edited in transit (its interface type, say) is
+ * refused like an edited body (format version 3). */
 #define STATE_TAG 0x50334453u      /* "P3DS" */
 #define STATE_TOKEN_LEN 64
 typedef struct {
@@ -104,9 +111,12 @@ typedef struct {
     int32_t type;       /* InterfaceType */
     int32_t fmiVersion;
     char token[STATE_TOKEN_LEN];
-    uint64_t checksum;  /* of a serialized state's body (0 in memory) */
+    uint64_t checksum;  /* of a serialized state, header and body (0 in memory) */
 } FMUStateHeader;
 uint64_t inst_checksum(const uint8_t *bytes, size_t n);
+/* the checksum a serialized state of SERIALIZED_STATE_SIZE bytes carries (see above) */
+uint64_t inst_state_checksum(const uint8_t *bytes);
+#define SERIALIZED_STATE_SIZE (sizeof(FMUStateHeader) + sizeof(InstanceState))
 
 /* bring the lazily computed values (parameters, outputs) up to date, as any getter would; for
  * tests that compare instance states */

@@ -11,8 +11,10 @@
  *    an exact double), initialised from VARIABLES[vr].start at instantiation and reset;
  *  - checks every call: instance pointer, state of the FMI state machine, NULL arrays, value
  *    references, variable types, causality and variability (an output or a calculated parameter
- *    is never set; a fixed parameter only before initialization ends; a tunable one in
- *    co-simulation between steps and in model exchange in event mode), NaN/inf inputs before a
+ *    is never set, but for an ME continuous state in continuous-time mode, FMI 3 also in event
+ *    mode, through model_set_states; a fixed parameter only before initialization ends; a
+ *    tunable one in co-simulation between steps and in model exchange in event mode), NaN/inf
+ *    inputs before a
  *    step or a derivative evaluation, step size > 0 and finite;
  *  - calls model_parameters() once after any parameter change, before the next use, and
  *    model_outputs() once after any change of inputs, parameters or state (outputs are never
@@ -62,8 +64,9 @@ typedef enum { LOG_STATUS_ERROR, LOG_STATUS_WARNING, LOG_EVENTS, N_LOG_CATEGORIE
 extern const char *const LOG_CATEGORY_NAMES[N_LOG_CATEGORIES];
 
 #define FAILURE_LEN 512
-/* 2: the stop time joined the instance state and a serialized state carries a checksum */
-#define STATE_FORMAT_VERSION 2u
+/* 2: the stop time joined the instance state and a serialized state carries a checksum;
+ * 3: the checksum covers the header too */
+#define STATE_FORMAT_VERSION 3u
 
 /* Everything an FMU state holds: the whole internal state of an instance, plain old data. */
 typedef struct {

@@ -8,8 +8,10 @@
  *  - forbidden: a call that the standard's state table forbids (its own table below, written
  *    from FMI 2.0.4 sections 3.2.3 / 4.2.4 and FMI 3.0 section 2.3 and chapters 3-4, not taken
  *    from the FMU), a set of a variable its causality/variability forbids now, or a step
- *    past stopTime, answered OK or Warning; an ME time past stopTime answered other than
- *    Warning (docs/native_fmu.md: integrators overshoot);
+ *    past stopTime, answered OK or Warning; in model exchange past stopTime an event or a
+ *    completed integrator step answered OK or Warning, SetTime answered other than Warning,
+ *    GetReal / GetDerivatives answered OK (docs/native_fmu.md: the solution must not advance
+ *    past stopTime, an integrator's trial evaluation there is warned about);
  *  - changed: a call answered Error that changed the instance (its state compared before and
  *    after, both brought up to date with inst_settle, so that lazily computed outputs count as
  *    unchanged): model.h promises an error leaves the instance as it was;
@@ -23,7 +25,7 @@
  * every instance is freed: it must not grow.
  *
  * Usage: fmi_fuzz fuzz SEED N     N random sequences (seeded, reproducible)
- *        fmi_fuzz case NAME       one of the regression cases of issue 17 (see cases())
+ *        fmi_fuzz case NAME       one of the regression cases of issues 17 and 33 (cases())
  * Output: one line "key value" per counter. Exit 0, or 3 when a check failed.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -145,8 +147,9 @@ static const Rule RULES[N_FUNCTIONS] = {
     [F_NEWDISCRETE] = {"NewDiscreteStates", E_, ME},
     [F_GETINDICATORS] = {"GetEventIndicators", N_ | E_ | C_ | T_, ME},
     [F_GETSTATES] = {"GetContinuousStates", N_ | E_ | C_ | T_, ME},
-    [F_GETDERIVATIVES] = {"GetDerivatives", E_ | C_ | T_, ME},
-    [F_GETNOMINALS] = {"GetNominalsOfContinuousStates", I_ | E_ | C_ | T_, ME},
+    /* FMI 2.0.4 section 3.2.3: x in initialization mode for both (and its FMI 2.0.1 note) */
+    [F_GETDERIVATIVES] = {"GetDerivatives", N_ | E_ | C_ | T_, ME},
+    [F_GETNOMINALS] = {"GetNominalsOfContinuousStates", I_ | N_ | E_ | C_ | T_, ME},
     [F_GETSTATUS] = {"GetRealStatus", S_ | T_, CS},
 #else
     [F_SETDEBUG] = {"SetDebugLogging", ALL_, BOTH},
@@ -170,7 +173,8 @@ static const Rule RULES[N_FUNCTIONS] = {
     [F_GETINDICATORS] = {"GetEventIndicators", N_ | E_ | C_ | T_, ME},
     [F_GETSTATES] = {"GetContinuousStates", N_ | E_ | C_ | T_, ME},
     [F_GETDERIVATIVES] = {"GetContinuousStateDerivatives", N_ | E_ | C_ | T_, ME},
-    [F_GETNOMINALS] = {"GetNominalsOfContinuousStates", N_ | E_ | C_, ME},
+    /* FMI 3.0.2 sections 2.3.3, 2.3.4 (initialized) and 2.3.8 (terminated) */
+    [F_GETNOMINALS] = {"GetNominalsOfContinuousStates", N_ | E_ | C_ | T_, ME},
     [F_GETSTATUS] = {"(no GetStatus in FMI 3)", 0, CS},
 #endif
     [F_GETSTATE] = {"GetFMUstate", ALL_, BOTH},
@@ -180,7 +184,9 @@ static const Rule RULES[N_FUNCTIONS] = {
     [F_DESERIALIZE] = {"DeSerializeFMUstate", ALL_, BOTH},
     [F_ENTERCT] = {"EnterContinuousTimeMode", E_, ME},
     [F_COMPLETED] = {"CompletedIntegratorStep", C_, ME},
-    [F_SETTIME] = {"SetTime", E_ | C_, ME},
+    /* FMI 2.0.4 section 3.2.3: event mode only under condition 8, "only for a Pure
+     * Discrete-Time FMU" (these have states); FMI 3.0.2: section 3.2.1, not in 2.3.5 */
+    [F_SETTIME] = {"SetTime", C_, ME},
     [F_SETSTATES] = {"SetContinuousStates", C_, ME},
     [F_DOSTEP] = {"DoStep", S_, CS},
     [F_UNSUPPORTED] = {"(a function this FMU does not provide)", 0, BOTH},
@@ -244,9 +250,19 @@ static double start_of(unsigned vr) {
 }
 
 /* may the variable be set in this state, according to the standard? */
+static int is_state(unsigned vr) {
+    for (int i = 0; i < N_STATES; i++)
+        if (STATE_VR[i] == vr) return 1;
+    return 0;
+}
+
 static int may_set(const Host *h, unsigned vr, VariableType type) {
     if (vr >= N_VARIABLES || VARIABLES[vr].type != type) return 0;
     const VariableInfo *v = &VARIABLES[vr];
+    /* a continuous-time state: FMI 2.0.4 section 3.2.3 condition 5 (continuous-time mode);
+     * FMI 3.0.2 sections 3.2.1 and 2.3.5 (event mode: states with reinit = false) */
+    if (h->type == ModelExchange && is_state(vr) &&
+        (h->lifecycle == C_ || (FMI_VERSION == 3 && h->lifecycle == E_))) return 1;
     if (v->causality == CAUSALITY_INPUT) return 1;
     if (v->causality != CAUSALITY_PARAMETER) return 0;
     if (v->fixed) return (h->lifecycle & (I_ | N_)) != 0;
@@ -341,6 +357,23 @@ static void free_host(Host *h) {
     h->c = NULL;
 }
 
+#ifdef STATE_TOKEN_LEN
+/* a forger who knows the format: the checksum of the serialized state b, recomputed (format 3
+ * covers the header, its checksum field as 0; format 2 only the body) */
+static void reseal(uint8_t *b) {
+    FMUStateHeader hd;
+    memcpy(&hd, b, sizeof hd);
+#if STATE_FORMAT_VERSION >= 3
+    hd.checksum = 0;
+    memcpy(b, &hd, sizeof hd);
+    hd.checksum = inst_state_checksum(b);
+#else
+    hd.checksum = inst_checksum(b + sizeof hd, sizeof(InstanceState));
+#endif
+    memcpy(b, &hd, sizeof hd);
+}
+#endif
+
 #ifdef STATE_TOKEN_LEN   /* the glue as hardened for issue 17 (the cases build without) */
 /* a serialized state, corrupted as a careless or hostile host would */
 static void corrupt(uint8_t *b, size_t *size) {
@@ -367,12 +400,7 @@ static void corrupt(uint8_t *b, size_t *size) {
         for (int k = 0; k < 4; k++) b[body + below(sizeof(InstanceState))] = (uint8_t)rnd();
         break;
     }
-    if (recompute) {   /* a forger who knows the format */
-        FMUStateHeader hd;
-        memcpy(&hd, b, sizeof hd);
-        hd.checksum = inst_checksum(b + body, sizeof(InstanceState));
-        memcpy(b, &hd, sizeof hd);
-    }
+    if (recompute) reseal(b);   /* a forger who knows the format */
 }
 
 static int lifecycle_in(const uint8_t *b) {
@@ -404,6 +432,12 @@ static int random_call(Host *h) {
     int valid = 1;          /* arguments the FMU should accept */
     int accept_ok = 1;      /* 0: OK would be forbidden whatever the state */
     int warn_expected = 0;  /* 1: a legal, valid call must answer Warning */
+    /* model exchange past stopTime (FMI 2.0.4 section 2.1.6, FMI 3.0.2 section 2.3.2; the
+     * FMU's reading, docs/native_fmu.md): advancing the solution (an event, a completed
+     * integrator step) is an Error, an evaluation is answered Warning, never OK */
+    int past = h->type == ModelExchange && h->stopDefined &&
+               c->st.time > h->stop + 1e-9 * fmax(1.0, fabs(h->stop));
+    int ok_forbidden = 0;   /* 1: OK is wrong (Warning or Error expected) */
     InstanceState *before = (InstanceState *)malloc(sizeof *before);
     memcpy(before, &c->st, sizeof *before);
     long logged = log_errors;
@@ -510,6 +544,7 @@ static int random_call(Host *h) {
         if (OKISH(status)) h->stopDefined = 0;
         break;
     case F_GETREAL:
+        ok_forbidden = past && n > 0;
 #if FMI_VERSION == 2
         status = fmi2GetReal(C, VR, n, nullArrays ? NULL : dv);
 #else
@@ -685,6 +720,7 @@ static int random_call(Host *h) {
         break;
     }
     case F_ENTEREVENT:
+        if (past) accept_ok = 0;
 #if FMI_VERSION == 2
         status = fmi2EnterEventMode(C);
 #else
@@ -712,6 +748,7 @@ static int random_call(Host *h) {
         newLifecycle = C_;
         break;
     case F_COMPLETED: {
+        if (past) accept_ok = 0;
 #if FMI_VERSION == 2
         fmi2Boolean a, b2;
         status = fmi2CompletedIntegratorStep(C, fmi2True, &a, &b2);
@@ -748,6 +785,7 @@ static int random_call(Host *h) {
         size_t nx = chance(0.9) ? (f == F_GETINDICATORS ? 0 : N_STATES) : below(8);
         double x[8];
         valid = 0;
+        ok_forbidden = past && f == F_GETDERIVATIVES && nx > 0;
 #if FMI_VERSION == 2
         if (f == F_GETINDICATORS) status = fmi2GetEventIndicators(C, x, nx);
         else if (f == F_GETSTATES) status = fmi2GetContinuousStates(C, x, nx);
@@ -810,6 +848,8 @@ static int random_call(Host *h) {
     case N_FUNCTIONS: break;
     }
     /* judge */
+    if (ok_forbidden && status == 0)
+        finding(&n_forbidden, "forbidden", "%s past stopTime answered OK", RULES[f].name);
     if (warn_expected && legal && valid && status != 1)
         finding(&n_forbidden, "forbidden", "%s past stopTime answered %d (Warning expected)",
                 RULES[f].name, status);
@@ -978,10 +1018,7 @@ static void tampered_state(ModelInstance *c, const char *what, void (*edit)(Inst
 #endif
     edit((InstanceState *)(void *)(b + size - sizeof(InstanceState)));
 #ifdef STATE_TOKEN_LEN
-    FMUStateHeader hd;   /* the forger recomputes the checksum of this format */
-    memcpy(&hd, b, sizeof hd);
-    hd.checksum = inst_checksum(b + sizeof hd, sizeof(InstanceState));
-    memcpy(b, &hd, sizeof hd);
+    reseal(b);   /* the forger recomputes the checksum of this format */
 #endif
     InstanceState *keep = (InstanceState *)malloc(sizeof *keep);
     memcpy(keep, &c->st, sizeof *keep);
@@ -1020,6 +1057,189 @@ static void random_body(InstanceState *st) {
     for (size_t i = 0; i < sizeof *st; i++) ((uint8_t *)st)[i] = (uint8_t)rnd();
 }
 
+/* ---- model exchange helpers for the cases of issue 33 ---------------------------------------- */
+#define NX (N_STATES > 0 ? N_STATES : 1)
+#define NZ (N_EVENT_INDICATORS > 0 ? N_EVENT_INDICATORS : 1)
+
+static int me_enter_ct(ModelInstance *c) {
+#if FMI_VERSION == 2
+    return fmi2EnterContinuousTimeMode(c);
+#else
+    return fmi3EnterContinuousTimeMode(c);
+#endif
+}
+static int me_enter_event(ModelInstance *c) {
+#if FMI_VERSION == 2
+    return fmi2EnterEventMode(c);
+#else
+    return fmi3EnterEventMode(c);
+#endif
+}
+static int me_set_time(ModelInstance *c, double t) {
+#if FMI_VERSION == 2
+    return fmi2SetTime(c, t);
+#else
+    return fmi3SetTime(c, t);
+#endif
+}
+static int me_get_states(ModelInstance *c, double *x) {
+#if FMI_VERSION == 2
+    return fmi2GetContinuousStates(c, x, N_STATES);
+#else
+    return fmi3GetContinuousStates(c, x, N_STATES);
+#endif
+}
+static int me_set_states(ModelInstance *c, const double *x) {
+#if FMI_VERSION == 2
+    return fmi2SetContinuousStates(c, x, N_STATES);
+#else
+    return fmi3SetContinuousStates(c, x, N_STATES);
+#endif
+}
+static int me_get_derivatives(ModelInstance *c, double *dx) {
+#if FMI_VERSION == 2
+    return fmi2GetDerivatives(c, dx, N_STATES);
+#else
+    return fmi3GetContinuousStateDerivatives(c, dx, N_STATES);
+#endif
+}
+static int me_get_nominals(ModelInstance *c, double *x) {
+#if FMI_VERSION == 2
+    return fmi2GetNominalsOfContinuousStates(c, x, N_STATES);
+#else
+    return fmi3GetNominalsOfContinuousStates(c, x, N_STATES);
+#endif
+}
+static int me_get_indicators(ModelInstance *c, double *z) {
+#if FMI_VERSION == 2
+    return fmi2GetEventIndicators(c, z, N_EVENT_INDICATORS);
+#else
+    return fmi3GetEventIndicators(c, z, N_EVENT_INDICATORS);
+#endif
+}
+/* the event-mode update with its outputs, or (null) with a NULL output argument */
+static int me_update(ModelInstance *c, int null) {
+#if FMI_VERSION == 2
+    fmi2EventInfo info;
+    return fmi2NewDiscreteStates(c, null ? NULL : &info);
+#else
+    fmi3Boolean a, b, d, e, g;
+    fmi3Float64 t;
+    return fmi3UpdateDiscreteStates(c, &a, &b, &d, null ? NULL : &e, &g, &t);
+#endif
+}
+static int me_completed(ModelInstance *c) {
+#if FMI_VERSION == 2
+    fmi2Boolean a, b;
+    return fmi2CompletedIntegratorStep(c, fmi2True, &a, &b);
+#else
+    fmi3Boolean a, b;
+    return fmi3CompletedIntegratorStep(c, fmi3True, &a, &b);
+#endif
+}
+static int set_boolean(ModelInstance *c, unsigned vr, int v) {
+#if FMI_VERSION == 2
+    fmi2Boolean b = v ? fmi2True : fmi2False;
+    return fmi2SetBoolean(c, &vr, 1, &b);
+#else
+    fmi3Boolean b = v != 0;
+    return fmi3SetBoolean(c, &vr, 1, &b, 1);
+#endif
+}
+static void enter_init(ModelInstance *c, int stopDefined, double stop) {
+#if FMI_VERSION == 2
+    fmi2SetupExperiment(c, fmi2False, 0, 0.0, stopDefined, stop);
+    fmi2EnterInitializationMode(c);
+#else
+    fmi3EnterInitializationMode(c, fmi3False, 0, 0.0, stopDefined, stop);
+#endif
+}
+static int exit_init(ModelInstance *c) {
+#if FMI_VERSION == 2
+    return fmi2ExitInitializationMode(c);
+#else
+    return fmi3ExitInitializationMode(c);
+#endif
+}
+static int terminate(ModelInstance *c) {
+#if FMI_VERSION == 2
+    return fmi2Terminate(c);
+#else
+    return fmi3Terminate(c);
+#endif
+}
+/* index of the variable vr among the continuous states, or -1 */
+static int state_of(unsigned vr) {
+    for (int i = 0; i < N_STATES; i++)
+        if (STATE_VR[i] == vr) return i;
+    return -1;
+}
+static double max_abs(const double *x, int n) {
+    double m = 0.0;
+    for (int i = 0; i < n; i++) m = fmax(m, fabs(x[i]));
+    return m;
+}
+/* the Real inputs (at most 8) with values scale * (1, -2, 3, -4, ...) */
+static int all_inputs(unsigned *vrs, double *u, double scale) {
+    int nu = 0;
+    for (unsigned vr = 0; vr < N_VARIABLES && nu < 8; vr++)
+        if (VARIABLES[vr].causality == CAUSALITY_INPUT && VARIABLES[vr].type == TYPE_REAL) {
+            vrs[nu] = vr;
+            u[nu] = scale * (nu + 1) * (nu % 2 ? -1 : 1);
+            nu++;
+        }
+    return nu;
+}
+/* the serialized state of c (malloc'ed; its size in *size) */
+static uint8_t *serialized(ModelInstance *c, size_t *size) {
+    void *s = NULL;
+    *size = 0;
+#if FMI_VERSION == 2
+    fmi2GetFMUstate(c, &s);
+    fmi2SerializedFMUstateSize(c, s, size);
+    uint8_t *b = (uint8_t *)malloc(*size);
+    fmi2SerializeFMUstate(c, s, (fmi2Byte *)b, *size);
+    fmi2FreeFMUstate(c, &s);
+#else
+    fmi3GetFMUState(c, &s);
+    fmi3SerializedFMUStateSize(c, s, size);
+    uint8_t *b = (uint8_t *)malloc(*size);
+    fmi3SerializeFMUState(c, s, b, *size);
+    fmi3FreeFMUState(c, &s);
+#endif
+    return b;
+}
+static int deserialize_into(ModelInstance *c, const uint8_t *b, size_t size) {
+    void *t = NULL;
+#if FMI_VERSION == 2
+    int st = fmi2DeSerializeFMUstate(c, (const fmi2Byte *)b, size, &t);
+    if (st <= fmi2Warning) st = fmi2SetFMUstate(c, t);
+    if (t) fmi2FreeFMUstate(c, &t);
+#else
+    int st = fmi3DeserializeFMUState(c, b, size, &t);
+    if (st <= fmi3Warning) st = fmi3SetFMUState(c, t);
+    if (t) fmi3FreeFMUState(c, &t);
+#endif
+    return st;
+}
+/* the instance as a caller sees it (lazy values brought up to date), to compare */
+static InstanceState *snapshot(ModelInstance *c) {
+    inst_settle(c);
+    InstanceState *k = (InstanceState *)malloc(sizeof *k);
+    memcpy(k, &c->st, sizeof *k);
+    return k;
+}
+static int unchanged(ModelInstance *c, InstanceState *k) {
+    inst_settle(c);
+    int same = memcmp(k, &c->st, sizeof *k) == 0;
+    free(k);
+    return same;
+}
+static int logged_since(long before) { return log_errors > before; }
+static int last_message_has(const char *a, const char *b) {
+    return strstr(last_message, a) && (!b || strstr(last_message, b));
+}
+
 static int cases(const char *name) {
     const int cs = CoSimulation;
     if (!strcmp(name, "state-counters")) {   /* defect 1 */
@@ -1052,6 +1272,7 @@ static int cases(const char *name) {
         free_instance(c);
         if (has_me()) {
             c = started(ModelExchange, 1, 0.01);
+            me_enter_ct(c);   /* SetTime: continuous-time mode only (issue 33 finding 5) */
 #if FMI_VERSION == 2
             expect(fmi2SetTime(c, 0.005) == 0, "ME: setTime inside stopTime accepted");
             expect(fmi2SetTime(c, 1.0) == 1, "ME: setTime past stopTime answered Warning");
@@ -1121,11 +1342,11 @@ static int cases(const char *name) {
         expect(fmi2SetBoolean(c, NULL, 0, NULL) == 3, "zero-length SetBoolean in CT mode");
         expect(fmi2SetString(c, NULL, 0, NULL) == 3, "zero-length SetString in CT mode");
         free_instance(c);
+        /* FMI 2.0.4 section 3.2.3: blank in instantiated (both are x in initialization mode,
+         * which the first version of this case had wrong: issue 33 finding 4) */
         c = instantiate(ModelExchange, "case", INSTANTIATION_TOKEN, 0);
-        fmi2EnterInitializationMode(c);
-        expect(fmi2GetDerivatives(c, x, N_STATES) == 3, "GetDerivatives in initialization mode");
-        expect(fmi2GetNominalsOfContinuousStates(c, x, N_STATES) == 3,
-               "GetNominalsOfContinuousStates in initialization mode");
+        expect(fmi2GetDerivatives(c, x, N_STATES) == 3, "GetDerivatives in instantiated");
+        expect(fmi2GetContinuousStates(c, x, N_STATES) == 3, "GetContinuousStates in instantiated");
 #else
         expect(fmi3SetContinuousStates(c, x, N_STATES) == 3, "SetContinuousStates in event mode");
         expect(fmi3EnterEventMode(c) == 3, "EnterEventMode in event mode");
@@ -1203,6 +1424,278 @@ static int cases(const char *name) {
 #else
         printf("SKIP fmi2GetDirectionalDerivative has no adjoint form\n");
 #endif
+    } else if (!strcmp(name, "newdiscrete-null")) {   /* issue 33 finding 2 */
+        /* a NULL output argument of the event update is refused before the update: a support
+         * opened by the states below is not switched by the refused call (and is by the next) */
+        if (!has_me() || N_EVENT_INDICATORS == 0) { printf("SKIP no event indicators\n"); return 0; }
+        ModelInstance *c = started(ModelExchange, 0, 0);
+        me_enter_ct(c);
+        double x0[NX], x[NX], z[NZ];
+        me_get_states(c, x0);
+        int opened = 0;   /* a displacement that makes an event indicator negative */
+        for (int i = 0; i < N_STATES && !opened; i++)
+            for (int sign = -1; sign <= 1 && !opened; sign += 2) {
+                memcpy(x, x0, sizeof x);
+                x[i] += sign * 0.05;
+                me_set_states(c, x);
+                me_get_indicators(c, z);
+                for (int j = 0; j < N_EVENT_INDICATORS; j++) if (z[j] < 0) opened = 1;
+            }
+        if (!opened) {   /* the linear model: its indicators are constant */
+            printf("SKIP no state makes an event indicator negative (no contact to switch)\n");
+            free_instance(c);
+            return 0;
+        }
+        me_enter_event(c);
+        InstanceState *keep = snapshot(c);
+        long logged = log_errors;
+        expect(me_update(c, 1) == 3, "the update with a NULL output argument is refused");
+        expect(logged_since(logged) && last_message_has("NULL", NULL), "with the argument named");
+        expect(unchanged(c, keep), "and the instance unchanged (no contact switched)");
+        keep = snapshot(c);
+        expect(me_update(c, 0) == 0, "the update with its arguments is accepted");
+        expect(!unchanged(c, keep), "and switches the contact (the refused call would have)");
+        free_instance(c);
+    } else if (!strcmp(name, "init-mode-calls")) {   /* issue 33 finding 4 */
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        /* FMI 2.0.4 section 3.2.3: GetDerivatives and GetNominalsOfContinuousStates are x in
+         * initialization mode; FMI 3.0.2 section 2.3.8: GetNominalsOfContinuousStates in
+         * terminated. The plate at rest in equilibrium on h (start_on_inputs, dh = 0): every
+         * derivative is 0 (closed form), while the state is not */
+        ModelInstance *c = instantiate(ModelExchange, "case", INSTANTIATION_TOKEN, 0);
+        unsigned in = first_of(CAUSALITY_INPUT, TYPE_REAL);
+        set_boolean(c, vr_of("start_on_inputs"), 1);
+        enter_init(c, 0, 0);
+        double h = 0.004;
+        set_reals(c, &in, 1, &h);
+        double x[NX], dx[NX], nom[NX], dxe[NX];
+        expect(me_get_states(c, x) == 0, "initialization mode: GetContinuousStates OK");
+        int st = me_get_derivatives(c, dx);
+        expect(st == 0, "initialization mode: the derivatives are given (OK)");
+        char msg[200];
+        snprintf(msg, sizeof msg, "at rest in equilibrium on h: max |dx| = %.3g with max |x| = "
+                 "%.3g", max_abs(dx, N_STATES), max_abs(x, N_STATES));
+        expect(st == 0 && max_abs(x, N_STATES) > 1e-4 &&
+               max_abs(dx, N_STATES) <= 1e-9 * max_abs(x, N_STATES), msg);
+        st = me_get_nominals(c, nom);
+        int ones = 1;
+        for (int i = 0; i < N_STATES; i++) ones &= nom[i] == 1.0;
+        expect(st == 0 && ones, "initialization mode: the nominals are 1.0 (the standard's value "
+               "without nominal information)");
+        free_instance(c);
+        /* moving: every input set, at rest on 0 (no start_on_inputs): the derivative of a state
+         * whose derivative is another state is that state (the modelDescription's derivative
+         * relation), and the derivatives equal those right after initialization */
+        c = instantiate(ModelExchange, "case", INSTANTIATION_TOKEN, 0);
+        enter_init(c, 0, 0);
+        unsigned vrs[8];
+        double u[8];
+        int nu = all_inputs(vrs, u, 0.003);
+        set_reals(c, vrs, (size_t)nu, u);
+        st = me_get_derivatives(c, dx);
+        me_get_states(c, x);
+        int kin = 1, any = 0;
+        for (int i = 0; i < N_STATES; i++) {
+            int j = state_of(DERIVATIVE_VR[i]);
+            if (j >= 0) kin &= dx[i] == x[j];
+            any |= dx[i] != 0.0;
+        }
+        expect(st == 0 && kin && any, "initialization mode, inputs set: d x_i = x_j where x_j "
+               "is the derivative of x_i, and the model is not at rest");
+        exit_init(c);
+        me_get_derivatives(c, dxe);
+        int same = 1;
+        for (int i = 0; i < N_STATES; i++)
+            same &= fabs(dx[i] - dxe[i]) <= 1e-12 * fmax(1.0, max_abs(dxe, N_STATES));
+        expect(same, "the initialization-mode derivatives are those right after it (event mode)");
+        me_enter_ct(c);
+        terminate(c);
+        expect(me_get_nominals(c, nom) == 0, "terminated: GetNominalsOfContinuousStates OK (FMI "
+               "2.0.4 section 3.2.3; FMI 3.0.2 section 2.3.8)");
+        free_instance(c);
+    } else if (!strcmp(name, "set-state-variable")) {   /* issue 33 finding 4 */
+        /* FMI 2.0.4 section 3.2.3 condition 5 and FMI 3.0.2 section 3.2.1: a continuous-time
+         * state may be set with SetReal / SetFloat64 in continuous-time mode; FMI 3.0.2 section
+         * 2.3.5 also in event mode, FMI 2 not (condition 4: inputs and tunable parameters) */
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        ModelInstance *c = started(ModelExchange, 0, 0);
+        unsigned vr0 = STATE_VR[0];
+        double v = 0.0125, x[NX];
+        long logged = log_errors;
+        int st = set_reals(c, &vr0, 1, &v);
+#if FMI_VERSION == 2
+        expect(st == 3 && logged_since(logged), "FMI 2 event mode: setting a state is refused");
+#else
+        me_get_states(c, x);
+        expect(st == 0 && x[0] == v, "FMI 3 event mode: a state is set (reinit = false)");
+#endif
+        me_enter_ct(c);
+        v = -0.0075;
+        st = set_reals(c, &vr0, 1, &v);
+        me_get_states(c, x);
+        double y;
+        get_real(c, vr0, &y);
+        expect(st == 0 && x[0] == v && y == v, "continuous-time mode: the state is set, read "
+               "back by GetContinuousStates and GetReal");
+        double bad = NAN;
+        logged = log_errors;
+        InstanceState *keep = snapshot(c);
+        expect(set_reals(c, &vr0, 1, &bad) == 3 && logged_since(logged), "a NaN state refused");
+        expect(unchanged(c, keep), "and nothing changed");
+        free_instance(c);
+        c = started(CoSimulation, 0, 0);   /* in co-simulation the variable is an output */
+        logged = log_errors;
+        expect(set_reals(c, &vr0, 1, &v) == 3 && logged_since(logged), "CS: the output refused");
+        free_instance(c);
+    } else if (!strcmp(name, "event-mode-settime")) {   /* issue 33 finding 5 */
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        /* FMI 2.0.4 section 3.2.3: SetTime in event mode only under condition 8 (pure
+         * discrete-time FMUs); FMI 3.0.2 section 2.3.5 does not list it */
+        ModelInstance *c = started(ModelExchange, 0, 0);   /* event mode */
+        InstanceState *keep = snapshot(c);
+        long logged = log_errors;
+        expect(me_set_time(c, 0.001) == 3, "SetTime in event mode is refused");
+        expect(logged_since(logged), "with the reason logged");
+        expect(unchanged(c, keep), "and the instance (its time) unchanged");
+        me_enter_ct(c);
+        expect(me_set_time(c, 0.001) == 0, "SetTime in continuous-time mode is accepted");
+        free_instance(c);
+    } else if (!strcmp(name, "number-of-outside")) {   /* issue 33 finding 5 */
+#if FMI_VERSION == 3
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        /* FMI 3.0.2: GetNumberOfContinuousStates / EventIndicators are listed in sections
+         * 2.3.2 (instantiated) and 2.3.5 (event mode) only */
+        ModelInstance *c = instantiate(ModelExchange, "case", INSTANTIATION_TOKEN, 0);
+        size_t nx = 99, nz = 99;
+        expect(fmi3GetNumberOfContinuousStates(c, &nx) == 0 && nx == N_STATES &&
+               fmi3GetNumberOfEventIndicators(c, &nz) == 0 && nz == N_EVENT_INDICATORS,
+               "instantiated: both numbers given");
+        enter_init(c, 0, 0);
+        long logged = log_errors;
+        expect(fmi3GetNumberOfContinuousStates(c, &nx) == 3 &&
+               fmi3GetNumberOfEventIndicators(c, &nz) == 3 && log_errors >= logged + 2,
+               "initialization mode: refused, logged");
+        exit_init(c);
+        expect(fmi3GetNumberOfContinuousStates(c, &nx) == 0 &&
+               fmi3GetNumberOfEventIndicators(c, &nz) == 0, "event mode: given");
+        me_enter_ct(c);
+        logged = log_errors;
+        expect(fmi3GetNumberOfContinuousStates(c, &nx) == 3 &&
+               fmi3GetNumberOfEventIndicators(c, &nz) == 3 && log_errors >= logged + 2,
+               "continuous-time mode: refused, logged");
+        terminate(c);
+        logged = log_errors;
+        expect(fmi3GetNumberOfContinuousStates(c, &nx) == 3 &&
+               fmi3GetNumberOfEventIndicators(c, &nz) == 3 && log_errors >= logged + 2,
+               "terminated: refused, logged");
+        free_instance(c);
+#else
+        printf("SKIP FMI 2 has no GetNumberOf functions\n");
+#endif
+    } else if (!strcmp(name, "me-stop-time")) {   /* issue 33 finding 6 */
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        /* FMI 2.0.4 section 2.1.6, FMI 3.0.2 section 2.3.2: computing past stopTime is an Error.
+         * The solution advances with CompletedIntegratorStep and EnterEventMode: refused past
+         * stopTime. An integrator's trial evaluation past it is answered Warning, never OK */
+        ModelInstance *c = started(ModelExchange, 1, 0.01);
+        me_enter_ct(c);
+        expect(me_set_time(c, 0.005) == 0, "SetTime inside stopTime: OK");
+        expect(me_completed(c) == 0, "CompletedIntegratorStep inside stopTime: OK");
+        expect(me_set_time(c, 0.0125) == 1, "SetTime past stopTime: Warning");
+        double y, dx[NX], x[NX];
+        unsigned out = first_of(CAUSALITY_OUTPUT, TYPE_REAL);
+        expect(get_real(c, out, &y) == 1, "GetReal past stopTime: Warning, not OK");
+        expect(me_get_derivatives(c, dx) == 1, "GetDerivatives past stopTime: Warning, not OK");
+        expect(me_get_states(c, x) == 0, "GetContinuousStates (the host's own states): OK");
+        InstanceState *keep = snapshot(c);
+        long logged = log_errors;
+        expect(me_completed(c) == 3 && logged_since(logged) && last_message_has("stopTime", NULL),
+               "CompletedIntegratorStep past stopTime: Error, logged");
+        logged = log_errors;
+        expect(me_enter_event(c) == 3 && logged_since(logged), "EnterEventMode past stopTime: "
+               "Error, logged");
+        expect(unchanged(c, keep), "both leave the instance unchanged (continuous-time mode)");
+        expect(me_set_time(c, 0.01) == 0 && get_real(c, out, &y) == 0 && me_completed(c) == 0 &&
+               me_enter_event(c) == 0, "back at stopTime: all OK");
+        free_instance(c);
+        c = started(ModelExchange, 0, 0);   /* no stopTime: nothing to be past */
+        me_enter_ct(c);
+        expect(me_set_time(c, 5.0) == 0 && get_real(c, out, &y) == 0 && me_completed(c) == 0,
+               "stopTime undefined: any time OK");
+        free_instance(c);
+    } else if (!strcmp(name, "state-header")) {   /* issue 33 finding 10 */
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        /* a co-simulation state (terminated: a lifecycle state an ME instance also has) */
+        ModelInstance *cs_ = started(cs, 0, 0);
+        do_step(cs_, 0.0, 1e-3);
+        terminate(cs_);
+        size_t size;
+        uint8_t *b = serialized(cs_, &size);
+        ModelInstance *me = started(ModelExchange, 0, 0);
+        InstanceState *keep = snapshot(me);
+        long logged = log_errors;
+        expect(deserialize_into(me, b, size) == 3 && logged_since(logged) &&
+               last_message_has("co-simulation", "model-exchange"),
+               "a CS state into an ME instance: refused, naming both types");
+        FMUStateHeader hd;
+        memcpy(&hd, b, sizeof hd);
+        hd.type = ModelExchange;   /* the header's type flipped in transit */
+        memcpy(b, &hd, sizeof hd);
+        logged = log_errors;
+        expect(deserialize_into(me, b, size) == 3 && logged_since(logged),
+               "the CS state with its header's type flipped to ME: refused, logged");
+        expect(unchanged(me, keep), "the ME instance unchanged");
+        free(b);
+        b = serialized(me, &size);   /* and the other way round */
+        keep = snapshot(cs_);
+        logged = log_errors;
+        expect(deserialize_into(cs_, b, size) == 3 && logged_since(logged) &&
+               last_message_has("model-exchange", "co-simulation"),
+               "an ME state into a CS instance: refused, naming both types");
+        expect(unchanged(cs_, keep), "the CS instance unchanged");
+        expect(deserialize_into(me, b, size) == 0, "an intact ME state into ME: accepted");
+        free(b);
+        free_instance(me);
+        free_instance(cs_);
+    } else if (!strcmp(name, "nonfinite-indicators")) {   /* issue 33 finding 11 */
+        if (!has_me()) { printf("SKIP no model exchange\n"); return 0; }
+        /* states beyond what double precision holds (finite, accepted): a non-finite event
+         * indicator is read with Warning, as every other computed value */
+        ModelInstance *c = started(ModelExchange, 0, 0);
+        me_enter_ct(c);
+        double x[NX], z[NZ];
+        char msg[200];
+        for (int i = 0; i < N_STATES; i++) x[i] = (i % 2 ? -1.7 : 1.7) * 1e308;
+        me_set_states(c, x);
+        int st = me_get_indicators(c, z), nonfinite = 0;
+        for (int j = 0; j < N_EVENT_INDICATORS; j++) nonfinite |= !isfinite(z[j]);
+        snprintf(msg, sizeof msg, "states +-1.7e308: event indicators non-finite (%d) read with "
+                 "Warning, finite ones with OK (status %d)", nonfinite, st);
+        expect(nonfinite ? st == 1 : st == 0, msg);
+        free_instance(c);
+        /* initialization mode computes the continuous states: inputs beyond double precision
+         * give non-finite ones (at rest in equilibrium on them, where the model has that) */
+        c = instantiate(ModelExchange, "case", INSTANTIATION_TOKEN, 0);
+        for (unsigned vr = 0; vr < N_VARIABLES; vr++)
+            if (!strcmp(VARIABLES[vr].name, "start_on_inputs")) set_boolean(c, vr, 1);
+        enter_init(c, 0, 0);
+        unsigned vrs[8];
+        double u[8];
+        int nu = all_inputs(vrs, u, 1.7e308 / 8);
+        set_reals(c, vrs, (size_t)nu, u);
+        st = me_get_states(c, x);
+        nonfinite = 0;
+        for (int i = 0; i < N_STATES; i++) nonfinite |= !isfinite(x[i]);
+        snprintf(msg, sizeof msg, "initialization mode, inputs ~1e308: states non-finite (%d) "
+                 "read with Warning, finite ones with OK (status %d)", nonfinite, st);
+        expect(nonfinite ? st == 1 : st == 0, msg);
+        st = me_get_indicators(c, z);
+        nonfinite = 0;
+        for (int j = 0; j < N_EVENT_INDICATORS; j++) nonfinite |= !isfinite(z[j]);
+        snprintf(msg, sizeof msg, "initialization mode: event indicators non-finite (%d) read "
+                 "with Warning, finite ones with OK (status %d)", nonfinite, st);
+        expect(nonfinite ? st == 1 : st == 0, msg);
+        free_instance(c);
     } else {
         fprintf(stderr, "unknown case %s\n", name);
         return 2;
