@@ -1483,6 +1483,32 @@ static int cases(const char *name) {
         expect(st == 0 && ones, "initialization mode: the nominals are 1.0 (the standard's value "
                "without nominal information)");
         free_instance(c);
+        /* riding the ramp h(t0) + dh(t0) t (start_on_ramp): the particular solution s = a + b t
+         * of M s'' + C s' + K s = Fh h + Fr dh, so the accelerations are 0 (closed form) while
+         * the plate moves */
+        c = instantiate(ModelExchange, "case", INSTANTIATION_TOKEN, 0);
+        set_boolean(c, vr_of("start_on_inputs"), 1);
+        set_boolean(c, vr_of("start_on_ramp"), 1);
+        enter_init(c, 0, 0);
+        {
+            unsigned rv[8];
+            double ru[8];
+            int nr = all_inputs(rv, ru, 0.002);
+            set_reals(c, rv, (size_t)nr, ru);
+        }
+        st = me_get_derivatives(c, dx);
+        me_get_states(c, x);
+        double acc = 0.0, rate = 0.0;
+        int kin = 1;
+        for (int i = 0; i < N_STATES; i++) {
+            int j = state_of(DERIVATIVE_VR[i]);
+            if (j >= 0) { kin &= dx[i] == x[j]; rate = fmax(rate, fabs(dx[i])); }
+            else acc = fmax(acc, fabs(dx[i]));
+        }
+        snprintf(msg, sizeof msg, "initialization mode on the ramp: max |acceleration| = %.3g, "
+                 "max |rate| = %.3g", acc, rate);
+        expect(st == 0 && kin && rate > 1e-4 && acc <= 1e-9 * fmax(1.0, rate), msg);
+        free_instance(c);
         /* moving: every input set, at rest on 0 (no start_on_inputs): the derivative of a state
          * whose derivative is another state is that state (the modelDescription's derivative
          * relation), and the derivatives equal those right after initialization */
@@ -1494,7 +1520,8 @@ static int cases(const char *name) {
         set_reals(c, vrs, (size_t)nu, u);
         st = me_get_derivatives(c, dx);
         me_get_states(c, x);
-        int kin = 1, any = 0;
+        int any = 0;
+        kin = 1;
         for (int i = 0; i < N_STATES; i++) {
             int j = state_of(DERIVATIVE_VR[i]);
             if (j >= 0) kin &= dx[i] == x[j];
