@@ -85,17 +85,27 @@ class CosimError(RuntimeError):
 
 
 # --- logging: one callback per instance, no fmpy proxy ---------------------------------------------
-def _callbacks(log: FMULog):
+def _callbacks(log: FMULog, counts=None):
     """fmi2CallbackFunctions whose logger writes into `log`. fmpy's addLoggerProxy is not used:
     it keeps ONE process-wide logger (the last registered), so with several instances the
     messages of one land in another's log. Without it a message that relies on printf
-    arguments arrives unformatted; pythonfmu passes its messages ready-made."""
+    arguments arrives unformatted; pythonfmu passes its messages ready-made. `counts` (two
+    int64, the instance's): the number of messages and of those logged with status Error or
+    worse, kept up to date for the compiled stepping core (plate3dof.cosim.core), which checks
+    them around every call as _Instance.call_c checks the log."""
     from fmpy import calloc, free
     from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                            fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
+    def logger(env, instance, status, category, message) -> None:
+        log(env, instance, status, category, message)
+        if counts is not None:
+            counts[0] = len(log.messages)
+            if status >= ERROR:
+                counts[1] += 1
+
     cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(log)
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     log._keep = [cb]   # the C side holds raw pointers into it
@@ -360,6 +370,7 @@ class _Instance:
     fatal: bool = False
     used: bool = False
     allow_warnings: bool = False
+    counts: Any = field(default_factory=lambda: (ctypes.c_int64 * 2)())   # see _callbacks
 
     def call(self, what: str, fn, *args, time: float | None = None):
         """Run one FMU call; any failure (or a logged error) becomes CosimError with context."""
@@ -457,14 +468,19 @@ class _Instance:
             def put_reals(values: Sequence[Value], time: float | None = None) -> None:
                 view[:] = values          # one numpy copy into the ctypes array
                 self.call_c(what, fn, component, vr, n, buf, time=time)
-            return put_reals
+            return self._planned(put_reals, names, calls)
 
         def put(values: Sequence[Value], time: float | None = None) -> None:
             for what, fn, vr, n, buf, idx, conv, _ in calls:
                 for j, i in enumerate(idx):
                     buf[j] = conv(values[i])
                 self.call_c(what, fn, component, vr, n, buf, time=time)
-        return put
+        return self._planned(put, names, calls)
+
+    def _planned(self, fn, names: Sequence[str], calls):
+        """A getter or setter carrying its plan (the compiled core makes the same calls)."""
+        fn.inst, fn.names, fn.calls = self, list(names), calls
+        return fn
 
     def getter(self, names: Sequence[str]):
         """A function returning the values of `names` (as floats), one FMI call per type."""
@@ -476,7 +492,7 @@ class _Instance:
                 def get_reals(time: float | None = None) -> list[float]:
                     self.call_c(what, fn, component, vr, n, buf, time=time)
                     return view.tolist()
-                return get_reals
+                return self._planned(get_reals, names, calls)
 
         # mixed types (the plate's Reals and its Boolean liftoff): one float array, each type's
         # values placed by one fancy-index assignment (a Python loop per value cost ~25 us)
@@ -489,7 +505,7 @@ class _Instance:
                 self.call_c(what, fn, component, vr, n, buf, time=time)
                 out[idx] = view
             return out
-        return get
+        return self._planned(get, names, calls)
 
 
 def _index(idx: list[int]) -> list[int] | slice:
@@ -633,7 +649,8 @@ class Cosimulation:
                                      modelIdentifier=inst.md.coSimulation.modelIdentifier,
                                      instanceName=name)
                 self.instances[name] = inst
-                inst.call("fmi2Instantiate", inst.fmu.instantiate, False, _callbacks(inst.log), True)
+                inst.call("fmi2Instantiate", inst.fmu.instantiate, False,
+                          _callbacks(inst.log, inst.counts), True)
                 inst.instantiated = True
             self.connections = [tuple(c) for c in connections]
             self._check_connections()
@@ -651,6 +668,7 @@ class Cosimulation:
             for line in self.messages:
                 _LOG.info(line)
             self.iterations = np.zeros(0, dtype=int)
+            self.core: str | None = None   # the stepping of the last run: "c" or "python"
         except BaseException:
             self.close()
             raise
@@ -746,7 +764,7 @@ class Cosimulation:
             inputs: Mapping[str, Sequence[float]] | None = None, scheme: str = "jacobi",
             tolerance: float = 1e-9, max_iterations: int = 20,
             rates: Mapping[str, str] | None = None, abs_tolerance: float = 1e-12,
-            exchange: str = "ordered") -> np.ndarray:
+            exchange: str = "ordered", core: str = "auto") -> np.ndarray:
         """One run from start_time to stop_time. start_values ({instance: {var: value}})
         override the components' own start values for this run. inputs ({'instance.input':
         values}) feed unconnected inputs from arrays, one value per communication point (t0
@@ -772,7 +790,14 @@ class Cosimulation:
         exchange: "ordered" (each output read after the inputs it depends on directly were set)
         or "generic" (Jacobi only: every connected output read right after doStep, then every
         input set, as libcosim and most SSP runners do: outputs with direct feedthrough then
-        carry the previous step's inputs; offered to reproduce such masters)."""
+        carry the previous step's inputs; offered to reproduce such masters).
+
+        core: "auto" (the compiled stepping core, plate3dof.cosim.core, when every FMU is one
+        of the project's native C FMUs and the core could be compiled; else Python), "python"
+        (this module's loop, the reference) or "c" (the compiled core, else ValueError). Both
+        give bit-identical results and the same errors; self.core says which ran."""
+        if core not in ("auto", "python", "c"):
+            raise ValueError(f"core = {core!r} must be 'auto', 'python' or 'c'")
         if exchange not in ("ordered", "generic"):
             raise ValueError(f"exchange = {exchange!r} must be 'ordered' or 'generic'")
         if exchange == "generic" and scheme != "jacobi":
@@ -788,6 +813,7 @@ class Cosimulation:
         unknown = set(start_values or {}) - set(self.instances)
         if unknown:
             raise ValueError(f"start_values for unknown instance(s) {sorted(unknown)}")
+        lib = self._core_library(core)   # before any FMU is touched (core = 'c' may refuse)
         times = time_points(float(start_time), float(stop_time), float(step_size))
         feeds = self._feeds(inputs or {}, len(times))
         transfers, columns, recorders = self._plan(outputs)
@@ -843,6 +869,7 @@ class Cosimulation:
         do_steps = [by_name[n] for n in self.order]
         self.iterations = np.ones(len(steps), dtype=int)
         rates = self.rate_pairs if rates is None else dict(rates)
+        gs_all = it = None
         if scheme == "gauss-seidel":
             gs = self._gauss_seidel_plan(rates)
             gs_all = [entry for name in self.order for entry in gs[name]]
@@ -850,6 +877,14 @@ class Cosimulation:
                   for name in self.order}
         if scheme == "iterative":
             it = _Iteration(self, transfers, rates, tolerance, max_iterations, abs_tolerance)
+        self.core = "c" if lib is not None else "python"
+        if lib is not None:   # the same steps in compiled code (plate3dof.cosim.core)
+            from .core import CoreRun
+
+            self.iterations = CoreRun(lib, self, scheme, times, steps, rows, transfers,
+                                      recorders, feeds, exchange, gs if scheme == "gauss-seidel"
+                                      else None, gs_all, it).step()
+            steps = steps[:0]   # nothing left for the Python loop
         for k, dt in enumerate(steps):
             t = float(times[k])
             t_next = float(times[k + 1])
@@ -881,8 +916,9 @@ class Cosimulation:
             else:
                 self._transfer(transfers, t_next)
             self._record(rows, k + 1, recorders, t_next)
-        if scheme == "iterative" and len(steps):
-            line = (f"iterative scheme: {int(self.iterations.sum())} passes over {len(steps)} "
+        if scheme == "iterative" and len(self.iterations):
+            line = (f"iterative scheme: {int(self.iterations.sum())} passes over "
+                    f"{len(self.iterations)} "
                     f"steps (mean {self.iterations.mean():.2f}, max {int(self.iterations.max())})")
             self.messages.append(line)
             _LOG.info(line)
@@ -891,6 +927,24 @@ class Cosimulation:
         for i, c in enumerate(columns):
             out[c] = rows[:, i]
         return out
+
+    def _core_library(self, core: str):
+        """The compiled core's library for this system when it is to run, else None."""
+        if core == "python":
+            return None
+        from . import core as _core
+
+        foreign = [f"{n} ({i.path.name})" for n, i in self.instances.items() if not _core.is_native(i)]
+        if foreign:
+            if core == "c":
+                raise ValueError("core = 'c' needs the project's native C FMUs only; not native: "
+                                 + ", ".join(foreign))
+            return None
+        lib = _core.library()
+        if lib is None and core == "c":
+            raise ValueError("core = 'c': the compiled stepping core is not available (the log "
+                             "says why)")
+        return lib
 
     def _gauss_seidel_plan(self, rates: Mapping[str, str]):
         """Per instance: [(source, getter, plain, ramps)] for the connections into it from the
