@@ -546,13 +546,16 @@ class SSPRunner:
     """Runs an .ssp's SystemStructure.ssd and its variants with plate3dof's co-simulation
     master, reusing FMU instances: the FMUs are extracted once, and every variant with the same
     components and connections runs on the same instances (reset between runs, each run given
-    all of its bound values). Use as a context manager, or call close()."""
+    all of its bound values), and each variant's SSD is read and resolved once (the archive
+    is taken as unchanged while the runner is open, as its extracted FMUs are). Use as a
+    context manager, or call close()."""
 
     def __init__(self, ssp: Path):
         self.ssp = Path(ssp)
         self._tmp = tempfile.TemporaryDirectory(prefix="plate3dof_ssp_")
         self._files: dict[str, Path] = {}
         self._sims: dict[tuple, object] = {}
+        self._resolved: dict[str | None, Resolved] = {}
         self.last = None   # the Cosimulation of the last run (its messages, iterations)
 
     def _fmu(self, source: str) -> Path:
@@ -573,7 +576,9 @@ class SSPRunner:
         structured array ('time' and 'instance.variable')."""
         from .master import Cosimulation, dependency_order
 
-        r = resolve(self.ssp, variant)
+        if variant not in self._resolved:   # reading and validating the SSD: some 40 ms
+            self._resolved[variant] = resolve(self.ssp, variant)
+        r = self._resolved[variant]
         stop = stop_time if stop_time is not None else r.stop_time
         step = step_size if step_size is not None else r.step_size
         if stop is None:
