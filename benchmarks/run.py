@@ -568,7 +568,10 @@ def item7(fmus: dict[str, Path], quick: bool) -> Item:
     try:
         for _ in range(repeat):   # interleaved
             for k, sim in sims.items():
-                best[k] = min(best[k], best_of(lambda: sim.run(stop, dt, inputs=arrays), 1))
+                # the Python stepping loop for both (the compiled core takes native FMUs only):
+                # the item compares the FMUs in one master (benchmarks/master_core.py: the core)
+                best[k] = min(best[k], best_of(lambda: sim.run(stop, dt, inputs=arrays,
+                                                               core="python"), 1))
     finally:
         for sim in sims.values():
             sim.close()
@@ -582,12 +585,15 @@ def item7(fmus: dict[str, Path], quick: bool) -> Item:
 
 
 # --- item 9: the wagon SSP, pythonfmu FMUs vs native FMUs on the same engine ----------------------------
+# items 9 and 11 compare FMUs in one runner: its Python stepping loop for every flavour (the
+# compiled core, plate3dof.cosim.core, takes native FMUs only; benchmarks/master_core.py)
 WAGON_TIMER = """
 import sys, time
-from plate3dof.cosim.ssp import run_ssp
+from plate3dof.cosim.ssp import SSPRunner
 ssp, variant, stop = sys.argv[1], sys.argv[2], float(sys.argv[3])
 t = time.perf_counter()
-res = run_ssp(ssp, variant, stop_time=stop, outputs=["plate.Q1"])
+with SSPRunner(ssp) as runner:
+    res = runner.run(variant, stop_time=stop, outputs=["plate.Q1"], core="python")
 print(time.perf_counter() - t, len(res), flush=True)
 """
 

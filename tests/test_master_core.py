@@ -11,7 +11,9 @@ against the Python master, the reference it must reproduce:
   first repeats the step from the restored state with the same inputs, so the result equals
   the Jacobi run's bit for bit with two passes a step (without the rollback the FMU's time
   would have moved on and the second doStep be refused);
-- without a compiler the Python master runs, said once in the log.
+- without a compiler the Python master runs, said once in the log; a system with a pythonfmu
+  FMU steps in Python (core 'c' refuses it, naming it);
+- a script that ran the core and met an error inside the iterative passes exits cleanly.
 """
 from __future__ import annotations
 
@@ -247,3 +249,53 @@ def test_core_argument_is_checked(ssps):
     with SSPRunner(ssps["railway_wagon_native"]) as runner:
         with pytest.raises(ValueError, match="core = 'fast' must be 'auto', 'python' or 'c'"):
             runner.run(stop_time=0.02, core="fast")
+
+
+def test_pythonfmu_fmus_step_in_python_and_core_c_refuses_them(fmu_dir, native_fmus):
+    """pythonfmu's calls enter the interpreter: a system with one (the pythonfmu Heaviside
+    source on the native plate) steps in Python under core 'auto'; core 'c' names it."""
+    comps = {"source": (fmu_dir / "SourceHeaviside.fmu", {"case": 3, "amplitude": 0.01}),
+             "plate": (native_fmus / "Plate3dofNative2.fmu", {})}
+    with Cosimulation(comps, plate_connections()) as sim:
+        sim.run(0.01, 1e-3)
+        assert sim.core == "python"
+        with pytest.raises(ValueError, match=r"core = 'c' needs the project's native C FMUs only; "
+                                             r"not native: source \(SourceHeaviside.fmu\)"):
+            sim.run(0.01, 1e-3, core="c")
+
+
+EXIT_SCRIPT = """
+import sys
+import numpy as np
+from plate3dof.cosim.master import CosimError
+from plate3dof.cosim.ssp import SSPRunner
+with SSPRunner(sys.argv[1]) as runner:
+    for scheme in ("jacobi", "gauss-seidel", "iterative"):
+        print(scheme, repr(float(runner.run(stop_time=0.05, scheme=scheme)["plate.w"][-1])))
+        assert runner.last.core == "c"
+    plate = runner.last.instances["plate"]
+    real = plate.fmu.setupExperiment
+    plate.fmu.setupExperiment = lambda tol, start, stop: real(tol, start, 0.02)
+    try:
+        runner.run(stop_time=0.05, scheme="iterative")
+    except CosimError as e:
+        print("error", "fmi2DoStep at t = 0.02 returned fmi2Error" in str(e))
+"""
+
+
+def test_the_process_exits_cleanly_after_core_runs_and_errors(ssps, lib):
+    """A script that runs the vehicle in the core with every scheme and an error inside the
+    iterative scheme's passes, then exits normally: exit status 0, nothing on stderr, every
+    time (five processes), and the values the Python master gives here."""
+    import subprocess
+    import sys
+
+    ssp = ssps["vehicle_system_native"]
+    with SSPRunner(ssp) as runner:
+        want = [f"{s} {float(runner.run(stop_time=0.05, scheme=s, core='python')['plate.w'][-1])!r}"
+                for s in SCHEMES] + ["error True"]
+    for _ in range(5):
+        r = subprocess.run([sys.executable, "-c", EXIT_SCRIPT, str(ssp)], capture_output=True,
+                           text=True, timeout=120)
+        assert r.returncode == 0 and r.stderr == "", (r.returncode, r.stderr[-2000:])
+        assert r.stdout.split("\n")[:-1] == want
