@@ -76,6 +76,9 @@ def test_sdist_and_wheel_carry_every_fmu_source(dist):
                  if n.startswith("plate3dof/_fmu_src/")}
         for name in want:   # byte for byte the checkout's
             assert z.read(f"plate3dof/_fmu_src/{name}") == (ROOT / "fmu_src" / name).read_bytes(), name
+        # the master's stepping core is compiled from its source on first use (plate3dof.cosim.core)
+        core_c = "plate3dof/cosim/core/stepping.c"
+        assert z.read(core_c) == (ROOT / "src" / core_c).read_bytes()
     assert wheel == want
     with tarfile.open(next(dist.glob("plate3dof-*.tar.gz"))) as t:
         top = t.getnames()[0].split("/")[0]

@@ -37,6 +37,11 @@ created with loggingOn, since pythonfmu forwards nothing otherwise). A Warning s
 fmpy lets pass) raises too unless allow_warnings=True, and a call that returns OK but logged an
 error is treated as failed. No result is returned unless every step succeeded;
 instances are terminated and freed also on error.
+
+Stepping: with native C FMUs only, the steps of every scheme run in compiled code
+(plate3dof.cosim.core), which makes the calls this module plans, in its order, with its value
+buffers, and stops at a failed call for this module's checks to raise the error; results and
+errors are the same bit for bit. run(core="python") takes the Python loop below, the reference.
 """
 from __future__ import annotations
 
