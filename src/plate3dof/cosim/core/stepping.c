@@ -176,14 +176,16 @@ static int exec_phase(const run_t *r, int ph, int64_t k, double t, double dt)
         case OP_DO_STEP:
             status = ((do_step_t)(intptr_t)op->fn)(comp, t, dt, 1);
             break;
-        case OP_GET_STATE:
+        case OP_GET_STATE:   /* into a fresh state, as fmpy's getFMUstate asks for one */
+            *(void **)(intptr_t)op->buf = NULL;
             status = ((get_state_t)(intptr_t)op->fn)(comp, (void **)(intptr_t)op->buf);
             break;
         case OP_SET_STATE:
             status = ((set_state_t)(intptr_t)op->fn)(comp, *(void **)(intptr_t)op->buf);
             break;
-        case OP_FREE_STATE:   /* fmi2FreeFMUstate takes the slot and clears it */
+        case OP_FREE_STATE:   /* freed: the slot never again points at it, whatever the FMU does */
             status = ((get_state_t)(intptr_t)op->fn)(comp, (void **)(intptr_t)op->buf);
+            if (status <= WARNING) *(void **)(intptr_t)op->buf = NULL;
             break;
         default:
             break;
