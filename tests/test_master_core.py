@@ -6,7 +6,8 @@ against the Python master, the reference it must reproduce:
   shorter step and the generic exchange;
 - the same CosimError, message for message, for an Error from a step past stopTime, an Error
   from a tunable parameter made invalid mid-run, a Discard, and the iterative scheme's
-  non-convergence; the instances run again afterwards as before the error;
+  non-convergence, and a Warning from a getter (an error unless allow_warnings); the
+  instances run again afterwards as before the error;
 - the iterative scheme's rollback: on a system without feedback loop every pass after the
   first repeats the step from the restored state with the same inputs, so the result equals
   the Jacobi run's bit for bit with two passes a step (without the rollback the FMU's time
@@ -299,3 +300,34 @@ def test_the_process_exits_cleanly_after_core_runs_and_errors(ssps, lib):
                            text=True, timeout=120)
         assert r.returncode == 0 and r.stderr == "", (r.returncode, r.stderr[-2000:])
         assert r.stdout.split("\n")[:-1] == want
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_a_warning_from_a_getter_is_the_same_error_or_passes_when_allowed(native_fmus, lib, scheme):
+    """docs/native_fmu.md: with a tunable parameter invalid the plate's computed outputs are
+    NaN, read with Warning. The mass set to -1 kg right after the step from t = 0.01 s: the
+    master's next read of the plate (its outputs at 0.011 s) returns Warning, an error unless
+    allow_warnings; allowed, the next step refuses with Error. The same in both cores."""
+    comps = {"source": (native_fmus / "SourceHarmonicNative2.fmu", {}),
+             "plate": (native_fmus / "Plate3dofNative2.fmu", {})}
+    for allow, call in ((False, "fmi2GetReal at t = 0.011"), (True, "fmi2DoStep at t = 0.011")):
+        with Cosimulation(comps, plate_connections(), allow_warnings=allow) as sim:
+            sim.run(0.003, 1e-3, scheme=scheme)
+            plate = sim.instances["plate"]
+            m = plate.var("m").valueReference
+            real = plate.fmu.dll.fmi2DoStep
+            proto = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double,
+                                     ctypes.c_double, ctypes.c_int)
+
+            def do_step(comp, t, dt, flag):
+                status = real(comp, t, dt, flag)
+                if abs(t - 0.01) < 1e-9:
+                    plate.fmu.setReal([m], [-1.0])
+                return status
+
+            plate.fmu.dll.fmi2DoStep = keep = proto(do_step)
+            py, c = errors_of(lambda k: sim.run(0.05, 1e-3, scheme=scheme, core=k))
+            assert py == c, (allow, scheme)
+            assert call in c and ("fmi2Warning" if not allow else "fmi2Error") in c, c
+            plate.fmu.dll.fmi2DoStep = real
+            del keep
