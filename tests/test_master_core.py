@@ -14,7 +14,8 @@ against the Python master, the reference it must reproduce:
   would have moved on and the second doStep be refused);
 - without a compiler the Python master runs, said once in the log; a system with a pythonfmu
   FMU steps in Python (core 'c' refuses it, naming it);
-- a script that ran the core and met an error inside the iterative passes exits cleanly.
+- a script that ran the core and met an error inside the iterative passes exits cleanly;
+- stepping.c under ASan + UBSan (gcc) runs the closed loops, their errors included, clean.
 """
 from __future__ import annotations
 
@@ -331,3 +332,65 @@ def test_a_warning_from_a_getter_is_the_same_error_or_passes_when_allowed(native
             assert call in c and ("fmi2Warning" if not allow else "fmi2Error") in c, c
             plate.fmu.dll.fmi2DoStep = real
             del keep
+
+
+SANITIZED_SCRIPT = """
+import sys
+from pathlib import Path
+import numpy as np
+from plate3dof.cosim import core
+core.library_path = lambda: Path(sys.argv[1])     # the sanitized build
+from plate3dof.cosim.master import CosimError
+from plate3dof.cosim.ssp import SSPRunner
+for ssp in sys.argv[2:]:
+    with SSPRunner(ssp) as r:
+        for scheme in ("jacobi", "gauss-seidel", "iterative"):
+            a = r.run(stop_time=0.03, scheme=scheme, core="python")
+            b = r.run(stop_time=0.03, scheme=scheme, core="c")
+            assert all(np.array_equal(a[n], b[n]) for n in a.dtype.names), (ssp, scheme)
+            plate = r.last.instances["plate"]
+            real = plate.fmu.setupExperiment
+            plate.fmu.setupExperiment = lambda tol, start, stop: real(tol, start, 0.02)
+            msgs = []
+            for c in ("python", "c"):
+                try:
+                    r.run(stop_time=0.03, scheme=scheme, core=c)
+                except CosimError as e:
+                    msgs.append(str(e))
+            plate.fmu.setupExperiment = real
+            assert len(msgs) == 2 and msgs[0] == msgs[1], msgs
+        msgs = []
+        for c in ("python", "c"):
+            try:
+                r.run(stop_time=0.03, scheme="iterative", tolerance=1e-15, abs_tolerance=0.0,
+                      max_iterations=2, core=c)
+            except CosimError as e:
+                msgs.append(str(e))
+        assert len(msgs) == 2 and msgs[0] == msgs[1], msgs
+print("ok")
+"""
+
+
+@pytest.mark.needs_tool("gcc")
+def test_the_core_under_address_and_undefined_behaviour_sanitizers(ssps, tmp_path):
+    """stepping.c built with gcc's ASan + UBSan (aborting on the first finding) and loaded into
+    a child interpreter in the core's place: both closed-loop vehicles in every scheme, an
+    Error inside the passes and non-convergence (the saved states freed from Python), the
+    results and errors the Python master's; the child ends with "ok" and status 0."""
+    import subprocess
+    import sys
+
+    lib = tmp_path / "p3stepping.so"
+    cmd = ["gcc", "-std=c11", "-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
+           "-fno-sanitize-recover=all", "-ffp-contract=off", "-shared", "-fPIC", str(core.SOURCE),
+           "-o", str(lib), "-lm"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    runtime = [subprocess.run(["gcc", f"-print-file-name={n}"], capture_output=True, text=True,
+                              check=True).stdout.strip() for n in ("libasan.so", "libubsan.so")]
+    env = {**__import__("os").environ, "LD_PRELOAD": ":".join(runtime),
+           "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=1", "UBSAN_OPTIONS": "print_stacktrace=1"}
+    r = subprocess.run([sys.executable, "-c", SANITIZED_SCRIPT, str(lib),
+                        str(ssps["vehicle_system_native"]), str(ssps["vehicle_system_motion_native"])],
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", (r.returncode, r.stdout[-500:], r.stderr[-3000:])
