@@ -599,15 +599,20 @@ class _Iteration:
                 if np.all(change <= bound):
                     return passes
                 if passes >= self.max_iterations:
-                    j = int(np.argmax(change - bound))
-                    a, va, b, vb = self.sim.connections[j]
-                    raise CosimError(", ".join(i.name for i in insts), "-", "iterative step", None, t,
-                                     [f"no convergence in {passes} passes: {a}.{va} -> {b}.{vb} "
-                                      f"still changed by {change[j]:.3g} (tolerance {bound[j]:.3g} = "
-                                      f"tolerance x the peak of its unit); use a smaller step or more iterations"])
+                    raise self.no_convergence([i.name for i in insts], passes, change, bound, t)
         finally:
             for inst, st in zip(insts, saved):
                 inst.call("fmi2FreeFMUstate", inst.fmu.freeFMUstate, st, time=t)
+
+    def no_convergence(self, names: Sequence[str], passes: int, change: np.ndarray,
+                       bound: np.ndarray, t: float) -> CosimError:
+        """The error of a step that did not converge (also the compiled core's)."""
+        j = int(np.argmax(change - bound))
+        a, va, b, vb = self.sim.connections[j]
+        return CosimError(", ".join(names), "-", "iterative step", None, t,
+                          [f"no convergence in {passes} passes: {a}.{va} -> {b}.{vb} "
+                           f"still changed by {change[j]:.3g} (tolerance {bound[j]:.3g} = "
+                           f"tolerance x the peak of its unit); use a smaller step or more iterations"])
 
     def pass_(self, do_steps, feeds, k: int, t: float, dt: float, u) -> np.ndarray:
         """One pass: the inputs u over the step (if given), every doStep from t, the exchange at

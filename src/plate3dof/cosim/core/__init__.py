@@ -44,6 +44,7 @@ HDR = ("scheme", "nsteps", "ncols", "ninst", "max_iter", "nconn", "ngroups", "np
 PHASES = ("pre", "step", "post", "record", "values", "save", "restore", "setu", "pass", "free")
 E_OP, E_STATUS, E_START, E_STEP, E_PASSES = range(5)
 RUN_OK, RUN_CALL_FAILED, RUN_NO_CONVERGENCE = 0, 1, 2
+WARNING = 1   # fmi2Warning
 #: the time an operation's errors name: t_k, t_{k+1} (times[k + 1]) or t_k + dt (the
 #: iterative scheme's pass computes it so)
 AT_T, AT_NEXT, AT_T_DT = 0, 1, 2
@@ -324,29 +325,16 @@ class CoreRun:
         as its `finally` frees them."""
         from fmpy.fmi1 import FMICallException
 
-        from ..master import WARNING, CosimError
-
         err = self.err
         k = int(err[E_STEP])
         t = float(self.times[k])
         phase = None
         try:
-            if rc == RUN_NO_CONVERGENCE:
-                phase = "pass"
-                it, n = self.it, len(self.sim.connections)
-                yn = self.hdr[HDR.index("change")]
-                change = self.reg[yn:yn + n]
-                b = self.hdr[HDR.index("bound")]
-                bound = self.reg[b:b + n]
-                j = int(np.argmax(change - bound))
-                a, va, b_, vb = self.sim.connections[j]
-                passes = int(err[E_PASSES])
-                raise CosimError(", ".join(self.sim.instances[m].name for m in self.sim.order), "-",
-                                 "iterative step", None, t,
-                                 [f"no convergence in {passes} passes: {a}.{va} -> {b_}.{vb} "
-                                  f"still changed by {change[j]:.3g} (tolerance {bound[j]:.3g} = "
-                                  f"tolerance x the peak of its unit); use a smaller step or more "
-                                  "iterations"])
+            if rc == RUN_NO_CONVERGENCE:   # the master's own message, from the core's arrays
+                phase, n = "pass", len(self.sim.connections)
+                c, b = self.hdr[HDR.index("change")], self.hdr[HDR.index("bound")]
+                raise self.it.no_convergence(list(self.sim.order), int(err[E_PASSES]),
+                                             self.reg[c:c + n], self.reg[b:b + n], t)
             phase, name, what, when, state = self.meta[int(err[E_OP])]
             inst = self.sim.instances[name]
             status, start, time = int(err[E_STATUS]), int(err[E_START]), self._time(k, when)
