@@ -216,6 +216,8 @@ class CoreRun:
         self.lib, self.sim, self.scheme = lib, sim, scheme
         self.times = np.ascontiguousarray(times, dtype=float)
         self.steps = np.ascontiguousarray(steps, dtype=float)
+        if rows.dtype != np.float64 or not rows.flags.c_contiguous:   # written in place by C
+            raise ValueError("the result rows must be one C-contiguous float64 array")
         self.rows = rows
         self.it = it
         T = self.t = _Tables(sim)
