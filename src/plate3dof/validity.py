@@ -37,8 +37,11 @@ SAMPLES_PER_PERIOD = 10      # output points a period of the highest natural fre
 MAX_SPEED = 170.0            # m/s (612 km/h): above the wheel-on-rail record, 574.8 km/h (2007)
 STEP_TOLERANCE = 1e-9        # relative: (stop - start) / dt this close to a whole number is one
 PROGRESS_POINTS = 200_000    # a run of more communication points shows a progress bar (~2 s)
-# bytes a communication point of `plate3dof run` holds at its peak: h, dh, the states, the
-# outputs, their structured copy, the column dict and the CSV text (measured ~1.1 kB; rounded up)
+# what `plate3dof run` holds at its peak (measured with ru_maxrss: docs/benchmarks.md "Memory
+# of plate3dof run"): RUN_BASE_BYTES for the interpreter with numpy, scipy and the CLI, and
+# RUN_BYTES_PER_POINT a communication point (h, dh, the states, the outputs and the temporaries
+# of the output map; the CSV is written in chunks from views of these arrays)
+RUN_BASE_BYTES = 150e6
 RUN_BYTES_PER_POINT = 1500
 
 
@@ -108,15 +111,22 @@ def _size(n_bytes: float) -> str:
     return f"{n_bytes / 2 ** 10:.3g} KiB"
 
 
+def memory_estimate(n_points: int, bytes_per_point: float, base: float = 0.0) -> float:
+    """Bytes a run of n_points communication points takes at its peak: base + n bpp."""
+    return float(base) + float(n_points) * float(bytes_per_point)
+
+
 def check_memory(n_points: int, bytes_per_point: float, *, stop: float, dt: float,
-                 stop_name: str = "stop", dt_name: str = "dt", limit: float | None = None) -> None:
+                 stop_name: str = "stop", dt_name: str = "dt", limit: float | None = None,
+                 base: float = 0.0) -> None:
     """Refuse, before anything is allocated, a run whose histories would not fit: say how much
-    it needs, how much it may have and the largest stop at this dt (or the smallest dt)."""
+    it needs (memory_estimate: base, what the process holds anyway, plus bytes_per_point a
+    point), how much it may have and the largest stop at this dt (or the smallest dt)."""
     limit = memory_limit() if limit is None else float(limit)
-    need = float(n_points) * float(bytes_per_point)
+    need = memory_estimate(n_points, bytes_per_point, base)
     if need <= limit:
         return
-    max_points = max(int(limit // bytes_per_point) - 1, 1)
+    max_points = max(int((limit - float(base)) // bytes_per_point) - 1, 1)
     raise ParameterError(stop_name, stop, f"the output of {n_points:,} points ({stop_name} / "
                          f"{dt_name} at {dt_name} = {float(dt)!r}) would take {_size(need)}, more "
                          f"than the {_size(limit)} a run may use (half the physical memory); "

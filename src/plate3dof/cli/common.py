@@ -108,13 +108,20 @@ def _write_csv(path: Path, columns: dict[str, np.ndarray], warnings: str = "") -
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    arrays = [np.asarray(columns[n], dtype=float) for n in names]
+    n_rows = len(arrays[0]) if arrays else 0
     with path.open("w", newline="") as f:
         wr = csv.writer(f)
         wr.writerow(names + ["warnings"])
-        wr.writerows([[repr(float(v)) for v in row] + [warnings if i == 0 else ""]
-                      for i, row in enumerate(data)])
+        # CSV_CHUNK rows at a time: the text of a whole long run would take ~1 kB a point
+        for start in range(0, n_rows, CSV_CHUNK):
+            block = np.column_stack([a[start:start + CSV_CHUNK] for a in arrays])
+            wr.writerows([[repr(float(v)) for v in row] + [warnings if start + i == 0 else ""]
+                          for i, row in enumerate(block)])
     return path
+
+
+CSV_CHUNK = 10_000   # rows of a CSV formatted at once (_write_csv): a few MB of text
 
 
 def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:

@@ -75,7 +75,8 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     from ..simulate import simulate_exact, time_grid
     from ..sweep import check_source, source_inputs, source_values
     from ..params import check_point
-    from ..validity import RUN_BYTES_PER_POINT, check_memory, check_steps, progress, run_flags
+    from ..validity import (RUN_BASE_BYTES, RUN_BYTES_PER_POINT, check_memory, check_steps,
+                            progress, run_flags)
 
     p = _params(args)
     xA, yA = check_point(0.0 if args.xA is None else args.xA, 0.0 if args.yA is None else args.yA)
@@ -87,7 +88,8 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     src = {"kind": kind, **_assignments(args.source_set, "--source-set")}
     check_source(src, "source")
     n = check_steps(stop, dt, stop_name="--stop", dt_name="--dt")
-    check_memory(n + 1, RUN_BYTES_PER_POINT, stop=stop, dt=dt, stop_name="--stop", dt_name="--dt")
+    check_memory(n + 1, RUN_BYTES_PER_POINT, stop=stop, dt=dt, stop_name="--stop", dt_name="--dt",
+                 base=RUN_BASE_BYTES)
     t = time_grid(stop, dt)
     # as in sweeps: the paper's step acts at t0, a track profile starts in equilibrium on itself
     on_inputs = start == "inputs" or (start == "auto" and src["kind"] != "heaviside")
@@ -105,8 +107,12 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
             bar.close()
         for e in res.events:     # --unilateral: supports that lift off (docs/liftoff.md)
             print(f"event: {e}")
-        cols = {n: res.as_structured()[n] for n in res.as_structured().dtype.names}
-        cols.update({f"h{j}": h[:, j - 1] for j in range(1, 5)})
+        # views of the result's arrays, in as_structured's order (time, the outputs, the
+        # unilateral extras): no copy of the run's histories (validity.RUN_BYTES_PER_POINT)
+        from ..outputs import OUTPUT_NAMES
+
+        cols = {"time": res.t, **{n: res.y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
+                **res.extra, **{f"h{j}": h[:, j - 1] for j in range(1, 5)}}
         return cols, flags
     from ..cosim.master import run_plate_with_source
     from ..outputs import OUTPUT_NAMES
@@ -138,7 +144,7 @@ def _run_ssp(args) -> tuple[dict[str, np.ndarray], list]:
     the run will use is validated and flagged before the FMUs start."""
     from ..cosim.ssp import resolve, run_ssp
     from ..params import PARAMETER_NAMES, PlateParams
-    from ..validity import RUN_BYTES_PER_POINT, check_memory, check_steps, run_flags
+    from ..validity import RUN_BASE_BYTES, RUN_BYTES_PER_POINT, check_memory, check_steps, run_flags
 
     path = Path(args.ssp)
     if not path.is_file():
@@ -157,7 +163,7 @@ def _run_ssp(args) -> tuple[dict[str, np.ndarray], list]:
     if stop is not None and dt is not None:
         n = check_steps(stop, dt, r.start_time, stop_name="--stop-ssp", dt_name="--dt-ssp")
         check_memory(n + 1, RUN_BYTES_PER_POINT, stop=stop, dt=dt, stop_name="--stop-ssp",
-                     dt_name="--dt-ssp")
+                     dt_name="--dt-ssp", base=RUN_BASE_BYTES)
     if instance is not None:
         from ..variables import PLATE_VARIABLES
 
