@@ -18,14 +18,10 @@ do_step returns False, which pythonfmu reports as fmi2Discard. See README "The p
 from __future__ import annotations
 
 import math
-import os
-import sys
 
-# Use the plate3dof copy bundled in this FMU's resources folder (the folder of this file).
-_RESOURCES = os.path.dirname(os.path.abspath(__file__))
-if _RESOURCES not in sys.path:
-    sys.path.insert(0, _RESOURCES)
-
+# In the FMU, plate3dof and pythonfmu below are the FMU's own copies under a private package
+# name: the build rewrites these imports and loads that package first (plate3dof.fmu_build.build,
+# OWN_PACKAGE_LOADER), so that the FMU never touches the importing process's modules.
 import numpy as np  # noqa: E402
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402

@@ -1,6 +1,7 @@
 """The built plate FMU: fmpy validation, units and descriptions, dependencies, determinism."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import zipfile
@@ -11,6 +12,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+import plate3dof
 from fmu_support import PLATE, Slave, plate_fmu
 from plate3dof.fmu_build.build import build_all
 from plate3dof.fmu_build.model_description import base_units
@@ -93,24 +95,28 @@ def test_build_is_deterministic(fmu_dir, tmp_path):
 
 
 def test_fmu_bundles_and_uses_its_own_plate3dof(fmu_dir, tmp_path):
-    """In a fresh interpreter the FMU imports plate3dof from its resources folder, not from the
-    source tree this project is installed from."""
+    """In a fresh interpreter the FMU runs its own copy of plate3dof (under its private package
+    name, in its resources folder), not the source tree this project is installed from; and
+    `import plate3dof` afterwards is that source tree's (issue 34: it was the FMU's copy)."""
     with zipfile.ZipFile(plate_fmu(fmu_dir)) as zf:
         names = set(zf.namelist())
-    assert {"resources/plate3dof/stepper.py", "resources/plate3dof/cosim/affine.py",
-            "resources/plate3dof_plate.py", "resources/pythonfmu/fmi2slave.py"} <= names
+    (package,) = {n.split("/")[1] for n in names if n.startswith("resources/_plate3dof_")}
+    assert {f"resources/{package}/stepper.py", f"resources/{package}/cosim/affine.py",
+            "resources/plate3dof_plate.py", f"resources/{package}/pythonfmu/fmi2slave.py"} <= names
     code = (
         "import sys, fmpy\n"
         f"r = fmpy.simulate_fmu({plate_fmu(fmu_dir)!r}, stop_time=0.01, output=['w'])\n"
+        f"print(sys.modules[{package!r}].__file__)\n"
         "import plate3dof\n"
         "print(plate3dof.__file__)\n"
         "print(len(r))\n")
+    env = {**os.environ, "PYTHONPATH": str(Path(plate3dof.__file__).resolve().parents[1])}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                         cwd=tmp_path)
+                         cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr
-    where, n = out.stdout.split()[-2:]
-    assert Path(where).parts[-3:] == ("resources", "plate3dof", "__init__.py")
-    assert not Path(where).is_relative_to(Path(__file__).resolve().parents[1] / "src")
+    own, where, n = out.stdout.split()[-3:]
+    assert Path(own).parts[-3:] == ("resources", package, "__init__.py")
+    assert Path(where).resolve() == Path(plate3dof.__file__).resolve()
     assert int(n) == 11
 
 
@@ -124,8 +130,9 @@ def test_build_after_running_a_pythonfmu_fmu_in_the_process_keeps_the_binaries(f
         "sys.path.insert(0, sys.argv[3])\n"
         "from fmu_support import Slave\n"
         "s = Slave(sys.argv[1])\n"
-        "copy = 'resources' in Path(sys.modules['pythonfmu'].__file__).parts or "
-        "not (Path(sys.modules['pythonfmu'].__file__).parent / 'resources' / 'binaries').is_dir()\n"
+        "copy = any('resources' in Path(m.__file__).parts or not (Path(m.__file__).parent / "
+        "'resources' / 'binaries').is_dir() for n, m in sys.modules.items() "
+        "if n.endswith('pythonfmu') and getattr(m, '__file__', None))\n"
         "from plate3dof.fmu_build.build import build_fmu\n"
         "fmu = build_fmu(Path(sys.argv[4]), Path(sys.argv[2]))\n"
         "names = zipfile.ZipFile(fmu).namelist()\n"
@@ -137,7 +144,7 @@ def test_build_after_running_a_pythonfmu_fmu_in_the_process_keeps_the_binaries(f
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     last = r.stdout.strip().splitlines()[-1]
-    assert last.startswith("True"), last   # the FMU's copy of pythonfmu was the one imported
+    assert last.startswith("True"), last   # the FMU's (private) copy of pythonfmu was imported
     assert "binaries/linux64/Plate3dofPlate.so" in last and "binaries/win64/Plate3dofPlate.dll" in last
 
 

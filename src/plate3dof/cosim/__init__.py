@@ -19,7 +19,7 @@ import warnings
 from types import ModuleType
 
 #: old path -> new path of every module the split moved to plate3dof.fmu_build
-MOVED: dict[str, str] = {f"{__name__}.{m}": f"plate3dof.fmu_build.{m}"
+MOVED: dict[str, str] = {f"{__name__}.{m}": f"{__name__.rpartition('.')[0]}.fmu_build.{m}"
                          for m in ("build", "model_description", "native", "native_config",
                                    "native_sources")}
 
@@ -55,8 +55,10 @@ class _MovedFinder(importlib.abc.MetaPathFinder):
         return None
 
 
-# one finder per process, even if this package is imported twice (an FMU's bundled copy)
-if not any(type(f).__name__ == "_MovedFinder" for f in sys.meta_path):
+# one finder per process, and only for plate3dof itself: an FMU's bundled copy runs under a
+# private name (plate3dof.fmu_build.build) and leaves the importing process's import system alone
+if __name__ == "plate3dof.cosim" and not any(type(f).__name__ == "_MovedFinder"
+                                             for f in sys.meta_path):
     sys.meta_path.insert(0, _MovedFinder())
 
 

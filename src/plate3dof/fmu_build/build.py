@@ -17,10 +17,14 @@ process: pythonfmu issue 228).
 """
 from __future__ import annotations
 
+import ast
+import hashlib
 import importlib.util
 import inspect
+import re
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 import plate3dof
@@ -40,14 +44,8 @@ A thin shell: variables, description and profile all come from plate3dof.profile
 Outputs h1..h4 [m], dh1..dh4 [m/s] connect one-to-one to the plate's inputs. Timing: after
 initialization the outputs are the values at t0, after doStep(t, dt) those at t + dt.
 """
-import os
-import sys
-
-# Use the plate3dof copy bundled in this FMU's resources folder (the folder of this file).
-_RESOURCES = os.path.dirname(os.path.abspath(__file__))
-if _RESOURCES not in sys.path:
-    sys.path.insert(0, _RESOURCES)
-
+# In the FMU, plate3dof is the FMU's own copy under a private package name (the build rewrites
+# these imports: plate3dof.fmu_build.build, OWN_PACKAGE_LOADER).
 from plate3dof.cosim.source_slave import SourceSlave, keep_namespace  # noqa: E402
 from plate3dof.profiles.tables import SOURCES  # noqa: E402
 
@@ -132,28 +130,185 @@ def _installed_pythonfmu() -> Path:
     return Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
 
 
+# --- the FMU's own modules -------------------------------------------------------------------
+# An FMU runs inside its importer's Python process (fmpy, the project's master). pythonfmu puts
+# the FMU's resources folder first on sys.path and imports the script from it; a script that
+# imported `plate3dof` from there would replace the importer's plate3dof in sys.modules with the
+# FMU's copy (whose folder fmpy deletes after the run: issue 34). So each FMU ships its copy of
+# plate3dof, with pythonfmu's Python part inside it, under a package name of its own
+# (private_package_name: the model name and a hash of the sources), the script's and the copy's
+# absolute imports of plate3dof and pythonfmu are rewritten to that name (private_source), and
+# the script starts with OWN_PACKAGE_LOADER, which loads that package from the script's folder
+# and takes the folder off sys.path again. The importer's sys.path and modules stay as they
+# were; the FMU adds only its script module and its private package.
+
+#: the first statements of every FMU script (after its docstring and __future__ imports)
+OWN_PACKAGE_LOADER = '''
+def _load_own_package():
+    """This FMU's copy of plate3dof (pythonfmu's Python part inside it) as {package!r}, a name
+    no other module uses; and, inside an extracted FMU, this folder taken off sys.path again
+    (pythonfmu put it first for the import of this script), so that the importing process's
+    modules and path stay as they were (added by plate3dof.fmu_build.build)."""
+    import importlib.util
+    import os
+    import sys
+
+    here = os.path.realpath(os.path.dirname(os.path.abspath(__file__)))
+    if os.path.isfile(os.path.join(here, "slavemodule.txt")):   # pythonfmu's loader file
+        sys.path[:] = [p for p in sys.path if not (p and os.path.realpath(p) == here)]
+    if {package!r} not in sys.modules:
+        folder = os.path.join(here, {package!r})
+        spec = importlib.util.spec_from_file_location(
+            {package!r}, os.path.join(folder, "__init__.py"), submodule_search_locations=[folder])
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[{package!r}] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[{package!r}]
+            raise
+
+
+_load_own_package()
+'''
+
+_OWN = ("plate3dof", "pythonfmu")   # the top-level packages an FMU carries a copy of
+
+
+def private_package_name(model: str, files: dict[str, bytes]) -> str:
+    """The FMU's package name: its model name and a hash of its sources, so that two FMUs (or
+    two versions of one) in one process never share a module."""
+    digest = hashlib.sha256(model.encode())
+    for name in sorted(files):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
+    return f"_plate3dof_{model}_{digest.hexdigest()[:10]}"
+
+
+def private_source(text: str, package: str, where: str = "<script>") -> str:
+    """Python source with its absolute imports of plate3dof and pythonfmu rewritten to the
+    FMU's private package (plate3dof -> package, pythonfmu -> package.pythonfmu). Only import
+    statements change (found by the syntax tree, not in strings); any other form of such an
+    import is refused, and the result is checked to have none left."""
+    def target(module: str) -> str:
+        top, _, rest = module.partition(".")
+        base = package if top == "plate3dof" else f"{package}.pythonfmu"
+        return base + (f".{rest}" if rest else "")
+
+    lines = text.splitlines(keepends=True)
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and \
+                node.module.partition(".")[0] in _OWN:
+            i = node.lineno - 1
+            lines[i] = re.sub(rf"\bfrom\s+{re.escape(node.module)}\b", f"from {target(node.module)}",
+                              lines[i], count=1)
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.partition(".")[0] not in _OWN:
+                    continue
+                if len(node.names) != 1 or "." in alias.name or alias.asname is not None:
+                    raise ValueError(f"{where}:{node.lineno}: write `import {alias.name}` on a "
+                                     "line of its own, or `from ... import ...`")
+                i = node.lineno - 1
+                lines[i] = re.sub(rf"\bimport\s+{alias.name}\b",
+                                  f"import {target(alias.name)} as {alias.name}", lines[i], count=1)
+    out = "".join(lines)
+    for node in ast.walk(ast.parse(out)):
+        names = ([node.module] if isinstance(node, ast.ImportFrom) and node.level == 0
+                 else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+        if any(n.partition(".")[0] in _OWN for n in names):
+            raise ValueError(f"{where}:{node.lineno}: an import of {names} is left")
+    return out
+
+
+def _with_loader(text: str, package: str) -> str:
+    """The script with OWN_PACKAGE_LOADER after its docstring and __future__ imports."""
+    body = ast.parse(text).body
+    head = 0
+    for node in body:
+        is_doc = (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
+                  and isinstance(node.value.value, str) and head == 0 and node is body[0])
+        if is_doc or (isinstance(node, ast.ImportFrom) and node.module == "__future__"):
+            head = node.end_lineno
+        else:
+            break
+    lines = text.splitlines(keepends=True)
+    return "".join(lines[:head]) + OWN_PACKAGE_LOADER.format(package=package) + "".join(lines[head:])
+
+
+def _tree_files(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and "__pycache__" not in p.parts}
+
+
+def _model_name(script: Path) -> str:
+    classes = [n.name for n in ast.parse(script.read_text()).body if isinstance(n, ast.ClassDef)]
+    if len(classes) != 1:
+        raise ValueError(f"{script}: expected one class, found {classes}")
+    return classes[0]
+
+
+def private_sources(script: Path, folder: Path) -> tuple[Path, str]:
+    """Write the FMU's sources into folder: the script (its imports rewritten, the loader
+    first) and its private package (plate3dof's files and pythonfmu's Python files, in
+    pythonfmu/ inside it, their imports rewritten). Returns (the script, the package name)."""
+    import pythonfmu
+
+    script = Path(script)
+    own = {f"plate3dof/{n}": b for n, b in _tree_files(PACKAGE).items()}
+    own.update({f"pythonfmu/{p.name}": p.read_bytes()
+                for p in sorted(Path(pythonfmu.__file__).parent.glob("*.py"))})
+    package = private_package_name(_model_name(script), {script.name: script.read_bytes(), **own})
+    for name, data in own.items():
+        top, _, rest = name.partition("/")
+        target = folder / package / (rest if top == "plate3dof" else f"pythonfmu/{rest}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if name.endswith(".py"):
+            data = private_source(data.decode(), package, name).encode()
+        target.write_bytes(data)
+    out = folder / script.name
+    out.write_text(_with_loader(private_source(script.read_text(), package, script.name), package))
+    return out, package
+
+
+def _finish_zip(fmu: Path, package: str) -> None:
+    """The FMU as pythonfmu wrote it, less the top-level copy of pythonfmu's Python files
+    (the FMU uses the one in its private package)."""
+    with zipfile.ZipFile(fmu) as zf:
+        files = {n: zf.read(n) for n in zf.namelist() if not n.endswith("/")}
+    files = {n: b for n, b in files.items() if not n.startswith("resources/pythonfmu/")}
+    from .model_description import write_zip
+
+    write_zip(fmu, files)
+
+
 def build_fmu(script: Path, out_dir: Path) -> Path:
     """Build one FMU from one script into out_dir; returns the FMU path."""
+    import pythonfmu
     from pythonfmu import Fmi2Slave
     from pythonfmu import builder
     from pythonfmu.builder import FmuBuilder
 
     script = Path(script).resolve()
-    saved_path, saved_modules = list(sys.path), set(sys.modules)
-    # A pythonfmu FMU run in this process imports pythonfmu from its own resources, a copy of
-    # the .py files without the binaries the builder puts into every FMU: built with that
-    # copy, an FMU would have no binaries. The builder finds them through builder.HERE.
+    saved_path, saved_modules = list(sys.path), dict(sys.modules)
     saved_here = builder.HERE
-    if not (builder.HERE / "resources" / "binaries").is_dir():
+    if not (builder.HERE / "resources" / "binaries").is_dir():   # a copy without binaries
         builder.HERE = _installed_pythonfmu()
     try:
-        cls = _slave_class(script)
-        saves_state = cls._get_fmu_state is not Fmi2Slave._get_fmu_state
         with tempfile.TemporaryDirectory(prefix="plate3dof_fmu_") as tmp:
-            built = FmuBuilder.build_FMU(script, dest=Path(tmp) / f"{cls.__name__}.fmu",
-                                         project_files=[PACKAGE],
+            src, package = private_sources(script, Path(tmp) / "src")
+            # At build time the script's pythonfmu is this process's (pythonfmu's builder checks
+            # the class against its own Fmi2Slave); inside the FMU, the private copy.
+            for name, module in list(sys.modules.items()):
+                if name == "pythonfmu" or name.startswith("pythonfmu."):
+                    sys.modules[f"{package}.{name}"] = module
+            cls = _slave_class(src)
+            saves_state = cls._get_fmu_state is not Fmi2Slave._get_fmu_state
+            assert issubclass(cls, pythonfmu.Fmi2Slave)
+            built = FmuBuilder.build_FMU(src, dest=Path(tmp) / f"{cls.__name__}.fmu",
+                                         project_files=[Path(tmp) / "src" / package],
                                          canGetAndSetFMUstate=saves_state,
                                          canSerializeFMUstate=saves_state)
+            _finish_zip(built, package)
             fix_fmu(built, cls.VARIABLES, _default_experiment(cls))
             out_dir.mkdir(parents=True, exist_ok=True)
             target = out_dir / built.name
@@ -161,11 +316,11 @@ def build_fmu(script: Path, out_dir: Path) -> Path:
         return target
     finally:
         builder.HERE = saved_here
-        # The build imports the script: drop it again, so that an FMU instantiated later in
-        # this process imports the copy inside the FMU's resources, not this one.
+        # the build imported the script and its private package: drop them again (and the
+        # build-time aliases), leaving this process's modules and path as they were
         sys.path[:] = saved_path
-        for name in set(sys.modules) - saved_modules:
-            if name in (script.stem, f"_plate3dof_build_{script.stem}"):
+        for name in set(sys.modules) - set(saved_modules):
+            if name.startswith("_plate3dof_") or name in (script.stem, f"_plate3dof_build_{script.stem}"):
                 del sys.modules[name]
 
 

@@ -22,7 +22,8 @@ EXAMPLE_CSV = "example_track_profile.csv"   # shipped in plate3dof/data and in t
 
 
 def example_csv_path() -> Path:
-    return Path(str(resources.files("plate3dof") / "data" / EXAMPLE_CSV))
+    # this package by its own name (in an FMU a private one: plate3dof.fmu_build.build)
+    return Path(str(resources.files(__name__.partition(".")[0]) / "data" / EXAMPLE_CSV))
 
 
 def read_table(path: str | Path) -> np.ndarray:

@@ -88,8 +88,10 @@ def _heaviside(v: Mapping[str, Any], _res) -> Profile:
 def _csv_path(file: str, resources: str | None) -> Path:
     if file:
         return Path(file)
-    if resources:   # the copy shipped in this FMU's resources (bundled plate3dof package data)
-        for candidate in (Path(resources) / EXAMPLE_CSV, Path(resources) / "plate3dof" / "data" / EXAMPLE_CSV):
+    if resources:   # the copy shipped in this FMU's resources (this package's data, bundled
+        # under the FMU's private package name: plate3dof.fmu_build.build)
+        package = Path(__file__).resolve().parents[1].name
+        for candidate in (Path(resources) / EXAMPLE_CSV, Path(resources) / package / "data" / EXAMPLE_CSV):
             if candidate.is_file():
                 return candidate
     return example_csv_path()
