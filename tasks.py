@@ -55,6 +55,7 @@ SYSTEM_TOOLS: dict[str, SystemTool] = {
                                files=("/usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1",),
                                why="runs the aarch64 Linux FMU binaries"),
     "valgrind": SystemTool(("valgrind",), ("valgrind",), why="memory and instruction checks"),
+    "gdb": SystemTool(("gdb",), ("gdb",), why="the pythonfmu FMUs' exit check (breakpoints)"),
 }
 
 def say(message: str) -> None:

@@ -272,10 +272,16 @@ def private_sources(script: Path, folder: Path) -> tuple[Path, str]:
 
 def _finish_zip(fmu: Path, package: str) -> None:
     """The FMU as pythonfmu wrote it, less the top-level copy of pythonfmu's Python files
-    (the FMU uses the one in its private package)."""
+    (the FMU uses the one in its private package), with the Linux binary's exit fixed
+    (pythonfmu_exit.fix_exit)."""
+    from .pythonfmu_exit import fix_exit
+
     with zipfile.ZipFile(fmu) as zf:
         files = {n: zf.read(n) for n in zf.namelist() if not n.endswith("/")}
     files = {n: b for n, b in files.items() if not n.startswith("resources/pythonfmu/")}
+    for name in files:
+        if name.startswith("binaries/linux64/") and name.endswith(".so"):
+            files[name] = fix_exit(files[name])
     from .model_description import write_zip
 
     write_zip(fmu, files)
