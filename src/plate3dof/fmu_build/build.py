@@ -289,19 +289,23 @@ def _finish_zip(fmu: Path, package: str) -> None:
 
 def build_fmu(script: Path, out_dir: Path) -> Path:
     """Build one FMU from one script into out_dir; returns the FMU path."""
-    import pythonfmu
     from pythonfmu import Fmi2Slave
     from pythonfmu import builder
     from pythonfmu.builder import FmuBuilder
 
     script = Path(script).resolve()
-    saved_path, saved_modules = list(sys.path), dict(sys.modules)
+    saved_path, saved_modules = list(sys.path), set(sys.modules)
     saved_here = builder.HERE
     if not (builder.HERE / "resources" / "binaries").is_dir():   # a copy without binaries
         builder.HERE = _installed_pythonfmu()
+    stashed: dict = {}
     try:
         with tempfile.TemporaryDirectory(prefix="plate3dof_fmu_") as tmp:
             src, package = private_sources(script, Path(tmp) / "src")
+            # an FMU of this script already running in this process (its script module, its
+            # private package) steps aside for the build, and gets its modules back after it
+            stashed = {n: sys.modules.pop(n) for n in list(sys.modules)
+                       if n in (script.stem, package) or n.startswith(f"{package}.")}
             # At build time the script's pythonfmu is this process's (pythonfmu's builder checks
             # the class against its own Fmi2Slave); inside the FMU, the private copy.
             for name, module in list(sys.modules.items()):
@@ -309,7 +313,6 @@ def build_fmu(script: Path, out_dir: Path) -> Path:
                     sys.modules[f"{package}.{name}"] = module
             cls = _slave_class(src)
             saves_state = cls._get_fmu_state is not Fmi2Slave._get_fmu_state
-            assert issubclass(cls, pythonfmu.Fmi2Slave)
             built = FmuBuilder.build_FMU(src, dest=Path(tmp) / f"{cls.__name__}.fmu",
                                          project_files=[Path(tmp) / "src" / package],
                                          canGetAndSetFMUstate=saves_state,
@@ -325,9 +328,10 @@ def build_fmu(script: Path, out_dir: Path) -> Path:
         # the build imported the script and its private package: drop them again (and the
         # build-time aliases), leaving this process's modules and path as they were
         sys.path[:] = saved_path
-        for name in set(sys.modules) - set(saved_modules):
+        for name in set(sys.modules) - saved_modules | set(stashed):
             if name.startswith("_plate3dof_") or name in (script.stem, f"_plate3dof_build_{script.stem}"):
-                del sys.modules[name]
+                sys.modules.pop(name, None)
+        sys.modules.update(stashed)
 
 
 def build_script_fmu(model: str, out_dir: Path, fmu_src: Path | None = None) -> Path:
