@@ -42,9 +42,9 @@ def peak_of_run(args: list[str], cwd: Path) -> int:
 
 
 def test_run_peak_memory_is_within_1_5x_of_its_checks_estimate(tmp_path):
-    # 40 s at 1 ms: 40,001 points; the code before the fix peaked at ~0.8 GB here (5x the
-    # estimate), the estimate is 210 MB
-    stop, dt = 40.0, 1e-3
+    # 20 s at 1 ms: 20,001 points, an estimate of 168 MB; the code before the fix peaked at
+    # 514 MB here (3.1x; about 18 kB a point), this code 148 MB
+    stop, dt = 20.0, 1e-3
     n = int(round(stop / dt)) + 1
     estimate = memory_estimate(n, RUN_BYTES_PER_POINT, RUN_BASE_BYTES)
     out = tmp_path / "f.csv"
