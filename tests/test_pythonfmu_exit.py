@@ -113,9 +113,13 @@ def test_a_plain_fmpy_script_never_releases_the_state_from_the_exit_fini_arrays(
     assert not [h for h in hits if "_dl_fini" in h], hits
 
 
+#: child runs in the suite (about 1.2 CPU-s each); the 200-run is benchmarks/plain_fmpy_exit.py
+RUNS = 30
+
+
 def test_plain_fmpy_scripts_exit_cleanly(fmus):
-    """60 fresh interpreters, 2 at a time, each running the source FMU and the plate FMU with
+    """30 fresh interpreters, 2 at a time, each running the source FMU and the plate FMU with
     fmpy's FMU2Slave and nothing of plate3dof: every one exits 0 with the plate's result."""
-    counts = exit_counts(fmus[0], runs=60, jobs=2, source=fmus[1])
-    assert counts["outcomes"] == {"exit 0": 60}, counts
+    counts = exit_counts(fmus[0], runs=RUNS, jobs=2, source=fmus[1])
+    assert counts["outcomes"] == {"exit 0": RUNS}, counts
     assert len(counts["values"]) == 1 and 1e-5 < float(counts["values"][0]) < 1e-2

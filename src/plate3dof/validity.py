@@ -38,7 +38,7 @@ MAX_SPEED = 170.0            # m/s (612 km/h): above the wheel-on-rail record, 5
 STEP_TOLERANCE = 1e-9        # relative: (stop - start) / dt this close to a whole number is one
 PROGRESS_POINTS = 200_000    # a run of more communication points shows a progress bar (~2 s)
 # what `plate3dof run` holds at its peak (measured with ru_maxrss: docs/benchmarks.md "Memory
-# of plate3dof run"; about 130 MB and 680 B a point for a linear run): RUN_BASE_BYTES for the
+# of plate3dof run"; 100 to 130 MB and 680 to 810 B a point for a linear run): RUN_BASE_BYTES for the
 # interpreter with numpy, scipy and the CLI, and RUN_BYTES_PER_POINT a communication point (h,
 # dh, the states, the outputs and the output map's temporaries; a unilateral run's contact
 # columns; the CSV is written in chunks from views of these arrays), both rounded up

@@ -3,7 +3,9 @@ source scripts generated from one definition (SOURCE_SCRIPT), one Fmi2Slave clas
 native FMUs of fmu_src/native/ (plate3dof.fmu_build.native).
 
 For each script: pythonfmu builds the FMU with the plate3dof package bundled in its resources
-(so it runs wherever numpy and scipy import), then `model_description.fix_fmu` completes the
+under a private package name (so it runs wherever numpy and scipy import, and never touches
+the importer's modules: OWN_PACKAGE_LOADER below), its Linux binary's exit is fixed
+(pythonfmu_exit), then `model_description.fix_fmu` completes the
 modelDescription from the class's VARIABLES table and re-zips deterministically. The model name
 (and FMU file name) is the class name. FMU state support is declared only for classes that save
 their whole state themselves (override Fmi2Slave._get_fmu_state): pythonfmu's default keeps only
