@@ -257,3 +257,124 @@ void la_expm(int n, LaMat A, LaMat E)
         memcpy(E, T, sizeof T);
     }
 }
+
+/* ---- la_quiet (linalg.h) ------------------------------------------------------------------ */
+
+/* Cholesky factor L of the n x n symmetric A (A = L L^T): 0, or 1 if A is not positive definite
+ * to working precision (a pivot below 1e-12 of the largest diagonal element) */
+static int chol(int n, const double A[LA_QDOF][LA_QDOF], double L[LA_QDOF][LA_QDOF]) {
+    double big = 0.0;
+    for (int i = 0; i < n; i++) big = fmax(big, fabs(A[i][i]));
+    if (!(big > 0) || !isfinite(big)) return 1;
+    memset(L, 0, sizeof(double) * LA_QDOF * LA_QDOF);
+    for (int j = 0; j < n; j++) {
+        double d = A[j][j];
+        for (int k = 0; k < j; k++) d -= L[j][k] * L[j][k];
+        if (!(d > 1e-12 * big)) return 1;
+        L[j][j] = sqrt(d);
+        for (int i = j + 1; i < n; i++) {
+            double s = A[i][j];
+            for (int k = 0; k < j; k++) s -= L[i][k] * L[j][k];
+            L[i][j] = s / L[j][j];
+        }
+    }
+    return 0;
+}
+
+/* x = A^-1 b from A's Cholesky factor L */
+static void chol_solve(int n, const double L[LA_QDOF][LA_QDOF], const double *b, double *x) {
+    double y[LA_QDOF];
+    for (int i = 0; i < n; i++) {
+        double s = b[i];
+        for (int k = 0; k < i; k++) s -= L[i][k] * y[k];
+        y[i] = s / L[i][i];
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double s = y[i];
+        for (int k = i + 1; k < n; k++) s -= L[k][i] * x[k];
+        x[i] = s / L[i][i];
+    }
+}
+
+static double quad(int n, const double A[LA_QDOF][LA_QDOF], const double *x) {
+    double s = 0.0;
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < n; k++) s += x[i] * A[i][k] * x[k];
+    return s;
+}
+
+int la_quiet_init(LaQuiet *qb, int n, const double *Minv, const double *K, const double *B,
+                  const double *F0, const double *F1, int ni, const double *e, const double *f,
+                  const double *lq, const double *lv, const double *sigma) {
+    double Lk[LA_QDOF][LA_QDOF], Lm[LA_QDOF][LA_QDOF], Mi[LA_QDOF][LA_QDOF], rhs[LA_QDOF];
+    memset(qb, 0, sizeof *qb);
+    if (n < 1 || n > LA_QDOF || ni < 1 || ni > LA_QIND) return 0;
+    qb->n = n;
+    qb->ni = ni;
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < n; k++) {
+            qb->K[i][k] = 0.5 * (K[i * n + k] + K[k * n + i]);
+            Mi[i][k] = 0.5 * (Minv[i * n + k] + Minv[k * n + i]);
+        }
+    if (chol(n, qb->K, Lk) || chol(n, Mi, Lm)) return 0;
+    for (int c = 0; c < n; c++) {   /* M = Minv^-1, column by column */
+        double ec[LA_QDOF] = {0}, col[LA_QDOF];
+        ec[c] = 1.0;
+        chol_solve(n, Lm, ec, col);
+        for (int i = 0; i < n; i++) qb->M[i][c] = col[i];
+    }
+    chol_solve(n, Lk, F1, qb->a1);   /* K a1 = F1, K a0 = F0 - B a1 */
+    for (int i = 0; i < n; i++) {
+        double s = F0[i];
+        for (int k = 0; k < n; k++) s -= B[i * n + k] * qb->a1[k];
+        rhs[i] = s;
+    }
+    chol_solve(n, Lk, rhs, qb->a0);
+    for (int j = 0; j < ni; j++) {
+        double al = e[j], be = f[j], sc = fabs(e[j]), sl = fabs(f[j]), y[LA_QDOF];
+        for (int i = 0; i < n; i++) {
+            qb->lq[j][i] = lq[j * n + i];
+            qb->lv[j][i] = lv[j * n + i];
+            al += qb->lq[j][i] * qb->a0[i] + qb->lv[j][i] * qb->a1[i];
+            be += qb->lq[j][i] * qb->a1[i];
+            sc += fabs(qb->lq[j][i] * qb->a0[i]) + fabs(qb->lv[j][i] * qb->a1[i]);
+            sl += fabs(qb->lq[j][i] * qb->a1[i]);
+        }
+        chol_solve(n, Lk, qb->lq[j], y);
+        double d2 = 0.0;
+        for (int i = 0; i < n; i++) d2 += qb->lq[j][i] * y[i];
+        d2 += quad(n, Mi, qb->lv[j]);
+        qb->alpha[j] = sigma[j] * al;
+        qb->beta[j] = sigma[j] * be;
+        qb->dual[j] = sqrt(fmax(d2, 0.0));
+        qb->scale[j] = sc;
+        qb->slope[j] = sl;
+        if (!isfinite(al) || !isfinite(be) || !isfinite(qb->dual[j])) return 0;
+    }
+    return 1;
+}
+
+double la_quiet_length(const LaQuiet *qb, const double *s, double x) {
+    const int n = qb->n;
+    double hq[LA_QDOF], hv[LA_QDOF];
+    for (int i = 0; i < n; i++) {   /* the homogeneous part: s - s_p(x) */
+        hq[i] = s[i] - (qb->a0[i] + qb->a1[i] * x);
+        hv[i] = s[n + i] - qb->a1[i];
+    }
+    const double r = sqrt(fmax(quad(n, qb->K, hq) + quad(n, qb->M, hv), 0.0));
+    if (!isfinite(r)) return 0.0;
+    double J = INFINITY;
+    for (int j = 0; j < qb->ni; j++) {
+        /* rounding: 1e-12 of every magnitude that enters Q_j (thousands of ulps) */
+        double mag = qb->scale[j] + qb->slope[j] * fabs(x);
+        for (int i = 0; i < n; i++) mag += fabs(qb->lq[j][i] * s[i]) + fabs(qb->lv[j][i] * s[n + i]);
+        const double v = qb->alpha[j] + qb->beta[j] * x - qb->dual[j] * r * (1.0 + 1e-9) - 1e-12 * mag;
+        if (!(v > 0)) return 0.0;
+        /* the affine part falls at beta_j (its margin's growth 1e-12 slope_j counted as a
+         * fall): half the way to where it would meet the bound, so that a crossing is
+         * approached in steps that halve */
+        const double fall = -qb->beta[j] + 2e-12 * qb->slope[j];
+        if (fall > 0) J = fmin(J, 0.5 * v / fall);
+    }
+    return J;
+}

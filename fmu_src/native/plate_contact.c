@@ -300,6 +300,180 @@ static double root_fn(void *ctx, double x)
     return fval(r, x, r->which);
 }
 
+/* the supports that cross inside the sample interval [a, b] (Q, g: sigma Q_j and its rate at
+ * a and b): roots[j] the far side of support j's zero, INFINITY where none; -1 failure, 0 none,
+ * 1 some */
+static int interval_roots(Run *run, const double sigma[4], double tol, double a, double b,
+                          const double Qa[4], const double ga[4], const double Qb[4],
+                          const double gb[4], const double last_ok[4], double roots[4])
+{
+    int any = 0, quiet = 1;
+    for (int j = 0; j < 4; j++) {
+        roots[j] = INFINITY;
+        int dip = ga[j] < 0 && gb[j] > 0;
+        double low = dip ? fmax(Qa[j] + 2 * (b - a) * ga[j], Qb[j] - 2 * (b - a) * gb[j])
+                         : fmin(Qa[j], Qb[j]);
+        if (!(low > -tol && Qa[j] >= 0 && Qb[j] >= 0)) quiet = 0;
+    }
+    if (quiet) return 0;
+    for (int j = 0; j < 4; j++) {
+        run->e = j;
+        run->sigma = sigma[j];
+        double x_bad = -1.0, f_bad = 0.0;
+        if (Qb[j] < -tol) {
+            x_bad = b;
+            f_bad = Qb[j];
+        } else if (ga[j] < 0 && gb[j] > 0 && Qa[j] > -tol) {
+            run->which = 1;
+            double xm = root_brent(root_fn, run, &run->fail, a, b, ga[j], gb[j]);
+            run->which = 0;
+            double fm = fval(run, xm, 0);
+            if (run->fail) return -1;
+            if (fm < -tol) { x_bad = xm; f_bad = fm; }
+        }
+        if (x_bad >= 0) {
+            if (last_ok[j] < 0) roots[j] = 0.0;    /* below 0 since the start */
+            else {
+                double l = last_ok[j];
+                roots[j] = root_far(root_fn, run, &run->fail, l, x_bad, fval(run, l, 0), f_bad);
+                if (run->fail) return -1;
+            }
+            any = 1;
+        }
+    }
+    return any;
+}
+
+/* the first of the roots and those within SIMULTANEOUS of it: the event's time, who, state */
+static int take_event(Run *run, const double roots[4], double *x_ev, double s_ev[6], int *who)
+{
+    double t_first = INFINITY, t = -INFINITY;
+    for (int j = 0; j < 4; j++) t_first = fmin(t_first, roots[j]);
+    *who = 0;
+    for (int j = 0; j < 4; j++)
+        if (roots[j] <= t_first + SIMULTANEOUS) { *who |= 1 << j; t = fmax(t, roots[j]); }
+    *x_ev = t;
+    run->e = 0;
+    if (state_at(run, t, s_ev)) return -1;
+    return 1;
+}
+
+/* sigma Q and sigma dQ/dt at a state s with inputs u */
+static void signed_Q(const PlateModel *m, const ContactSet *st, const double sigma[4],
+                     const double s[6], const double u[4], const double du[4], double Q[4],
+                     double g[4])
+{
+    contact_Q(m, s, u, du, Q);
+    contact_dQ(m, st, s, u, du, g);
+    for (int j = 0; j < 4; j++) {
+        Q[j] *= sigma[j];
+        g[j] *= sigma[j];
+    }
+}
+
+/* the state at L with no event: one exact step from s0 (the linear step itself in the closed
+ * set for the step's first part) */
+static int rest_in_one(const PlateModel *m, ContactSets *cs, int idx, const ContactSet *st,
+                       const double s0[6], const double u0[4], const double du[4], double L,
+                       int first, const PlateDiscretisation *d_dt, double s_end[6])
+{
+    if (first) {
+        const PlateDiscretisation *d = cached(m, cs, idx, L, d_dt);
+        return !d || advance(m, st, d, s0, u0, du, s_end);
+    }
+    PlateDiscretisation fresh;
+    return discretise(m, st, L, &fresh) || advance(m, st, &fresh, s0, u0, du, s_end);
+}
+
+/* A long rest of the step (more than LONG_SAMPLES sample intervals): the bound of the exact
+ * solution (la_quiet, linalg.h) proves stretches of it free of events, crossed in one exact
+ * step each; where it cannot (a transient, an approaching zero, a set whose closed supports
+ * do not hold all three DOF) the scan samples at h_sample as for a short step, for at most
+ * LONG_SAMPLES intervals, then the rest at (rest) / LONG_SAMPLES: the cost of a step is bounded
+ * whatever its length. */
+#define LONG_SAMPLES 4096
+static int next_event_long(const PlateModel *m, ContactSets *cs, int idx, const ContactSet *st,
+                           const double sigma[4], const double s0[6], const double u0[4],
+                           const double du[4], double L, int first,
+                           const PlateDiscretisation *d_dt, double *x_ev, double s_ev[6],
+                           int *who, double s_end[6])
+{
+    const double tol = cs->tol;
+    const double *k = m->p + PAR_k1, *b = m->p + PAR_b1;
+    /* the bound: the set's K, B (the linear model's in the closed set), its force, every Q_j */
+    double K[3][3], B[3][3], F0[3], F1[3], Fk[3], Fb[3], e[4], f[4], lq[4][3], lv[4][3];
+    if (idx == CONTACT_ALL_CLOSED) {
+        memcpy(K, m->K, sizeof K);
+        memcpy(B, m->B, sizeof B);
+    } else {
+        support_sum(m->G, st->kc, K);
+        support_sum(m->G, st->bc, B);
+    }
+    gen_force(m, st->kc, u0, Fk);
+    gen_force(m, st->bc, du, Fb);
+    gen_force(m, st->kc, du, F1);
+    for (int a = 0; a < 3; a++) F0[a] = Fk[a] + Fb[a] + st->f[a];
+    for (int j = 0; j < 4; j++) {   /* contact_Q: Q0 + k h + b dh - k g.q - b g.qd */
+        e[j] = m->Q0[j] + k[j] * u0[j] + b[j] * du[j];
+        f[j] = k[j] * du[j];
+        for (int a = 0; a < 3; a++) {
+            lq[j][a] = -k[j] * m->G[a][j];
+            lv[j][a] = -b[j] * m->G[a][j];
+        }
+    }
+    LaQuiet qb;
+    const int bounded = la_quiet_init(&qb, 3, &m->Minv[0][0], &K[0][0], &B[0][0], F0, F1, 4, e,
+                                      f, &lq[0][0], &lv[0][0], sigma);
+    double hs = st->h_sample;
+    const PlateDiscretisation *d_hs;
+    PlateDiscretisation own;
+    if (first) d_hs = cached(m, cs, idx, hs, d_dt);
+    else d_hs = discretise(m, st, hs, &own) ? NULL : &own;
+    if (!d_hs) return -1;
+    double sa[6], sb[6], ua[4], ub[4], Qa[4], ga[4], Qb[4], gb[4], last_ok[4], roots[4];
+    memcpy(sa, s0, sizeof sa);
+    memcpy(ua, u0, sizeof ua);
+    signed_Q(m, st, sigma, sa, ua, du, Qa, ga);
+    for (int j = 0; j < 4; j++) last_ok[j] = Qa[j] >= 0 ? 0.0 : -1.0;
+    Run run = {m, st, s0, u0, du, 0, 1.0, 0, 0};
+    double a = 0.0;
+    for (int n = 0; a < L; n++) {
+        if (n == LONG_SAMPLES) {   /* the bound did not tell for long: coarser from here */
+            hs = fmax(hs, (L - a) / LONG_SAMPLES);
+            if (discretise(m, st, hs, &own)) return -1;
+            d_hs = &own;
+        }
+        const double J = bounded ? la_quiet_length(&qb, sa, a) : 0.0;
+        const int jump = J >= 2 * hs;
+        const double bnd = jump ? (J >= L - a ? L : a + J) : (hs >= L - a ? L : a + hs);
+        if (jump && bnd == L) break;   /* no event up to L */
+        const double len = bnd - a;
+        PlateDiscretisation fresh;
+        const PlateDiscretisation *d = d_hs;
+        if (len != hs) {
+            if (discretise(m, st, len, &fresh)) return -1;
+            d = &fresh;
+        }
+        if (advance(m, st, d, sa, ua, du, sb)) return -1;
+        for (int j = 0; j < 4; j++) ub[j] = u0[j] + du[j] * bnd;
+        signed_Q(m, st, sigma, sb, ub, du, Qb, gb);
+        if (!jump) {   /* the scan's test, as a short step's */
+            int r = interval_roots(&run, sigma, tol, a, bnd, Qa, ga, Qb, gb, last_ok, roots);
+            if (r < 0) return -1;
+            if (r > 0) return take_event(&run, roots, x_ev, s_ev, who);
+        }
+        for (int j = 0; j < 4; j++) {
+            if (Qb[j] >= 0) last_ok[j] = bnd;
+            Qa[j] = Qb[j];
+            ga[j] = gb[j];
+        }
+        memcpy(sa, sb, sizeof sa);
+        memcpy(ua, ub, sizeof ua);
+        a = bnd;
+    }
+    return rest_in_one(m, cs, idx, st, s0, u0, du, L, first, d_dt, s_end) ? -1 : 0;
+}
+
 /* the first event of set `idx` from s0 (input u0 + du x) within [0, L]: its time x_ev, the state
  * there and the supports switching (who bits); 0 none, 1 found, -1 failure */
 static int next_event(const PlateModel *m, ContactSets *cs, int idx, const ContactState *c,
@@ -314,85 +488,37 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
     int nsub = 1;
     if (isfinite(st->h_sample)) {
         double q = ceil(L / st->h_sample);
-        nsub = q > 1 ? (q > 1e7 ? 10000000 : (int)q) : 1;
+        if (q > LONG_SAMPLES)
+            return next_event_long(m, cs, idx, st, sigma, s0, u0, du, L, first, d_dt, x_ev,
+                                   s_ev, who, s_end);
+        nsub = q > 1 ? (int)q : 1;
     }
     const double hs = L / nsub;
-    double sa[6], sb[6], ua[4], ub[4], Qa[4], ga[4], Qb[4], gb[4];
+    double sa[6], sb[6], ua[4], ub[4], Qa[4], ga[4], Qb[4], gb[4], roots[4];
     double last_ok[4];     /* last x where sigma Q >= 0; -1: none */
     memcpy(sa, s0, sizeof sa);
     memcpy(ua, u0, sizeof ua);
-    contact_Q(m, sa, ua, du, Qa);
-    contact_dQ(m, st, sa, ua, du, ga);
-    for (int j = 0; j < 4; j++) {
-        Qa[j] *= sigma[j];
-        ga[j] *= sigma[j];
-        last_ok[j] = Qa[j] >= 0 ? 0.0 : -1.0;
-    }
+    signed_Q(m, st, sigma, sa, ua, du, Qa, ga);
+    for (int j = 0; j < 4; j++) last_ok[j] = Qa[j] >= 0 ? 0.0 : -1.0;
     Run run = {m, st, s0, u0, du, 0, 1.0, 0, 0};
+    /* every interval by the one length hs (the last one's b - a differs from it by rounding
+     * only): a set's cache then holds hs and the step's dt, nothing else; after an event (not
+     * first) one exponential for hs, computed once */
+    const double len = nsub == 1 ? L : hs;
+    const PlateDiscretisation *d;
+    PlateDiscretisation fresh;
+    if (first) d = cached(m, cs, idx, len, d_dt);
+    else d = discretise(m, st, len, &fresh) ? NULL : &fresh;
+    if (!d) return -1;
     double a = 0.0;
     for (int i = 0; i < nsub; i++) {
         const double b = i == nsub - 1 ? L : (i + 1) * hs;
-        /* every interval by the one length hs (the last one's b - a differs from it by
-         * rounding only): a set's cache then holds hs and the step's dt, nothing else */
-        const double len = nsub == 1 ? L : hs;
-        const PlateDiscretisation *d;
-        PlateDiscretisation fresh;
-        if (first) d = cached(m, cs, idx, len, d_dt);
-        else d = discretise(m, st, len, &fresh) ? NULL : &fresh;
-        if (!d || advance(m, st, d, sa, ua, du, sb)) return -1;
+        if (advance(m, st, d, sa, ua, du, sb)) return -1;
         for (int j = 0; j < 4; j++) ub[j] = u0[j] + du[j] * b;
-        contact_Q(m, sb, ub, du, Qb);
-        contact_dQ(m, st, sb, ub, du, gb);
-        double roots[4];
-        int any = 0, quiet = 1;
-        for (int j = 0; j < 4; j++) {
-            Qb[j] *= sigma[j];
-            gb[j] *= sigma[j];
-            roots[j] = INFINITY;
-            int dip = ga[j] < 0 && gb[j] > 0;
-            double low = dip ? fmax(Qa[j] + 2 * (b - a) * ga[j], Qb[j] - 2 * (b - a) * gb[j])
-                             : fmin(Qa[j], Qb[j]);
-            if (!(low > -tol && Qa[j] >= 0 && Qb[j] >= 0)) quiet = 0;
-        }
-        if (!quiet) {
-            for (int j = 0; j < 4; j++) {
-                run.e = j;
-                run.sigma = sigma[j];
-                double x_bad = -1.0, f_bad = 0.0;
-                if (Qb[j] < -tol) {
-                    x_bad = b;
-                    f_bad = Qb[j];
-                } else if (ga[j] < 0 && gb[j] > 0 && Qa[j] > -tol) {
-                    run.which = 1;
-                    double xm = root_brent(root_fn, &run, &run.fail, a, b, ga[j], gb[j]);
-                    run.which = 0;
-                    double fm = fval(&run, xm, 0);
-                    if (run.fail) return -1;
-                    if (fm < -tol) { x_bad = xm; f_bad = fm; }
-                }
-                if (x_bad >= 0) {
-                    if (last_ok[j] < 0) roots[j] = 0.0;    /* below 0 since the start */
-                    else {
-                        double l = last_ok[j];
-                        roots[j] = root_far(root_fn, &run, &run.fail, l, x_bad,
-                                            fval(&run, l, 0), f_bad);
-                        if (run.fail) return -1;
-                    }
-                    any = 1;
-                }
-            }
-        }
-        if (any) {
-            double t_first = INFINITY, t = -INFINITY;
-            for (int j = 0; j < 4; j++) t_first = fmin(t_first, roots[j]);
-            *who = 0;
-            for (int j = 0; j < 4; j++)
-                if (roots[j] <= t_first + SIMULTANEOUS) { *who |= 1 << j; t = fmax(t, roots[j]); }
-            *x_ev = t;
-            run.e = 0;
-            if (state_at(&run, t, s_ev)) return -1;
-            return 1;
-        }
+        signed_Q(m, st, sigma, sb, ub, du, Qb, gb);
+        int r = interval_roots(&run, sigma, tol, a, b, Qa, ga, Qb, gb, last_ok, roots);
+        if (r < 0) return -1;
+        if (r > 0) return take_event(&run, roots, x_ev, s_ev, who);
         for (int j = 0; j < 4; j++) {
             if (Qb[j] >= 0) last_ok[j] = b;
             Qa[j] = Qb[j];
@@ -402,15 +528,11 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
         memcpy(ua, ub, sizeof ua);
         a = b;
     }
-    if (nsub == 1) memcpy(s_end, sb, sizeof sb);   /* the whole rest in one exact step */
-    else if (first) {
-        const PlateDiscretisation *d = cached(m, cs, idx, L, d_dt);
-        if (!d || advance(m, st, d, s0, u0, du, s_end)) return -1;
-    } else {
-        PlateDiscretisation fresh;
-        if (discretise(m, st, L, &fresh) || advance(m, st, &fresh, s0, u0, du, s_end)) return -1;
+    if (nsub == 1) {   /* the whole rest in one exact step */
+        memcpy(s_end, sb, sizeof sb);
+        return 0;
     }
-    return 0;
+    return rest_in_one(m, cs, idx, st, s0, u0, du, L, first, d_dt, s_end) ? -1 : 0;
 }
 
 int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation *d_dt,

@@ -1020,6 +1020,119 @@ static void random_body(InstanceState *st) {
     for (size_t i = 0; i < sizeof *st; i++) ((uint8_t *)st)[i] = (uint8_t)rnd();
 }
 
+/* ---- helpers of the cases of issue 33 (findings 3, 7, 8, 9, 12) ------------------------------ */
+#include <signal.h>
+#include <sys/time.h>
+#include <time.h>
+#include <unistd.h>
+
+/* a call past its time limit: the case fails at once (SIGALRM) instead of hanging */
+static void watchdog_fired(int sig) {
+    (void)sig;
+    static const char msg[] = "FAIL a call ran past its time limit\n";
+    if (write(1, msg, sizeof msg - 1) < 0) _exit(4);
+    _exit(3);
+}
+
+static void watchdog(double seconds) {   /* 0: off */
+    struct itimerval t;
+    memset(&t, 0, sizeof t);
+    t.it_value.tv_sec = (time_t)seconds;
+    t.it_value.tv_usec = (suseconds_t)((seconds - floor(seconds)) * 1e6);
+    signal(SIGALRM, watchdog_fired);
+    setitimer(ITIMER_REAL, &t, NULL);
+}
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int set_bool(ModelInstance *c, unsigned vr, int on) {
+#if FMI_VERSION == 2
+    fmi2Boolean b = on ? fmi2True : fmi2False;
+    return fmi2SetBoolean(c, &vr, 1, &b);
+#else
+    fmi3Boolean b = on ? fmi3True : fmi3False;
+    return fmi3SetBoolean(c, &vr, 1, &b, 1);
+#endif
+}
+
+static int has_var(const char *name) {
+    for (unsigned vr = 0; vr < N_VARIABLES; vr++)
+        if (!strcmp(VARIABLES[vr].name, name)) return 1;
+    return 0;
+}
+
+/* an instance with the parameter `unilateral` as given and the named inputs set in
+ * Instantiated (start_on_inputs too when asked), in initialization mode (init) or after it */
+static ModelInstance *prepared(InterfaceType type, int unilateral, int soi, const char *const *names,
+                               const double *values, int n, int init) {
+    ModelInstance *c = instantiate(type, "case", INSTANTIATION_TOKEN, 0);
+    if (!c) { fprintf(stderr, "instantiation failed\n"); exit(2); }
+    if (has_var("unilateral")) set_bool(c, vr_of("unilateral"), unilateral);
+    if (soi) set_bool(c, vr_of("start_on_inputs"), 1);
+    for (int i = 0; i < n; i++) {
+        unsigned vr = vr_of(names[i]);
+        set_reals(c, &vr, 1, &values[i]);
+    }
+#if FMI_VERSION == 2
+    fmi2SetupExperiment(c, fmi2False, 0, 0.0, fmi2False, 0.0);
+    fmi2EnterInitializationMode(c);
+    if (!init && fmi2ExitInitializationMode(c) != fmi2OK) { fprintf(stderr, "exit init failed\n"); exit(2); }
+#else
+    fmi3EnterInitializationMode(c, fmi3False, 0, 0.0, fmi3False, 0);
+    if (!init && fmi3ExitInitializationMode(c) != fmi3OK) { fprintf(stderr, "exit init failed\n"); exit(2); }
+#endif
+    return c;
+}
+
+/* the inputs of the long-step case: a drop under one support and a slow rise under another
+ * (the plate then rests on three supports and tilts), a rail drop and a slow rail ramp */
+#ifdef CONTACT_SETS
+static const char *const LONG_INPUTS[] = {"h1", "h2", "dh3"};
+static const double LONG_VALUES[] = {-0.01, 0.002, 1e-7};
+#define RAMPED "h3"
+#else
+static const char *const LONG_INPUTS[] = {"r_L", "dr_R"};
+static const double LONG_VALUES[] = {-3e-4, 1e-7};
+#define RAMPED "r_R"
+#endif
+#define N_LONG ((int)(sizeof LONG_VALUES / sizeof LONG_VALUES[0]))
+#define RAMP_RATE 1e-7
+
+/* the ramped input where its first-order hold says at time t (a host that follows the ramp:
+ * no jump at the communication point) */
+static void ramp_to(ModelInstance *c, double t) {
+    unsigned vr = vr_of(RAMPED);
+    double v = RAMP_RATE * t;
+    set_reals(c, &vr, 1, &v);
+}
+
+/* every Real output of a and b agrees to 1e-9 relative and absolute (an acceleration that
+ * is 0 shows the rounding of forces of 1e7 N) */
+static int outputs_agree(ModelInstance *a, ModelInstance *b, char *worst, size_t len) {
+    int ok = 1;
+    double bad = 0.0;
+    snprintf(worst, len, "all agree");
+    for (unsigned vr = 0; vr < N_VARIABLES; vr++) {
+        if (VARIABLES[vr].causality != CAUSALITY_OUTPUT || VARIABLES[vr].type != TYPE_REAL) continue;
+        double ya, yb;
+        get_real(a, vr, &ya);
+        get_real(b, vr, &yb);
+        double err = fabs(ya - yb) / (1e-9 + 1e-9 * fmax(fabs(ya), fabs(yb)));
+        if (!(err <= 1.0)) {
+            ok = 0;
+            if (!(err <= bad)) {
+                bad = err;
+                snprintf(worst, len, "%s: %.17g against %.17g", VARIABLES[vr].name, ya, yb);
+            }
+        }
+    }
+    return ok;
+}
+
 static int cases(const char *name) {
     const int cs = CoSimulation;
     if (!strcmp(name, "state-counters")) {   /* defect 1 */
@@ -1203,6 +1316,50 @@ static int cases(const char *name) {
 #else
         printf("SKIP fmi2GetDirectionalDerivative has no adjoint form\n");
 #endif
+    } else if (!strcmp(name, "long-step")) {   /* issue 33 finding 3 */
+        /* one step of 1e4 s and one of 1e5 s with unilateral contacts finish within 1 s (the
+         * watchdog fails the case otherwise) and give the state of the same interval split in
+         * steps: 1 s of 1 ms steps (every event of the start), then ten equal steps */
+        if (!has_var("unilateral")) { printf("SKIP no unilateral contacts\n"); return 0; }
+        const double limit = 1.0, lengths[2] = {1e4, 1e5};
+        for (int k = 0; k < 2; k++) {
+            const double L = lengths[k];
+            ModelInstance *one = prepared(cs, 1, 0, LONG_INPUTS, LONG_VALUES, N_LONG, 0);
+            watchdog(limit * 5);
+            double t0 = now();
+            int st = do_step(one, 0.0, L);
+            double took = now() - t0;
+            watchdog(0);
+            char msg[300];
+            snprintf(msg, sizeof msg, "one step of %g s: status %d in %.3f s (limit %g s)", L, st,
+                     took, limit);
+            expect(st == 0 && took < limit, msg);
+            ModelInstance *split = prepared(cs, 1, 0, LONG_INPUTS, LONG_VALUES, N_LONG, 0);
+            double t = 0.0;
+            int ok = 1;
+            watchdog(limit * 20);
+            for (int i = 0; i < 1000; i++, t = 1e-3 * i) {
+                ramp_to(split, t);
+                ok &= do_step(split, t, 1e-3) == 0;
+            }
+            t = 1.0;
+            for (int i = 0; i < 10; i++) {
+                double h = (L - 1.0) / 10;
+                ramp_to(split, t);
+                ok &= do_step(split, t, h) == 0;
+                t += h;
+            }
+            watchdog(0);
+            ramp_to(one, L);   /* the outputs at L on the inputs there */
+            ramp_to(split, L);
+            char worst[300];
+            int agree = outputs_agree(one, split, worst, sizeof worst);
+            snprintf(msg, sizeof msg, "one step of %g s = the same interval split in 1010 steps "
+                     "(%s)", L, worst);
+            expect(ok && agree, msg);
+            free_instance(one);
+            free_instance(split);
+        }
     } else {
         fprintf(stderr, "unknown case %s\n", name);
         return 2;

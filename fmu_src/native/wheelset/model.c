@@ -358,6 +358,34 @@ static double largest_eig2(const double Minv[2], const double X[2][2]) {
     return h + sqrt(fmax(h * h - (a * d - b * c), 0.0));
 }
 
+/* K, B of contact set i: the closed wheels' Kelvin elements (the linear model's in the closed
+ * set) */
+static void set_KB(const WheelsetModel *m, int i, double K[2][2], double B[2][2]) {
+    if (i == WS_ALL_CLOSED) {
+        memcpy(K, m->K, sizeof(double) * 4);
+        memcpy(B, m->B, sizeof(double) * 4);
+        return;
+    }
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++) {
+            double sk = 0.0, sb = 0.0;
+            for (int w = 0; w < 2; w++)
+                if ((i >> w) & 1) {
+                    sk += kc * (m->Wc[a][w] * m->Wc[b][w]);
+                    sb += bc * (m->Wc[a][w] * m->Wc[b][w]);
+                }
+#if WHEELSET_MOTION   /* the axle-box springs stay whatever the wheels do */
+            for (int w = 0; w < 2; w++) {
+                sk += m->p[PAR_k_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
+                sb += m->p[PAR_b_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
+            }
+#endif
+            K[a][b] = sk;
+            B[a][b] = sb;
+        }
+}
+
 /* the set of index i, built on first use (the all-closed set is the linear model's A) */
 static const WheelsetContactSet *get_set(ModelData *data, int i) {
     WheelsetContactSet *st = &data->sets[i];
@@ -365,29 +393,10 @@ static const WheelsetContactSet *get_set(ModelData *data, int i) {
     const WheelsetModel *m = &data->m;
     memset(st, 0, sizeof *st);
     double K[2][2], B[2][2];
+    set_KB(m, i, K, B);
     if (i == WS_ALL_CLOSED) {
         memcpy(st->A, m->A, sizeof st->A);
-        memcpy(K, m->K, sizeof K);
-        memcpy(B, m->B, sizeof B);
     } else {
-        const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
-        for (int a = 0; a < 2; a++)
-            for (int b = 0; b < 2; b++) {
-                double sk = 0.0, sb = 0.0;
-                for (int w = 0; w < 2; w++)
-                    if ((i >> w) & 1) {
-                        sk += kc * (m->Wc[a][w] * m->Wc[b][w]);
-                        sb += bc * (m->Wc[a][w] * m->Wc[b][w]);
-                    }
-#if WHEELSET_MOTION   /* the axle-box springs stay whatever the wheels do */
-                for (int w = 0; w < 2; w++) {
-                    sk += m->p[PAR_k_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
-                    sb += m->p[PAR_b_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
-                }
-#endif
-                K[a][b] = sk;
-                B[a][b] = sb;
-            }
         for (int r = 0; r < 2; r++) {
             st->A[r][2 + r] = 1.0;
             for (int c = 0; c < 2; c++) {
@@ -528,6 +537,162 @@ static double root_fn(void *ctx, double x) {
     return run_f(r, x, r->which);
 }
 
+/* the sample interval [a, b] of the scan (N, g: sigma N_w and its rate at a and b): roots[w]
+ * the far side of wheel w's zero, INFINITY where none; -1 failure, 0 none, 1 some */
+static int interval_roots(Run *run, const double sigma[2], double tol, double a, double b,
+                          const double Na[2], const double ga[2], const double Nb[2],
+                          const double gb[2], const double last_ok[2], double roots[2]) {
+    int any = 0, quiet = 1;
+    roots[0] = roots[1] = INFINITY;
+    for (int w = 0; w < 2; w++) {
+        int dip = ga[w] < 0 && gb[w] > 0;
+        double low = dip ? fmax(Na[w] + 2 * (b - a) * ga[w], Nb[w] - 2 * (b - a) * gb[w])
+                         : fmin(Na[w], Nb[w]);
+        if (!(low > -tol && Na[w] >= 0 && Nb[w] >= 0)) quiet = 0;
+    }
+    if (quiet) return 0;
+    for (int w = 0; w < 2; w++) {
+        run->e = w;
+        run->sigma = sigma[w];
+        double x_bad = -1.0, f_bad = 0.0;
+        if (Nb[w] < -tol) {
+            x_bad = b;
+            f_bad = Nb[w];
+        } else if (ga[w] < 0 && gb[w] > 0 && Na[w] > -tol) {   /* a dip inside */
+            run->which = 1;
+            double xm = root_brent(root_fn, run, &run->fail, a, b, ga[w], gb[w]);
+            run->which = 0;
+            double fm = run_f(run, xm, 0);
+            if (run->fail) return -1;
+            if (fm < -tol) { x_bad = xm; f_bad = fm; }
+        }
+        if (x_bad >= 0) {
+            if (last_ok[w] < 0) roots[w] = 0.0;   /* past zero since the start */
+            else {
+                double l = last_ok[w];
+                roots[w] = root_far(root_fn, run, &run->fail, l, x_bad, run_f(run, l, 0), f_bad);
+                if (run->fail) return -1;
+            }
+            any = 1;
+        }
+    }
+    return any;
+}
+
+/* the first of the roots and those within SIMULTANEOUS of it: the event's time, who, state */
+static int take_event(Run *run, const double roots[2], double *x_ev, double s_ev[4], int *who) {
+    double t_first = fmin(roots[0], roots[1]), t = -INFINITY;
+    *who = 0;
+    for (int w = 0; w < 2; w++)
+        if (roots[w] <= t_first + SIMULTANEOUS) { *who |= 1 << w; t = fmax(t, roots[w]); }
+    *x_ev = t;
+    return run_state(run, t, s_ev) ? -1 : 1;
+}
+
+/* sigma N_w and sigma dN_w/dt at state s, x into the run (rail r0 + dr x, force F0 + F1 x) */
+static void signed_N(const WheelsetModel *m, const WheelsetContactSet *st, const double sigma[2],
+                     const double s[4], const double r0[2], const double dr[2],
+                     const double F0[2], const double F1[2], double x, double N[2], double g[2]) {
+    double rail[2], F[2];
+    for (int w = 0; w < 2; w++) {
+        rail[w] = x == 0.0 ? r0[w] : r0[w] + dr[w] * x;
+        F[w] = x == 0.0 ? F0[w] : F0[w] + F1[w] * x;
+    }
+    for (int w = 0; w < 2; w++) {
+        N[w] = sigma[w] * wheel_N(m, s, rail, dr, w);
+        g[w] = sigma[w] * wheel_dN(m, st, s, F, dr, w);
+    }
+}
+
+/* the state at L with no event: one exact step from s0 (the linear step itself in the closed
+ * set for the step's first part) */
+static int rest_in_one(ModelData *data, int idx, const WheelsetContactSet *st, const double s0[4],
+                       const double F0[2], const double F1[2], double L, int first,
+                       const WheelsetDiscretisation *d_dt, double s_end[4]) {
+    const WheelsetDiscretisation *d;
+    WheelsetDiscretisation fresh;
+    if (first) d = set_disc(data, idx, L, d_dt);
+    else d = discretise_A(&data->m, st->A, L, &fresh) ? NULL : &fresh;
+    return !d || advance(d, s0, F0, F1, s_end);
+}
+
+/* A long rest of the step (more than LONG_SAMPLES sample intervals; plate_contact.c's
+ * next_event_long): the bound of the exact solution (la_quiet, linalg.h) proves stretches
+ * free of events, crossed in one exact step each; where it cannot (a transient, an approaching
+ * zero, a lifted wheel: the wheelset then rolls freely) the scan samples at h_sample, for at
+ * most LONG_SAMPLES intervals, then the rest at (rest) / LONG_SAMPLES: the cost of a step is
+ * bounded whatever its length. */
+#define LONG_SAMPLES 4096
+static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *st,
+                           const double sigma[2], const double s0[4], const double F0[2],
+                           const double F1[2], const double r0[2], const double dr[2], double L,
+                           int first, const WheelsetDiscretisation *d_dt, double *x_ev,
+                           double s_ev[4], int *who, double s_end[4]) {
+    const WheelsetModel *m = &data->m;
+    const double tol = data->tol, kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    double K[2][2], B[2][2], Minv[2][2] = {{m->Minv[0], 0.0}, {0.0, m->Minv[1]}};
+    double e[2], f[2], lq[2][2], lv[2][2];
+    set_KB(m, idx, K, B);
+    for (int w = 0; w < 2; w++) {   /* wheel_N: N0 + kc r + bc dr - kc Wc.q - bc Wc.qd */
+        e[w] = m->N0[w] + kc * r0[w] + bc * dr[w];
+        f[w] = kc * dr[w];
+        for (int a = 0; a < 2; a++) {
+            lq[w][a] = -kc * m->Wc[a][w];
+            lv[w][a] = -bc * m->Wc[a][w];
+        }
+    }
+    LaQuiet qb;
+    const int bounded = la_quiet_init(&qb, 2, &Minv[0][0], &K[0][0], &B[0][0], F0, F1, 2, e, f,
+                                      &lq[0][0], &lv[0][0], sigma);
+    double hs = st->h_sample;
+    const WheelsetDiscretisation *d_hs;
+    WheelsetDiscretisation own;
+    if (first) d_hs = set_disc(data, idx, hs, d_dt);
+    else d_hs = discretise_A(m, st->A, hs, &own) ? NULL : &own;
+    if (!d_hs) return -1;
+    double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], roots[2];
+    memcpy(sa, s0, sizeof sa);
+    signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
+    for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
+    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    double a = 0.0;
+    for (int n = 0; a < L; n++) {
+        if (n == LONG_SAMPLES) {   /* the bound did not tell for long: coarser from here */
+            hs = fmax(hs, (L - a) / LONG_SAMPLES);
+            if (discretise_A(m, st->A, hs, &own)) return -1;
+            d_hs = &own;
+        }
+        const double J = bounded ? la_quiet_length(&qb, sa, a) : 0.0;
+        const int jump = J >= 2 * hs;
+        const double bnd = jump ? (J >= L - a ? L : a + J) : (hs >= L - a ? L : a + hs);
+        if (jump && bnd == L) break;   /* no event up to L */
+        const double len = bnd - a;
+        WheelsetDiscretisation fresh;
+        const WheelsetDiscretisation *d = d_hs;
+        if (len != hs) {
+            if (discretise_A(m, st->A, len, &fresh)) return -1;
+            d = &fresh;
+        }
+        double Fa[2];
+        for (int w = 0; w < 2; w++) Fa[w] = a == 0.0 ? F0[w] : F0[w] + F1[w] * a;
+        if (advance(d, sa, Fa, F1, sb)) return -1;
+        signed_N(m, st, sigma, sb, r0, dr, F0, F1, bnd, Nb, gb);
+        if (!jump) {   /* the scan's test, as a short step's */
+            int r = interval_roots(&run, sigma, tol, a, bnd, Na, ga, Nb, gb, last_ok, roots);
+            if (r < 0) return -1;
+            if (r > 0) return take_event(&run, roots, x_ev, s_ev, who);
+        }
+        for (int w = 0; w < 2; w++) {
+            if (Nb[w] >= 0) last_ok[w] = bnd;
+            Na[w] = Nb[w];
+            ga[w] = gb[w];
+        }
+        memcpy(sa, sb, sizeof sa);
+        a = bnd;
+    }
+    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
+}
+
 /* The first event of set idx from s0 within [0, L] (plate_contact.c's next_event): its time
  * x_ev, the state there, the wheels switching (who bits); 0 none (s_end the state at L), 1
  * found, -1 failure. F0, F1: the set's force; r0, dr: the rails from s0 on. */
@@ -543,80 +708,35 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
     int nsub = 1;
     if (isfinite(st->h_sample)) {
         double q = ceil(L / st->h_sample);
-        nsub = q > 1 ? (q > 1e7 ? 10000000 : (int)q) : 1;
+        if (q > LONG_SAMPLES)
+            return next_event_long(data, idx, st, sigma, s0, F0, F1, r0, dr, L, first, d_dt,
+                                   x_ev, s_ev, who, s_end);
+        nsub = q > 1 ? (int)q : 1;
     }
     const double hs = L / nsub;
-    double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], rail[2], F[2];
+    double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], roots[2];
     memcpy(sa, s0, sizeof sa);
-    for (int w = 0; w < 2; w++) {
-        Na[w] = sigma[w] * wheel_N(m, sa, r0, dr, w);
-        ga[w] = sigma[w] * wheel_dN(m, st, sa, F0, dr, w);
-        last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
-    }
+    signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
+    for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
     Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    /* one length hs (the cache holds hs and dt); after an event one exponential, once */
+    const double len = nsub == 1 ? L : hs;
+    const WheelsetDiscretisation *d;
+    WheelsetDiscretisation fresh;
+    if (first) d = set_disc(data, idx, len, d_dt);
+    else d = discretise_A(m, st->A, len, &fresh) ? NULL : &fresh;
+    if (!d) return -1;
     double a = 0.0;
     for (int i = 0; i < nsub; i++) {
         const double b = i == nsub - 1 ? L : (i + 1) * hs;
-        const double len = nsub == 1 ? L : hs;   /* one length: the cache holds hs and dt */
-        const WheelsetDiscretisation *d;
-        WheelsetDiscretisation fresh;
-        if (first) d = set_disc(data, idx, len, d_dt);
-        else d = discretise_A(m, st->A, len, &fresh) ? NULL : &fresh;
         /* the interval from sa: its force at a */
         double Fa[2];
         for (int w = 0; w < 2; w++) Fa[w] = i == 0 ? F0[w] : F0[w] + F1[w] * a;
-        if (!d || advance(d, sa, Fa, F1, sb)) return -1;
-        for (int w = 0; w < 2; w++) {
-            rail[w] = r0[w] + dr[w] * b;
-            F[w] = F0[w] + F1[w] * b;
-        }
-        double roots[2] = {INFINITY, INFINITY};
-        int any = 0, quiet = 1;
-        for (int w = 0; w < 2; w++) {
-            Nb[w] = sigma[w] * wheel_N(m, sb, rail, dr, w);
-            gb[w] = sigma[w] * wheel_dN(m, st, sb, F, dr, w);
-            int dip = ga[w] < 0 && gb[w] > 0;
-            double low = dip ? fmax(Na[w] + 2 * (b - a) * ga[w], Nb[w] - 2 * (b - a) * gb[w])
-                             : fmin(Na[w], Nb[w]);
-            if (!(low > -tol && Na[w] >= 0 && Nb[w] >= 0)) quiet = 0;
-        }
-        if (!quiet) {
-            for (int w = 0; w < 2; w++) {
-                run.e = w;
-                run.sigma = sigma[w];
-                double x_bad = -1.0, f_bad = 0.0;
-                if (Nb[w] < -tol) {
-                    x_bad = b;
-                    f_bad = Nb[w];
-                } else if (ga[w] < 0 && gb[w] > 0 && Na[w] > -tol) {   /* a dip inside */
-                    run.which = 1;
-                    double xm = root_brent(root_fn, &run, &run.fail, a, b, ga[w], gb[w]);
-                    run.which = 0;
-                    double fm = run_f(&run, xm, 0);
-                    if (run.fail) return -1;
-                    if (fm < -tol) { x_bad = xm; f_bad = fm; }
-                }
-                if (x_bad >= 0) {
-                    if (last_ok[w] < 0) roots[w] = 0.0;   /* past zero since the start */
-                    else {
-                        double l = last_ok[w];
-                        roots[w] = root_far(root_fn, &run, &run.fail, l, x_bad, run_f(&run, l, 0),
-                                            f_bad);
-                        if (run.fail) return -1;
-                    }
-                    any = 1;
-                }
-            }
-        }
-        if (any) {
-            double t_first = fmin(roots[0], roots[1]), t = -INFINITY;
-            *who = 0;
-            for (int w = 0; w < 2; w++)
-                if (roots[w] <= t_first + SIMULTANEOUS) { *who |= 1 << w; t = fmax(t, roots[w]); }
-            *x_ev = t;
-            if (run_state(&run, t, s_ev)) return -1;
-            return 1;
-        }
+        if (advance(d, sa, Fa, F1, sb)) return -1;
+        signed_N(m, st, sigma, sb, r0, dr, F0, F1, b, Nb, gb);
+        int r = interval_roots(&run, sigma, tol, a, b, Na, ga, Nb, gb, last_ok, roots);
+        if (r < 0) return -1;
+        if (r > 0) return take_event(&run, roots, x_ev, s_ev, who);
         for (int w = 0; w < 2; w++) {
             if (Nb[w] >= 0) last_ok[w] = b;
             Na[w] = Nb[w];
@@ -626,15 +746,11 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
         a = b;
     }
     /* no event: the whole rest in one exact step (the linear step itself in the closed set) */
-    if (nsub == 1) memcpy(s_end, sb, sizeof sb);
-    else {
-        const WheelsetDiscretisation *d;
-        WheelsetDiscretisation fresh;
-        if (first) d = set_disc(data, idx, L, d_dt);
-        else d = discretise_A(m, st->A, L, &fresh) ? NULL : &fresh;
-        if (!d || advance(d, s0, F0, F1, s_end)) return -1;
+    if (nsub == 1) {
+        memcpy(s_end, sb, sizeof sb);
+        return 0;
     }
-    return 0;
+    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
 }
 
 /* the events of one step, logged once the step has succeeded */
