@@ -27,8 +27,18 @@ ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "fmu_src" / "native"
 pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc with ASan/UBSan")
 
+# issue 33: a long unilateral step's time limit and step-split oracle (finding 3), derivatives
+# of every unknown against finite differences of the FMU's own outputs with kink detection
+# (findings 7, 8, 9), GetDerivatives = GetReal of the derivatives (finding 12)
+MODEL_CASES = ("long-step", "derivatives-all-unknowns", "wheelset-init-derivatives",
+               "unilateral-derivatives", "derivatives-one-computation")
 PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
-               "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null")
+               "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null",
+               *MODEL_CASES)
+# the wheelsets (force- and motion-coupled, and the force-coupled one unilateral by default) and
+# the plate unilateral by default
+WHEELSET_MODELS = tuple(m for m in ("wheelset", "wheelset_unilateral", "wheelset_spring",
+                                    "plate_unilateral") if m in FUZZ_MODELS)
 # the cases that apply to a model without inputs, states or tunable parameters
 SOURCE_CASES = ("state-body", "stop-time", "instantiate-logged", "states-freed", "adjoint-null")
 
@@ -67,6 +77,17 @@ def test_source_regression_case(fuzzers, version, case):
     _clean(r, case)
     assert r.returncode == 0 and r.stdout, (r.stdout, r.stderr[-2000:])
     assert all(line.startswith(("PASS", "SKIP")) for line in r.stdout.splitlines()), r.stdout
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("case", MODEL_CASES)
+@pytest.mark.parametrize("model", WHEELSET_MODELS)
+def test_wheelset_regression_case(fuzzers, model, version, case):
+    r = run(fuzzers(model, version), "case", case, timeout=300)
+    _clean(r, case)
+    lines = r.stdout.splitlines()
+    assert lines and r.returncode == 0, (r.returncode, r.stdout, r.stderr[-2000:])
+    assert all(line.startswith(("PASS", "SKIP")) for line in lines), r.stdout
 
 
 # a short run per model: the plate and one source of each FMI version in full, the rest briefly

@@ -1133,6 +1133,251 @@ static int outputs_agree(ModelInstance *a, ModelInstance *b, char *worst, size_t
     return ok;
 }
 
+/* ---- finite differences of the FMU's own outputs (issue 33 findings 7, 8, 9) ----------------- */
+static int directional(ModelInstance *c, unsigned unk, unsigned kn, double *d) {
+    double seed = 1.0;
+#if FMI_VERSION == 2
+    return fmi2GetDirectionalDerivative(c, &unk, 1, &kn, 1, &seed, d);
+#else
+    return fmi3GetDirectionalDerivative(c, &unk, 1, &kn, 1, &seed, 1, d, 1);
+#endif
+}
+
+static int get_states(ModelInstance *c, double *x) {
+#if FMI_VERSION == 2
+    return fmi2GetContinuousStates(c, x, N_STATES);
+#else
+    return fmi3GetContinuousStates(c, x, N_STATES);
+#endif
+}
+
+static int set_states(ModelInstance *c, const double *x) {
+#if FMI_VERSION == 2
+    return fmi2SetContinuousStates(c, x, N_STATES);
+#else
+    return fmi3SetContinuousStates(c, x, N_STATES);
+#endif
+}
+
+static int get_bool(ModelInstance *c, unsigned vr) {
+#if FMI_VERSION == 2
+    fmi2Boolean b = fmi2False;
+    fmi2GetBoolean(c, &vr, 1, &b);
+#else
+    fmi3Boolean b = fmi3False;
+    fmi3GetBoolean(c, &vr, 1, &b, 1);
+#endif
+    return b != 0;
+}
+
+/* the contact state the outputs show (Boolean outputs contact*), one bit per support/wheel */
+static int contact_bits(ModelInstance *c) {
+    int bits = 0, n = 0;
+    for (unsigned vr = 0; vr < N_VARIABLES; vr++)
+        if (VARIABLES[vr].type == TYPE_BOOLEAN && !strncmp(VARIABLES[vr].name, "contact", 7) &&
+            strcmp(VARIABLES[vr].name, "contact_lost"))
+            bits |= get_bool(c, vr) << n++;
+    return bits;
+}
+
+#define FD_MAX 160
+typedef struct { unsigned vr[FD_MAX]; int n; } VrList;
+
+/* the unknowns the standard defines now: Real outputs (they hold the state derivatives), in
+ * initialization mode also the calculated parameters (FMI 2.0.4 section 2.1.9, FMI 3.0.2
+ * section 2.2.11: InitialUnknowns, Outputs, Derivatives) */
+static VrList unknowns_now(ModelInstance *c) {
+    VrList l = {{0}, 0};
+    for (unsigned vr = 0; vr < N_VARIABLES && l.n < FD_MAX; vr++) {
+        const VariableInfo *v = &VARIABLES[vr];
+        if (v->type != TYPE_REAL) continue;
+        if (v->causality == CAUSALITY_OUTPUT ||
+            (c->st.state == StateInitializationMode && v->causality == CAUSALITY_CALCULATED_PARAMETER))
+            l.vr[l.n++] = vr;
+    }
+    return l;
+}
+
+/* the knowns: Real inputs; in model exchange outside initialization the continuous states */
+static VrList knowns_now(ModelInstance *c) {
+    VrList l = {{0}, 0};
+    for (unsigned vr = 0; vr < N_VARIABLES && l.n < FD_MAX; vr++)
+        if (VARIABLES[vr].type == TYPE_REAL && VARIABLES[vr].causality == CAUSALITY_INPUT)
+            l.vr[l.n++] = vr;
+    if (c->type == ModelExchange && c->st.state != StateInitializationMode)
+        for (int k = 0; k < N_STATES; k++) l.vr[l.n++] = STATE_VR[k];
+    return l;
+}
+
+/* the value of known k set to v (an input by SetReal, a state by SetContinuousStates) */
+static void set_known(ModelInstance *c, unsigned kn, double v) {
+    for (int k = 0; k < N_STATES; k++)
+        if (STATE_VR[k] == kn && VARIABLES[kn].causality != CAUSALITY_INPUT) {
+            double x[N_STATES > 0 ? N_STATES : 1];
+            get_states(c, x);
+            x[k] = v;
+            set_states(c, x);
+            return;
+        }
+    set_reals(c, &kn, 1, &v);
+}
+
+/* Every (unknown, known) pair: the FMU's directional derivative (answered OK) against central
+ * differences of its own GetReal outputs, the instance restored (Get/SetFMUState) between the
+ * evaluations. A kink (the two one-sided differences disagree): the derivative must be the
+ * one-sided difference of the side whose contact state is the current one (either side where
+ * both keep it, as at the damper-jump rule's kink). */
+static void check_fd(ModelInstance *c, const char *what) {
+    VrList unk = unknowns_now(c), kn = knowns_now(c);
+    void *saved = NULL;
+#if FMI_VERSION == 2
+    fmi2GetFMUstate(c, &saved);
+#else
+    fmi3GetFMUState(c, &saved);
+#endif
+    static double y0[FD_MAX], yp[FD_MAX], ym[FD_MAX];
+    int pairs = 0, kinks = 0, bad = 0, refused = 0;
+    const int bits0 = contact_bits(c);
+    for (int i = 0; i < unk.n; i++) get_real(c, unk.vr[i], &y0[i]);
+    for (int k = 0; k < kn.n; k++) {
+        double x;
+        get_real(c, kn.vr[k], &x);
+        const double h = 1e-6 * (1.0 + fabs(x));
+        set_known(c, kn.vr[k], x + h);
+        for (int i = 0; i < unk.n; i++) get_real(c, unk.vr[i], &yp[i]);
+        const int bitsp = contact_bits(c);
+#if FMI_VERSION == 2
+        fmi2SetFMUstate(c, saved);
+#else
+        fmi3SetFMUState(c, saved);
+#endif
+        set_known(c, kn.vr[k], x - h);
+        for (int i = 0; i < unk.n; i++) get_real(c, unk.vr[i], &ym[i]);
+        const int bitsm = contact_bits(c);
+#if FMI_VERSION == 2
+        fmi2SetFMUstate(c, saved);
+#else
+        fmi3SetFMUState(c, saved);
+#endif
+        for (int i = 0; i < unk.n; i++) {
+            double d = NAN;
+            pairs++;
+            if (directional(c, unk.vr[i], kn.vr[k], &d) != 0) {
+                if (refused++ < 4)
+                    printf("  refused: d %s / d %s\n", VARIABLES[unk.vr[i]].name, VARIABLES[kn.vr[k]].name);
+                continue;
+            }
+            const double fwd = (yp[i] - y0[i]) / h, bwd = (y0[i] - ym[i]) / h;
+            const double cen = (yp[i] - ym[i]) / (2 * h);
+            /* rounding: of the outputs themselves, and of the forces behind an acceleration that
+             * should be 0 (1e-13 m/s^2 over a step of 1e-6 of a unit) */
+            const double noise = 1e-12 * (fabs(y0[i]) + fabs(yp[i]) + fabs(ym[i])) / h + 1e-5;
+            const double tol = 1e-6 * (fabs(fwd) + fabs(bwd)) + noise;
+            int ok;
+            if (fabs(fwd - bwd) <= tol) {
+                ok = fabs(d - cen) <= tol;
+            } else {   /* a kink: the current contact state's side */
+                kinks++;
+                const int okf = fabs(d - fwd) <= tol, okb = fabs(d - bwd) <= tol;
+                if (bitsp == bits0 && bitsm != bits0) ok = okf;
+                else if (bitsm == bits0 && bitsp != bits0) ok = okb;
+                else ok = okf || okb;
+            }
+            if (!ok && bad++ < 6)
+                printf("  d %s / d %s = %.12g; finite differences %.12g (+ %.12g, - %.12g)\n",
+                       VARIABLES[unk.vr[i]].name, VARIABLES[kn.vr[k]].name, d, cen, fwd, bwd);
+        }
+    }
+#if FMI_VERSION == 2
+    fmi2FreeFMUstate(c, &saved);
+#else
+    fmi3FreeFMUState(c, &saved);
+#endif
+    char msg[300];
+    snprintf(msg, sizeof msg, "%s: %d pairs against finite differences (%d at a kink), %d refused, "
+             "%d wrong", what, pairs, kinks, refused, bad);
+    expect(pairs > 0 && refused == 0 && bad == 0, msg);
+}
+
+/* model exchange: the initial event iteration, then continuous-time mode */
+static void to_continuous_time(ModelInstance *c) {
+#if FMI_VERSION == 2
+    fmi2EventInfo info;
+    do {
+        memset(&info, 0, sizeof info);
+        fmi2NewDiscreteStates(c, &info);
+    } while (info.newDiscreteStatesNeeded);
+    fmi2EnterContinuousTimeMode(c);
+#else
+    fmi3Boolean need = fmi3True, term, nom, val, next;
+    fmi3Float64 tn;
+    while (need) fmi3UpdateDiscreteStates(c, &need, &term, &nom, &val, &next, &tn);
+    fmi3EnterContinuousTimeMode(c);
+#endif
+}
+
+/* an input that opens one support (wheel) from t0 */
+#ifdef CONTACT_SETS
+static const char *const OPEN_INPUT[] = {"h1", "h3"};
+static const double OPEN_VALUE[] = {-0.01, 0.002};
+#elif WHEELSET_MOTION
+static const char *const OPEN_INPUT[] = {"w_L", "r_R"};
+static const double OPEN_VALUE[] = {0.5, 1e-4};
+#else
+static const char *const OPEN_INPUT[] = {"Q_L", "r_R"};
+static const double OPEN_VALUE[] = {-3e5, 1e-4};
+#endif
+/* inputs away from 0, every one (so that the jump rule and the ramps act) */
+static void typical_inputs(ModelInstance *c) {
+    int n = 0;
+    for (unsigned vr = 0; vr < N_VARIABLES; vr++)
+        if (VARIABLES[vr].type == TYPE_REAL && VARIABLES[vr].causality == CAUSALITY_INPUT) {
+            double v = VARIABLES[vr].start;
+            v = v != 0.0 ? v * (1.0 + 0.01 * (n % 3)) : 1e-4 * (1 + n % 3) * (n % 2 ? -1 : 1);
+            set_reals(c, &vr, 1, &v);
+            n++;
+        }
+}
+
+/* check_fd in initialization mode, after a step (CS) and in continuous-time mode (ME) */
+static void fd_everywhere(int uni, int soi, int open, const char *label) {
+    for (int type = 0; type < (has_me() ? 2 : 1); type++) {
+        const InterfaceType it = type == 0 ? CoSimulation : ModelExchange;
+        const char *tn = type == 0 ? "CS" : "ME";
+        char what[200];
+        for (int phase = 0; phase < 2; phase++) {
+            ModelInstance *c = prepared(it, uni, soi, NULL, NULL, 0, 1);
+            typical_inputs(c);
+            if (open) for (int i = 0; i < 2; i++) {
+                unsigned vr = vr_of(OPEN_INPUT[i]);
+                set_reals(c, &vr, 1, &OPEN_VALUE[i]);
+            }
+            if (phase == 1) {
+#if FMI_VERSION == 2
+                fmi2ExitInitializationMode(c);
+#else
+                fmi3ExitInitializationMode(c);
+#endif
+                if (it == CoSimulation) {
+                    do_step(c, 0.0, 1e-3);
+                    typical_inputs(c);   /* a jump of every input at this point */
+                    if (open) for (int i = 0; i < 2; i++) {
+                        unsigned vr = vr_of(OPEN_INPUT[i]);
+                        double v = OPEN_VALUE[i] * 1.01;
+                        set_reals(c, &vr, 1, &v);
+                    }
+                } else {
+                    to_continuous_time(c);
+                }
+            }
+            snprintf(what, sizeof what, "%s %s, %s", tn, phase == 0 ? "initialization mode" :
+                     type == 0 ? "after a step" : "continuous-time mode", label);
+            check_fd(c, what);
+            free_instance(c);
+        }
+    }
+}
+
 static int cases(const char *name) {
     const int cs = CoSimulation;
     if (!strcmp(name, "state-counters")) {   /* defect 1 */
@@ -1359,6 +1604,50 @@ static int cases(const char *name) {
             expect(ok && agree, msg);
             free_instance(one);
             free_instance(split);
+        }
+    } else if (!strcmp(name, "derivatives-all-unknowns")) {   /* issue 33 finding 7 */
+        fd_everywhere(has_var("unilateral") && VARIABLES[vr_of("unilateral")].start != 0.0, 0, 0,
+                      "every unknown, every known");
+    } else if (!strcmp(name, "wheelset-init-derivatives")) {   /* issue 33 finding 8 */
+        fd_everywhere(has_var("unilateral") && VARIABLES[vr_of("unilateral")].start != 0.0, 1, 0,
+                      "start_on_inputs");
+    } else if (!strcmp(name, "unilateral-derivatives")) {   /* issue 33 finding 9 */
+        if (!has_var("unilateral")) { printf("SKIP no unilateral contacts\n"); return 0; }
+        fd_everywhere(1, 0, 1, "unilateral, one support open");
+        fd_everywhere(1, 1, 1, "unilateral, start_on_inputs, one support open at t0");
+    } else if (!strcmp(name, "derivatives-one-computation")) {   /* issue 33 finding 12 */
+        if (!has_me() || !has_var("unilateral")) { printf("SKIP no model exchange contacts\n"); return 0; }
+        for (int open = 0; open < 2; open++) {
+            ModelInstance *c = prepared(ModelExchange, 1, 0, open ? OPEN_INPUT : NULL,
+                                        OPEN_VALUE, open ? 2 : 0, 0);
+            to_continuous_time(c);
+            int same = 1, tries = 0;
+            double x[N_STATES], dx[N_STATES];
+            get_states(c, x);
+            for (int r = 0; r < 50; r++, tries++) {   /* states around the start */
+                double xr[N_STATES];
+                for (int k = 0; k < N_STATES; k++) xr[k] = x[k] + 1e-3 * (uniform() - 0.5) * (1 + fabs(x[k]));
+                set_states(c, xr);
+#if FMI_VERSION == 2
+                fmi2GetDerivatives(c, dx, N_STATES);
+#else
+                fmi3GetContinuousStateDerivatives(c, dx, N_STATES);
+#endif
+                for (int k = 0; k < N_STATES; k++) {
+                    double y;
+                    get_real(c, DERIVATIVE_VR[k], &y);
+                    if (memcmp(&y, &dx[k], sizeof y)) {
+                        if (same) printf("  %s: GetDerivatives %.17g, GetReal %.17g\n",
+                                         VARIABLES[DERIVATIVE_VR[k]].name, dx[k], y);
+                        same = 0;
+                    }
+                }
+            }
+            char msg[200];
+            snprintf(msg, sizeof msg, "ME unilateral%s: GetDerivatives = GetReal of the "
+                     "derivatives bit for bit at %d states", open ? ", one support open" : "", tries);
+            expect(same, msg);
+            free_instance(c);
         }
     } else {
         fprintf(stderr, "unknown case %s\n", name);

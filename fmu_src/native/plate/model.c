@@ -265,8 +265,18 @@ void model_set_states(ModelInstance *comp, const double x[]) {
 void model_get_derivatives(ModelInstance *comp, double dx[]) {
     double h[4], dh[4];
     inputs(comp, h, dh);
-    if (unilateral(comp)) contact_derivatives(&D->m, &D->sets, D->contact.closed, D->s, h, dh, dx);
-    else plate_derivatives(&D->m, D->s, h, dh, dx);
+    if (unilateral(comp)) {
+        /* the outputs' own computation (unilateral_outputs in model exchange: plate_outputs,
+         * then contact_outputs' accelerations from the forces transmitted), so that
+         * GetDerivatives and GetReal of dw.. ddphi_y give the same bits (issue 33 finding 12;
+         * contact_derivatives' A s + M^-1 F differed in the last bits) */
+        double y[N_OUT], F[4];
+        plate_outputs(&D->m, D->s, h, dh, y);
+        contact_outputs(&D->m, D->contact.closed, y, F);
+        for (int i = 0; i < 6; i++) dx[i] = y[OUT_dw + i];
+        return;
+    }
+    plate_derivatives(&D->m, D->s, h, dh, dx);
 }
 
 /* Model exchange with a support open: the accelerations are those of the contact set
@@ -297,16 +307,125 @@ static int index_of(const unsigned *vrs, int n, ValueReference vr) {
     return -1;
 }
 
+/* d y_i / d known for a state sensitivity S = d s / d known (the state the outputs are
+ * evaluated at) and the direct term of input j_in (-1: a state; rate: dh_j), in the order of
+ * model_parameters' Jh (Dh first, then C S), so that the jump rule's column is Jh's bits */
+static double output_row(const PlateModel *m, int i, const double S[6], int j_in, int rate) {
+    double sum = j_in < 0 ? 0.0 : (rate ? m->Dr[i][j_in] : m->Dh[i][j_in]);
+    for (int k = 0; k < 6; k++) sum += m->C[i][k] * S[k];
+    return sum;
+}
+
+/* The unilateral outputs' partials (issue 33 finding 9): the piecewise law differentiated on
+ * the side the current contact state is on. The state the outputs see moves with the known by
+ * S: in initialization mode through the initial state (model_initialize: the ramp, the
+ * equilibrium on h, or rest on h = 0), in co-simulation through the damper jump of a pushing
+ * step of h (a pulling one, h_j < h_end_j, transmits none: its side's derivative is 0; at
+ * h_j = h_end_j the jump rule is the pushing side's); the contact set is the one the outputs
+ * use (co-simulation: after the inputs of this time acted). Then Q_j moves by its row, F_j by
+ * Q_j's while closed (0 open), the accelerations by M^-1 sum_closed g_j dQ_j. */
+static bool unilateral_law_partial(const ModelInstance *comp, int out, int force, int j, int k,
+                                   double *value) {
+    const ModelData *d = &comp->st.data;
+    const PlateModel *m = &d->m;
+    const bool init = comp->st.state == StateInitializationMode;
+    const bool soi = comp->st.values[vr_start_on_inputs] != 0.0;
+    const bool ramp = soi && comp->st.values[vr_start_on_ramp] != 0.0;
+    const int jj = j >= 0 ? j % 4 : -1, rate = j >= IN_dh1;
+    double S[6] = {0, 0, 0, 0, 0, 0}, h[4], dh[4];
+    inputs(comp, h, dh);
+    ContactState c = d->contact;
+    if (comp->type == CoSimulation) {   /* unilateral_outputs' contact set */
+        double s[6], h_end[4];
+        memcpy(s, d->s, sizeof s);
+        memcpy(h_end, d->h_end, sizeof h_end);
+        contact_apply(m, &d->sets, &c, s, h_end, h, dh, comp->st.time, NULL, NULL);
+    }
+    if (k >= 0) {
+        S[k] = 1.0;
+    } else {
+        if (init && ramp) {
+            double e[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+            e[j] = 1.0;
+            plate_on_ramp(m, e, e + 4, S);
+        } else if (init && soi && !rate) {
+            double e[4] = {0, 0, 0, 0};
+            e[jj] = 1.0;
+            plate_equilibrium(m, e, S);
+        }
+        /* the jump J = h - h_end at this communication point (none with start_on_inputs in
+         * initialization mode: h_end follows h there) */
+        if (comp->type == CoSimulation && !rate && !(init && soi) && !(h[jj] - d->h_end[jj] < 0))
+            for (int r = 0; r < 6; r++) S[r] += m->Br[r][jj];
+    }
+    double dQ[4];
+    for (int q = 0; q < 4; q++) dQ[q] = output_row(m, OUT_Q1 + q, S, jj, rate);
+    if (force >= 0) {
+        *value = c.closed[force] ? dQ[force] : 0.0;
+        return true;
+    }
+    const bool all = c.closed[0] && c.closed[1] && c.closed[2] && c.closed[3];
+    double r[3] = {0, 0, 0};
+    int acc = 1;
+    if (out >= OUT_ddw && out < OUT_ddw + 3) r[out - OUT_ddw] = 1.0;
+    else if (out >= OUT_ddw1 && out < OUT_ddw1 + 4)
+        for (int a = 0; a < 3; a++) r[a] = m->G[a][out - OUT_ddw1];
+    else if (out == OUT_ddwA)
+        for (int a = 0; a < 3; a++) r[a] = m->gA[a];
+    else acc = 0;
+    if (!acc || all) {   /* kinematic, or every support closed: the linear output's row */
+        *value = output_row(m, out, S, jj, rate);
+        return true;
+    }
+    double f[3], qdd[3];   /* contact_outputs: qdd = M^-1 (sum_closed F_j g_j - m g e1) */
+    for (int a = 0; a < 3; a++) {
+        double sum = 0.0;
+        for (int q = 0; q < 4; q++) sum += (c.closed[q] ? dQ[q] : 0.0) * m->G[a][q];
+        f[a] = sum;
+    }
+    for (int a = 0; a < 3; a++)
+        qdd[a] = m->Minv[a][0] * f[0] + m->Minv[a][1] * f[1] + m->Minv[a][2] * f[2];
+    *value = r[0] * qdd[0] + r[1] * qdd[1] + r[2] * qdd[2];
+    return true;
+}
+
+static int force_index(ValueReference vr) {
+    for (int q = 0; q < 4; q++)
+        if (vr == (ValueReference)(vr_F1 + q)) return q;
+    return -1;
+}
+
 bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueReference known,
                    double *value) {
     const ModelData *d = &comp->st.data;
+    const int j = index_of(IN_VR, N_IN, known), k = index_of(STATE_VR, N_STATES, known);
+    if (j < 0 && !(k >= 0 && comp->type == ModelExchange)) return false;   /* not a known */
+    const bool init = comp->st.state == StateInitializationMode;
+    /* issue 33 finding 7: the unknowns besides the outputs' table. The lift-off counts and the
+     * flight times depend on no input or state (counted events, time spent open: piecewise
+     * constant in the knowns, or in time only); Q0_j (a calculated parameter, an initial
+     * unknown) on the parameters only */
+    for (int q = 0; q < 4; q++)
+        if (unknown == (ValueReference)(vr_n_liftoff1 + q) ||
+            unknown == (ValueReference)(vr_t_flight1 + q) ||
+            (init && unknown == Q0_VR[q])) {
+            *value = 0.0;
+            return true;
+        }
+    const int force = force_index(unknown);
     int i = index_of(OUT_VR, N_OUT, unknown);   /* state derivatives are outputs too */
-    if (i < 0) return false;
-    int j = index_of(IN_VR, N_IN, known);
-    if (unilateral_partial(comp, i, j, index_of(STATE_VR, N_STATES, known), value)) return true;
+    if (i < 0 && force < 0) return false;
+    if (unilateral(comp)) {
+        /* model exchange outside initialization: the contact set's accelerations as before */
+        if (comp->type == ModelExchange && !init && i >= 0 &&
+            unilateral_partial(comp, i, j, k, value))
+            return true;
+        if (comp->type == CoSimulation || init || force >= 0)
+            return unilateral_law_partial(comp, i, force, j, k, value);
+    }
+    if (force >= 0) i = OUT_Q1 + force;   /* the linear model: always in contact, F_j = Q_j */
     if (j >= 0) {
-        const bool ramp = comp->st.state == StateInitializationMode &&
-                          comp->st.values[vr_start_on_inputs] != 0.0 &&
+        const bool ramp = init && comp->st.values[vr_start_on_inputs] != 0.0 &&
                           comp->st.values[vr_start_on_ramp] != 0.0;
         if (ramp) {
             /* the initial state rides the ramp of (h, dh) (model_initialize), linear in both:
@@ -315,19 +434,18 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
             e[j] = 1.0;
             plate_on_ramp(&d->m, e, e + 4, s0);
             double sum = j >= IN_dh1 ? d->m.Dr[i][j - IN_dh1] : d->m.Dh[i][j];
-            for (int k = 0; k < 6; k++) sum += d->m.C[i][k] * s0[k];
+            for (int q = 0; q < 6; q++) sum += d->m.C[i][q] * s0[q];
             *value = sum;
         } else if (j >= IN_dh1) {
             *value = d->m.Dr[i][j - IN_dh1];
-        } else if (comp->st.state == StateInitializationMode &&
-                   comp->st.values[vr_start_on_inputs] != 0.0) {
+        } else if (init && comp->st.values[vr_start_on_inputs] != 0.0) {
             /* the initial state is the equilibrium on h (model_initialize), with no jump: y
              * moves with h through it, d y / d h_j = C s_eq(e_j) + Dh (s_eq is linear in h) */
             double e[4] = {0, 0, 0, 0}, s_eq[6];
             e[j] = 1.0;
             plate_equilibrium(&d->m, e, s_eq);
             double sum = d->m.Dh[i][j];
-            for (int k = 0; k < 6; k++) sum += d->m.C[i][k] * s_eq[k];
+            for (int q = 0; q < 6; q++) sum += d->m.C[i][q] * s_eq[q];
             *value = sum;
         } else {
             /* co-simulation: through the jump rule, unless the inputs are continuous */
@@ -336,12 +454,8 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
         }
         return true;
     }
-    int k = index_of(STATE_VR, N_STATES, known);
-    if (k >= 0 && comp->type == ModelExchange) {
-        *value = d->m.C[i][k];
-        return true;
-    }
-    return false;
+    *value = d->m.C[i][k];
+    return true;
 }
 
 /* ---- lift-off (parameter unilateral): plate_contact.h ------------------------------------------ */

@@ -1189,6 +1189,14 @@ static int index_of(const unsigned *vrs, int n, ValueReference vr) {
     return -1;
 }
 
+/* unilateral co-simulation: a pulling rail jump (r_w < r_end_w) transmits no damper impulse
+ * (contact_apply), so on its side the jump rule's derivative is 0 (issue 33 finding 9; at
+ * r_w = r_end_w the pushing side's, as contact_apply's rule) */
+static bool pulling(const ModelInstance *comp, int w) {
+    const ModelData *d = &comp->st.data;
+    return !WHEELSET_MOTION && unilateral(comp) && comp->st.values[IN_VR[IN_r_L + w]] - d->r_end[w] < 0;
+}
+
 /* the accelerations' partials in the contact set of a lifted wheel: the set's A for the
  * states; a lifted wheel's rail acts no more (co-simulation: but through a pushing jump's
  * impulse, the one-sided derivative of the jump rule); the axle-box inputs as linear */
@@ -1211,7 +1219,7 @@ static bool lifted_acc_partial(const ModelInstance *comp, int r, ValueReference 
         } else if (j >= IN_r_L) {
             const int w = j - IN_r_L;
             double v = data->contact.closed[w] ? m->Dr[i][w] : 0.0;
-            if (comp->type == CoSimulation)
+            if (comp->type == CoSimulation && !pulling(comp, w))
                 for (int c = 0; c < 4; c++) v += st->A[2 + r][c] * m->Bj[c][w];
             *value = v;
         } else {
@@ -1228,10 +1236,119 @@ static bool lifted_acc_partial(const ModelInstance *comp, int r, ValueReference 
     return false;
 }
 
+/* d F0 / d u_j, d F1 / d u_j of forces(): the generalised force and its rate per unit input */
+static void unit_forces(const WheelsetModel *m, int j, double dF0[2], double dF1[2]) {
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    for (int a = 0; a < 2; a++) {
+        dF0[a] = dF1[a] = 0.0;
+        if (j >= IN_dr_L && j < IN_dr_L + 2) {
+            dF0[a] = m->Wc[a][j - IN_dr_L] * bc;
+            dF1[a] = m->Wc[a][j - IN_dr_L] * kc;
+        } else if (j >= IN_r_L && j < IN_r_L + 2) {
+            dF0[a] = m->Wc[a][j - IN_r_L] * kc;
+#if WHEELSET_MOTION
+        } else if (j >= IN_dw_L && j < IN_dw_L + 2) {
+            dF0[a] = m->Hq[a][j - IN_dw_L] * m->p[PAR_b_L + j - IN_dw_L];
+            dF1[a] = m->Hq[a][j - IN_dw_L] * m->p[PAR_k_L + j - IN_dw_L];
+        } else {
+            dF0[a] = m->Hq[a][j - IN_w_L] * m->p[PAR_k_L + j - IN_w_L];
+#else
+        } else {
+            dF0[a] = -m->Hq[a][j - IN_Q_L];
+#endif
+        }
+    }
+}
+
+/* the direct term of input j in output i's row */
+static double direct_term(const WheelsetModel *m, int i, int j) {
+#if WHEELSET_MOTION   /* the inputs in the order w, r, dw, dr */
+    if (j >= IN_dr_L) return m->Ddr[i][j - IN_dr_L];
+    if (j >= IN_dw_L) return m->Ddw[i][j - IN_dw_L];
+    if (j >= IN_r_L) return m->Dr[i][j - IN_r_L];
+    return m->Dw[i][j - IN_w_L];
+#else
+    if (j >= IN_dr_L) return m->Ddr[i][j - IN_dr_L];
+    if (j >= IN_r_L) return m->Dr[i][j - IN_r_L];
+    return m->DQ[i][j - IN_Q_L];
+#endif
+}
+
+/* Initialization mode with start_on_inputs (issue 33 finding 8): the initial state rides the
+ * ramp of the inputs (model_initialize: K qd = F1, K q0 + B qd = F0, linear in every input),
+ * with no jump at t0 (r_end follows r): d y / d u_j = C s_ramp(e_j) + the direct term. In the
+ * contact set the outputs use (a lifted wheel: unilateral), the accelerations are the set's
+ * (its A on s_ramp, M^-1 times the force of the wheels on the rail) and F_w is N_w's while on
+ * the rail, 0 lifted. */
+static bool init_ramp_partial(const ModelInstance *comp, int i, int force_w, int j,
+                              double *value) {
+    ModelData *data = (ModelData *)&comp->st.data;   /* get_set fills the set cache only */
+    const WheelsetModel *m = &data->m;
+    double dF0[2], dF1[2], S[4];
+    unit_forces(m, j, dF0, dF1);
+    LaMat A, B;
+    for (int pass = 0; pass < 2; pass++) {   /* model_initialize's two solves */
+        for (int a = 0; a < 2; a++) {
+            for (int b = 0; b < 2; b++) A[a][b] = m->K[a][b];
+            B[a][0] = pass == 0 ? dF1[a] : dF0[a] - (m->B[a][0] * S[2] + m->B[a][1] * S[3]);
+        }
+        la_lu_solve(2, A, 1, B);
+        for (int a = 0; a < 2; a++) S[pass == 0 ? 2 + a : a] = B[a][0];
+    }
+    WheelsetContact c = data->contact;
+    const bool uni = unilateral(comp);
+    if (uni && comp->type == CoSimulation && !WHEELSET_MOTION) {   /* unilateral_outputs' set */
+        double s[4];
+        memcpy(s, data->s, sizeof s);
+        const Inputs u = inputs(comp);
+        contact_apply(data, &c, s, &u, comp->st.time, NULL);
+    }
+    const bool on[2] = {!uni || c.closed[0], !uni || c.closed[1]};
+    if (force_w >= 0) i = OUT_N_L + force_w;
+    double row = direct_term(m, i, j);
+    for (int q = 0; q < 4; q++) row += m->C[i][q] * S[q];
+    if (force_w >= 0) {
+        *value = on[force_w] ? row : 0.0;
+        return true;
+    }
+    if ((i == OUT_ddz || i == OUT_ddtheta) && !(on[0] && on[1])) {
+        const int r = i - OUT_ddz;
+        const WheelsetContactSet *st = get_set(data, set_index(c.closed));
+        double f = dF0[r];
+        for (int w = 0; w < 2; w++)   /* a lifted wheel's rail pushes no more */
+            if (!on[w] && (j == IN_r_L + w || j == IN_dr_L + w)) f = 0.0;
+        double acc = m->Minv[r] * f;
+        for (int q = 0; q < 4; q++) acc += st->A[2 + r][q] * S[q];
+        *value = acc;
+        return true;
+    }
+    *value = row;
+    return true;
+}
+
 bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueReference known,
                    double *value) {
     const WheelsetModel *m = &comp->st.data.m;
     const int *closed = comp->st.data.contact.closed;
+    const bool init = comp->st.state == StateInitializationMode;
+    const int jk = index_of(IN_VR, N_IN, known), kk = index_of(STATE_VR, N_STATES, known);
+    if (jk < 0 && !(kk >= 0 && comp->type == ModelExchange)) return false;   /* not a known */
+    /* issue 33 finding 7: the lift-off counts and flight times depend on no input or state
+     * (piecewise constant in the knowns), N0_w (calculated parameters, initial unknowns) on
+     * the parameters only */
+    for (int w = 0; w < 2; w++)
+        if (unknown == (ValueReference)(vr_n_liftoff_L + w) ||
+            unknown == (ValueReference)(vr_t_flight_L + w) ||
+            (init && unknown == (ValueReference)(vr_N0_L + w))) {
+            *value = 0.0;
+            return true;
+        }
+    if (init && jk >= 0 && comp->st.values[vr_start_on_inputs] != 0.0) {
+        const int fw = unknown == vr_F_L ? 0 : unknown == vr_F_R ? 1 : -1;
+        const int io = index_of(OUT_VR, N_OUT, unknown);
+        if (fw >= 0 || io >= 0) return init_ramp_partial(comp, io, fw, jk, value);
+        return false;
+    }
     const bool lifted = comp->st.values[vr_unilateral] != 0.0 && !(closed[0] && closed[1]);
     if (unknown == vr_F_L || unknown == vr_F_R) {   /* N_w's while on the rail, 0 while lifted */
         const int w = unknown == vr_F_L ? 0 : 1;
@@ -1253,7 +1370,8 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
 #else
         if (j >= IN_dr_L) *value = m->Ddr[i][j - IN_dr_L];
         else if (j >= IN_r_L)
-            *value = comp->type == CoSimulation ? m->Jr[i][j - IN_r_L] : m->Dr[i][j - IN_r_L];
+            *value = comp->type == CoSimulation && !pulling(comp, j - IN_r_L)
+                         ? m->Jr[i][j - IN_r_L] : m->Dr[i][j - IN_r_L];
         else *value = m->DQ[i][j - IN_Q_L];
 #endif
         return true;
