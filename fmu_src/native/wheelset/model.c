@@ -1192,10 +1192,12 @@ static int index_of(const unsigned *vrs, int n, ValueReference vr) {
 /* unilateral co-simulation: a pulling rail jump (r_w < r_end_w) transmits no damper impulse
  * (contact_apply), so on its side the jump rule's derivative is 0 (issue 33 finding 9; at
  * r_w = r_end_w the pushing side's, as contact_apply's rule) */
+#if !WHEELSET_MOTION
 static bool pulling(const ModelInstance *comp, int w) {
     const ModelData *d = &comp->st.data;
-    return !WHEELSET_MOTION && unilateral(comp) && comp->st.values[IN_VR[IN_r_L + w]] - d->r_end[w] < 0;
+    return unilateral(comp) && comp->st.values[IN_VR[IN_r_L + w]] - d->r_end[w] < 0;
 }
+#endif
 
 /* the accelerations' partials in the contact set of a lifted wheel: the set's A for the
  * states; a lifted wheel's rail acts no more (co-simulation: but through a pushing jump's
