@@ -422,8 +422,10 @@ static int next_event_long(const PlateModel *m, ContactSets *cs, int idx, const 
         }
     }
     LaQuiet qb;
-    const int bounded = la_quiet_init(&qb, 3, &m->Minv[0][0], &K[0][0], &B[0][0], F0, F1, 4, e,
-                                      f, &lq[0][0], &lv[0][0], sigma);
+    double Minv[9];   /* flat, as la_quiet_init reads it */
+    for (int a = 0; a < 9; a++) Minv[a] = m->Minv[a / 3][a % 3];
+    const int bounded = la_quiet_init(&qb, 3, Minv, &K[0][0], &B[0][0], F0, F1, 4, e, f,
+                                      &lq[0][0], &lv[0][0], sigma);
     double hs = st->h_sample;
     const PlateDiscretisation *d_hs;
     PlateDiscretisation own;

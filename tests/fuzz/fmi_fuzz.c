@@ -1319,7 +1319,7 @@ static void to_continuous_time(ModelInstance *c) {
 /* an input that opens one support (wheel) from t0 */
 #ifdef CONTACT_SETS
 static const char *const OPEN_INPUT[] = {"h1", "h3"};
-static const double OPEN_VALUE[] = {-0.01, 0.002};
+static const double OPEN_VALUE[] = {-0.03, 0.002};
 #elif WHEELSET_MOTION
 static const char *const OPEN_INPUT[] = {"w_L", "r_R"};
 static const double OPEN_VALUE[] = {0.5, 1e-4};

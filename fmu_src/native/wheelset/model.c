@@ -1286,7 +1286,7 @@ static bool init_ramp_partial(const ModelInstance *comp, int i, int force_w, int
                               double *value) {
     ModelData *data = (ModelData *)&comp->st.data;   /* get_set fills the set cache only */
     const WheelsetModel *m = &data->m;
-    double dF0[2], dF1[2], S[4];
+    double dF0[2], dF1[2], S[4] = {0, 0, 0, 0};
     unit_forces(m, j, dF0, dF1);
     LaMat A, B;
     for (int pass = 0; pass < 2; pass++) {   /* model_initialize's two solves */
