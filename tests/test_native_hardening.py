@@ -45,7 +45,8 @@ PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "at
                "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null",
                # issue 33, findings 4, 5, 6, 10, 11 (each fails on the glue of commit 215966b)
                "init-mode-calls", "set-state-variable", "event-mode-settime", "number-of-outside",
-               "me-stop-time", "state-header", "nonfinite-indicators", *MODEL_CASES)
+               "me-stop-time", "state-header", "nonfinite-indicators", *MODEL_CASES,
+               "parameter-derivatives")
 # the wheelsets (force- and motion-coupled, and the force-coupled one unilateral by default) and
 # the plate unilateral by default
 WHEELSET_MODELS = tuple(m for m in ("wheelset", "wheelset_unilateral", "wheelset_spring",

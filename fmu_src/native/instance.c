@@ -794,6 +794,43 @@ Status inst_get_event_indicators(ModelInstance *comp, const char *fn, double z[]
 
 /* ---- directional and adjoint derivatives --------------------------------------------------- */
 
+/* d unknown / d parameter in Initialization Mode, where the standard counts the parameters
+ * among the knowns (FMI 2.0.4 section 2.1.9 and FMI 3.0.2 section 2.2.11: an InitialUnknown
+ * that lists no dependencies depends on every parameter and input with initial = exact). The
+ * statics and the initial state are nonlinear in the parameters and not differentiated by hand:
+ * a central difference through the model's own parameter check and initialization, with the
+ * step cbrt(eps) max(|p|, 1) (truncation and rounding balanced: about 1e-10 relative), on the
+ * instance's state restored bit for bit afterwards (a model's parameter cache outside st is
+ * keyed by the parameters it was built from). false: not such a pair, or the perturbed
+ * parameters are invalid (the caller refuses with the reason). */
+static bool parameter_partial(ModelInstance *comp, ValueReference unknown, ValueReference known,
+                              double *d) {
+    if (comp->st.state != StateInitializationMode ||
+        VARIABLES[known].causality != CAUSALITY_PARAMETER ||
+        VARIABLES[unknown].causality == CAUSALITY_PARAMETER ||
+        VARIABLES[unknown].causality == CAUSALITY_INPUT) return false;
+    InstanceState *saved = malloc(sizeof *saved);
+    if (!saved) return false;
+    *saved = comp->st;
+    const double p = saved->values[known];
+    const double h = 6.0554544523933395e-06 * fmax(fabs(p), 1.0);   /* cbrt(DBL_EPSILON) */
+    double f[2];
+    bool ok = true;
+    for (int side = 0; side < 2 && ok; side++) {
+        comp->st = *saved;
+        comp->st.values[known] = side == 0 ? p + h : p - h;
+        comp->st.parametersChanged = true;
+        comp->st.dirty = true;
+        refresh(comp);
+        ok = comp->st.parametersValid;
+        f[side] = comp->st.values[unknown];
+    }
+    comp->st = *saved;
+    free(saved);
+    if (ok) *d = (f[0] - f[1]) / (2.0 * h);
+    return ok;
+}
+
 Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReference unknowns[],
                         size_t nUnknowns, const ValueReference knowns[], size_t nKnowns,
                         const double seed[], double sensitivity[], bool adjoint) {
@@ -815,10 +852,14 @@ Status inst_derivatives(ModelInstance *comp, const char *fn, const ValueReferenc
     for (size_t i = 0; i < nUnknowns; i++) {
         for (size_t j = 0; j < nKnowns; j++) {
             double d;
-            if (!model_partial(comp, unknowns[i], knowns[j], &d)) {
+            bool byParameter = comp->st.state == StateInitializationMode &&
+                               VARIABLES[knowns[j]].causality == CAUSALITY_PARAMETER;
+            if (byParameter ? !parameter_partial(comp, unknowns[i], knowns[j], &d)
+                            : !model_partial(comp, unknowns[i], knowns[j], &d)) {
                 for (size_t k = 0; k < nOut; k++) sensitivity[k] = NAN;
                 return fail(comp, fn, "no derivative of %s with respect to %s: the unknowns must "
-                            "be outputs%s, the knowns inputs%s", VARIABLES[unknowns[i]].name,
+                            "be outputs%s, the knowns inputs%s (in Initialization Mode also "
+                            "parameters, within their valid range)", VARIABLES[unknowns[i]].name,
                             VARIABLES[knowns[j]].name,
                             comp->type == ModelExchange ? " or state derivatives" : "",
                             comp->type == ModelExchange ? " or continuous states" : "");

@@ -2169,6 +2169,48 @@ static int cases(const char *name) {
             expect(same, msg);
             free_instance(c);
         }
+    } else if (!strcmp(name, "parameter-derivatives")) {
+        /* Initialization Mode counts the parameters among the knowns (FMI 2.0.4 section 2.1.9,
+         * FMI 3.0.2 section 2.2.11); the oracle is statics: the four static loads sum to m g,
+         * so sum_j dQ0_j/dm = g and sum_j dQ0_j/dg = m, and the default plate is symmetric, so
+         * each dQ0_j/dm = g / 4 */
+        unsigned q0[4] = {vr_of("Q0_1"), vr_of("Q0_2"), vr_of("Q0_3"), vr_of("Q0_4")};
+        unsigned m = vr_of("m"), g = vr_of("g");
+        ModelInstance *c = instantiate(cs, "case", INSTANTIATION_TOKEN, 0);
+#if FMI_VERSION == 2
+        fmi2SetupExperiment(c, fmi2False, 0, 0.0, fmi2False, 0.0);
+        fmi2EnterInitializationMode(c);
+#else
+        fmi3EnterInitializationMode(c, fmi3False, 0, 0.0, fmi3False, 0.0);
+#endif
+        double mv, gv, before[4], after[4];
+        get_real(c, m, &mv);
+        get_real(c, g, &gv);
+        for (int j = 0; j < 4; j++) get_real(c, q0[j], &before[j]);
+        double dm[4], dg[4], one = 1.0;
+        int st = 0;
+        for (int j = 0; j < 4; j++) {
+#if FMI_VERSION == 2
+            st |= fmi2GetDirectionalDerivative(c, &q0[j], 1, &m, 1, &one, &dm[j]);
+            st |= fmi2GetDirectionalDerivative(c, &q0[j], 1, &g, 1, &one, &dg[j]);
+#else
+            st |= fmi3GetDirectionalDerivative(c, &q0[j], 1, &m, 1, &one, 1, &dm[j], 1);
+            st |= fmi3GetDirectionalDerivative(c, &q0[j], 1, &g, 1, &one, 1, &dg[j], 1);
+#endif
+        }
+        expect(st == 0, "Initialization Mode: dQ0_j/dm and dQ0_j/dg answered OK");
+        double sm = dm[0] + dm[1] + dm[2] + dm[3], sg = dg[0] + dg[1] + dg[2] + dg[3];
+        char msg[200];
+        snprintf(msg, sizeof msg, "sum dQ0_j/dm = %.12g, g = %.12g", sm, gv);
+        expect(fabs(sm - gv) <= 1e-7 * gv, msg);
+        snprintf(msg, sizeof msg, "sum dQ0_j/dg = %.12g, m = %.12g", sg, mv);
+        expect(fabs(sg - mv) <= 1e-7 * mv, msg);
+        int each = 1;
+        for (int j = 0; j < 4; j++) each &= fabs(dm[j] - gv / 4) <= 1e-7 * gv;
+        expect(each, "symmetric plate: each dQ0_j/dm = g / 4");
+        for (int j = 0; j < 4; j++) get_real(c, q0[j], &after[j]);
+        expect(!memcmp(before, after, sizeof before), "the instance's values unchanged, bit for bit");
+        free_instance(c);
     } else {
         fprintf(stderr, "unknown case %s\n", name);
         return 2;
