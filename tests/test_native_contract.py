@@ -20,11 +20,11 @@ FINDINGS = ("forbidden", "refused", "changed", "unlogged", "nonfinite", "nominal
             "deriv_mismatch", "set_get", "count_mismatch", "past_stop", "dirder",
             "dirder_refused", "adjoint", "split", "roundtrip", "cross_type", "tampered_accepted",
             "null_accepted", "null_n0_refused", "slow")
-# one step against two half steps: the exact (matrix-exponential) steppers of the linear
-# models to 1e-12 of each output's magnitude; with unilateral contacts (event location inside
-# the step) to a loose bound
-SPLIT_TOL = {"plate": 1e-12, "wheelset": 1e-12, "wheelset_spring": 1e-12,
-             "plate_unilateral": 1e-6, "wheelset_unilateral": 1e-6}
+# one step against two half steps, steps without an event (the fuzzer loosens it to 1e-6 where a
+# Boolean output such as a contact flag changed over the step): the plate's exact stepper
+# 1e-12 of each output's magnitude, the wheelsets' (wheel-rail stiffness 1e9 N/m) 1e-10
+SPLIT_TOL = {"plate": 1e-12, "plate_unilateral": 1e-12, "wheelset": 1e-10,
+             "wheelset_spring": 1e-10, "wheelset_unilateral": 1e-10}
 # a few hundred sequences each: the plate both FMI versions, the contacts and the wheelsets
 SHORT = [("plate", 2, 300), ("plate", 3, 300), ("plate_unilateral", 2, 150),
          ("plate_unilateral", 3, 150), ("wheelset_unilateral", 2, 150),

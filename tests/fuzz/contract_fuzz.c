@@ -574,6 +574,8 @@ typedef struct {
     int stopDefined;
     double stop;
     int clean;        /* given only valid values since instantiation or reset */
+    int configured;   /* a Boolean parameter set away from its start: a combination the FMU
+                       * may refuse at Enter/ExitInitializationMode (with a reason) */
     int setup;        /* FMI 2: SetupExperiment called */
     double ev_time;   /* ME: time of the last EnterEventMode */
 } Host;
@@ -839,6 +841,8 @@ static void check_split(Host *h) {
     if (a_get_state(h->c, &s) >= 3) return;
     double t = h->t, a[MAXV], b[MAXV], o[MAXV];
     int r0 = a_get_real(h->c, real_outputs, (size_t)n_real_outputs, o);
+    int d0[MAXV], d1[MAXV];
+    if (n_bools) a_get_bool(h->c, bools, (size_t)n_bools, d0);
     double xe[CM_N_RAMPS + 1], xm[CM_N_RAMPS + 1];
     for (int i = 0; i < CM_N_RAMPS; i++) { xm[i] = x[i] + dx[i] * (dt / 2); xe[i] = x[i] + dx[i] * dt; }
     int r1 = a_dostep(h->c, t, dt, 0);
@@ -850,6 +854,12 @@ static void check_split(Host *h) {
     r4 = r4 < 3 ? a_dostep(h->c, t + dt / 2, dt / 2, 0) : 3;
     if (r4 < 3 && CM_N_RAMPS > 0) r4 = a_set_real(h->c, CM_RAMP_VALUE, CM_N_RAMPS, xe);
     int r5 = r4 < 3 ? a_get_real(h->c, real_outputs, (size_t)n_real_outputs, b) : 3;
+    /* an event inside the step (a Boolean output such as a contact flag changed): the event
+     * is located numerically, so the bound is loose there (1e-6 of the magnitude) */
+    int event = 0;
+    if (n_bools && r5 < 3 && a_get_bool(h->c, bools, (size_t)n_bools, d1) < 3)
+        event = memcmp(d0, d1, sizeof(int) * (size_t)n_bools) != 0;
+    double tol = event ? fmax(split_tol, 1e-6) : split_tol;
     a_free_state(h->c, &s);
     h->t = t + dt;
     if (r0 >= 3 || r1 >= 3 || r2 >= 3 || r3 >= 3 || r4 >= 3 || r5 >= 3) {
@@ -864,9 +874,9 @@ static void check_split(Host *h) {
     for (int i = 0; i < n_real_outputs; i++) {
         seen[i] = fmax(seen[i], fmax(fmax(fabs(a[i]), fabs(b[i])), fabs(o[i])));
         double scale = isfinite(seen[i]) ? seen[i] : fmax(fabs(a[i]), fabs(b[i]));
-        if (fabs(a[i] - b[i]) > split_tol * scale + 1e-14) {
-            FIND(split, "%s: one step %.17g, two half steps %.17g (dt %g, t %g)",
-                 var_of(real_outputs[i])->name, a[i], b[i], dt, t);
+        if (fabs(a[i] - b[i]) > tol * scale + 1e-14) {
+            FIND(split, "%s: one step %.17g, two half steps %.17g (dt %g, t %g%s)",
+                 var_of(real_outputs[i])->name, a[i], b[i], dt, t, event ? ", an event" : "");
             return;
         }
     }
@@ -1003,7 +1013,7 @@ out:
 }
 
 /* ---- NULL arguments --------------------------------------------------------------------------- */
-static void null_call(Host *h) {
+static void null_call(Host *h, int only) {
     Obs before;
     observe(h, &before);
     unsigned vr[2] = {reals[0], reals[n_reals > 1 ? 1 : 0]};
@@ -1011,7 +1021,7 @@ static void null_call(Host *h) {
     int iv[2] = {0, 0};
     int r = 0, fn_allowed = A, zero = 0, out_pointer = 0;
     const char *what = "";
-    unsigned which = below(20);
+    unsigned which = only >= 0 ? (unsigned)only : below(20);
     n_null_checks++;
     switch (which) {
     case 0: what = "GetReal(vr = NULL)"; fn_allowed = table(F_GET, h->me, h->st);
@@ -1155,8 +1165,8 @@ static void set_call(Host *h) {
         int m = may_set(var, h->me, h->st);
         if (m == F) allowed = F;
         else if (m == U && allowed == A) allowed = U;
-        if (boolean) {
-            iv[i] = isnan(var->start) ? 0 : (int)var->start;
+        if (boolean) {   /* true and false are both valid values of a Boolean parameter */
+            iv[i] = chance(0.5) ? (int)below(2) : (isnan(var->start) ? 0 : (int)var->start);
         } else if (var->causality == 'i') {
             v[i] = typical(var);
         } else if (var->causality == 'p' || is_state(var->vr)) {   /* its own value: valid */
@@ -1177,6 +1187,9 @@ static void set_call(Host *h) {
     judge(h, allowed, r, valid, boolean ? "SetBoolean" : "SetReal");
     if (r >= 3) { judge_error_unchanged(h, &before, boolean ? "SetBoolean" : "SetReal"); return; }
     if (!valid) h->clean = 0;
+    if (boolean)
+        for (int i = 0; i < n; i++)
+            if (iv[i] != (int)var_of(vr[i])->start) h->configured = 1;
     if (r < 3 && !boolean && table(F_GET, h->me, h->st) == A && valid) {
         double back[3];
         if (a_get_real(h->c, vr, (size_t)n, back) < 3)
@@ -1351,6 +1364,7 @@ static void lifecycle_call(Host *h, Fn fn) {
     }
     default: return;
     }
+    if ((fn == F_ENTERINIT || fn == F_EXITINIT) && h->configured) valid = 0;
     judge(h, allowed, r, valid && !(fn == F_SETTIME && past(h, h->t)), what);
     if (r >= 3) { judge_error_unchanged(h, &before, what); return; }
     if (allowed == F) {   /* accepted although forbidden (counted): follow the FMU's answer no further */
@@ -1361,6 +1375,7 @@ static void lifecycle_call(Host *h, Fn fn) {
         h->t = h->start;
         h->clean = 1;
         h->setup = 0;
+        h->configured = 0;
         h->stopDefined = 0;
     }
     if (fn == F_ENTEREVENT) h->ev_time = h->t;
@@ -1389,6 +1404,35 @@ static void dirder_call(Host *h, int adjoint) {
     if (r >= 3 && risky) judge_error_unchanged(h, &before, "GetDirectionalDerivative");
 }
 
+/* model exchange as an integrating host does it (explicit Euler, FMI 2.0.4 section 3.2.3
+ * pseudocode): time, states, CompletedIntegratorStep, and an event when an indicator changes
+ * sign; so that the states move and contacts open */
+static void integrate(Host *h) {
+    if (!h->me || h->st != S_CT || CM_N_STATES == 0) return;
+    double x[CM_N_STATES + 1], dx[CM_N_STATES + 1], z0[CM_N_INDICATORS + 1], z1[CM_N_INDICATORS + 1];
+    double dt = pow(10.0, -5 + 2 * uniform());
+    int steps = 1 + (int)below(40);
+    if (a_get_states(h->c, x, CM_N_STATES) >= 3) return;
+    if (CM_N_INDICATORS > 0 && a_get_indicators(h->c, z0, CM_N_INDICATORS) >= 3) return;
+    for (int k = 0; k < steps; k++) {
+        if (past(h, h->t + dt)) return;
+        if (a_get_derivs(h->c, dx, CM_N_STATES) >= 3) return;
+        for (int i = 0; i < CM_N_STATES; i++) x[i] += dt * dx[i];
+        if (a_set_time(h->c, h->t + dt) >= 3) return;
+        h->t += dt;
+        if (a_set_states(h->c, x, CM_N_STATES) >= 3) return;
+        if (a_completed(h->c, 0) >= 3) return;
+        if (CM_N_INDICATORS > 0) {
+            if (a_get_indicators(h->c, z1, CM_N_INDICATORS) >= 3) return;
+            for (int i = 0; i < CM_N_INDICATORS; i++)
+                if ((z0[i] > 0) != (z1[i] > 0)) {   /* a state event: to Event Mode */
+                    lifecycle_call(h, F_ENTEREVENT);
+                    return;
+                }
+        }
+    }
+}
+
 /* a call that moves the instance on, as a host would (chosen among the allowed ones) */
 static void progress(Host *h) {
     switch (h->st) {
@@ -1405,12 +1449,14 @@ static void progress(Host *h) {
         lifecycle_call(h, F_EXITINIT);
         return;
     case S_EVENT:
+        if (chance(0.15)) { null_call(h, 18); return; }   /* NULL event info before the update */
         if (chance(0.2)) { set_call(h); return; }
         if (chance(0.4)) { lifecycle_call(h, F_NEWDISCRETE); return; }
         lifecycle_call(h, F_ENTERCT);
         return;
     case S_CT: {
-        unsigned w = below(10);
+        unsigned w = below(12);
+        if (w >= 10) { integrate(h); return; }
         if (w < 3) lifecycle_call(h, F_SETTIME);
         else if (w < 5) lifecycle_call(h, F_SETSTATES);
         else if (w < 6) lifecycle_call(h, F_COMPLETED);
@@ -1439,7 +1485,7 @@ static void random_call(Host *h) {
     if (w < 65) { check_derivative_reads(h); return; }
     if (w < 68) { check_split(h); return; }
     if (w < 70) { check_states(h); return; }
-    if (w < 76) { null_call(h); return; }
+    if (w < 76) { null_call(h, -1); return; }
     if (w < 79) { dirder_call(h, chance(0.5)); return; }
     static const Fn ANY[] = {F_SETUP, F_ENTERINIT, F_EXITINIT, F_TERMINATE, F_RESET, F_ENTEREVENT,
                              F_NEWDISCRETE, F_ENTERCT, F_COMPLETED, F_SETTIME, F_SETSTATES,

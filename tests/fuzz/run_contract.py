@@ -25,7 +25,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # tests/: fuzz_su
 from fuzz_support import (CONTRACT_MODELS, build_contract_fuzzer, counters, run,  # noqa: E402
                           sanitizer_report)
 
-SPLIT_TOL = {"plate": 1e-12, "wheelset": 1e-12, "wheelset_spring": 1e-12}   # else 1e-6
+# one step against two half steps, steps without an event (the fuzzer loosens it to 1e-6 where a
+# Boolean output changed over the step): the plate's exact stepper 1e-12 of each output's
+# magnitude, the wheelsets' (wheel-rail stiffness 1e9 N/m: exponentials of large norm) 1e-10
+SPLIT_TOL = {"plate": 1e-12, "plate_unilateral": 1e-12, "wheelset": 1e-10,
+             "wheelset_spring": 1e-10, "wheelset_unilateral": 1e-10}
 FINDINGS = ("forbidden", "refused", "changed", "unlogged", "nonfinite", "nominal",
             "deriv_mismatch", "set_get", "count_mismatch", "past_stop", "dirder",
             "dirder_refused", "adjoint", "split", "roundtrip", "cross_type", "tampered_accepted",
@@ -37,7 +41,7 @@ INFO = ("calls", "errors", "fd_checks", "fd_kinks_matched", "fd_kinks_skipped",
 
 def chunk(exe: Path, model: str, version: int, seed: int, n: int) -> dict:
     t0 = time.perf_counter()
-    r = run(exe, str(seed), str(n), repr(SPLIT_TOL.get(model, 1e-6)))
+    r = run(exe, str(seed), str(n), repr(SPLIT_TOL[model]))
     c = counters(r.stdout)
     return {"model": model, "version": version, "seed": seed, "n": n, "rc": r.returncode,
             "wall": time.perf_counter() - t0, "sanitizer": sanitizer_report(r.stderr),
