@@ -22,8 +22,10 @@
  *    derivative variables read by GetReal equal GetDerivatives ("deriv_mismatch"); a value
  *    set is read back ("set_get"); FMI 3's GetNumberOf... equal the modelDescription
  *    ("count_mismatch");
- *  - stopTime (FMI 2.0.4 section 2.1.6, FMI 3.0.2 section 2.3.2): a step or an evaluation past
- *    a defined stopTime answered other than Error ("past_stop");
+ *  - stopTime (FMI 2.0.4 section 2.1.6, FMI 3.0.2 section 2.3.2): a co-simulation step past a
+ *    defined stopTime, or a model-exchange CompletedIntegratorStep / EnterEventMode there
+ *    (the solution advanced), answered other than Error; an evaluation there answered OK
+ *    ("past_stop");
  *  - directional derivatives against central finite differences, for every unknown the standard
  *    defines in each mode (FMI 2.0.4 section 2.1.9, FMI 3.0.2 section 2.2.11): co-simulation
  *    outputs w.r.t. inputs; model exchange derivatives and outputs w.r.t. states (Continuous-
@@ -38,13 +40,18 @@
  *    same interface type, every observable identical ("roundtrip"); a state of the other
  *    interface type (pointer or serialized bytes) refused with Error ("cross_type"); a
  *    serialized state with one byte changed refused ("tampered_accepted");
- *  - NULL for every pointer argument: with n > 0 (or an out-pointer the standard requires) an
- *    Error with a logged message ("null_accepted", "unlogged"); with n = 0 allowed
- *    ("null_n0_refused");
+ *  - NULL for every pointer argument: with n > 0, and every out-pointer (FMI 3.0.2 section
+ *    2.2.1: no NULL argument unless the standard allows it), an Error with a logged message
+ *    ("null_accepted", "unlogged"); arrays with n = 0 allowed ("null_n0_refused");
  *  - a time limit per call ("slow": over LIMIT_S seconds; a call over HARD_S seconds ends the
- *    run with "hung 1"), and the sanitizers (a report aborts the run).
+ *    run with "hung 1"), the sanitizers (a report aborts the run; LeakSanitizer at exit), the
+ *    live heap after every 1000th sequence, all instances freed ("memory": growing).
  *
  * Deliberate allowances (documented in docs/native_hosts.md):
+ *  - model exchange past stopTime: an evaluation (GetReal, GetDerivatives, GetEventIndicators
+ *    at a time past stopTime) may answer Warning, logged: a variable-step integrator evaluates
+ *    past its output time before it interpolates back (CVode, fmpy's default), the project's
+ *    reading of "compute past stopTime" (docs/native_fmu.md); OK there is a finding;
  *  - FMI 2 inputs may be set in Instantiated (condition 1 excludes them: "this does not include
  *    inputs as they do not have an initial attribute"), because importers such as fmpy set
  *    input start values there; the fuzzer counts neither answer as a finding;
@@ -89,6 +96,9 @@ typedef struct {
 } CmVar;
 #include "contract_model.h"
 
+/* the live heap, from the sanitizer runtime (its header is not always installed) */
+size_t __sanitizer_get_current_allocated_bytes(void);
+
 #define LIMIT_S 2.0    /* a call over this is a finding */
 #define HARD_S 30      /* a call over this ends the run */
 #define MAXV (CM_N_VARS + 8)
@@ -107,11 +117,11 @@ static int chance(double p) { return uniform() < p; }
 #define FINDINGS(X) X(forbidden) X(refused) X(changed) X(unlogged) X(nonfinite) X(nominal) \
     X(deriv_mismatch) X(set_get) X(count_mismatch) X(past_stop) X(dirder) X(dirder_refused) \
     X(adjoint) X(split) X(roundtrip) X(cross_type) X(tampered_accepted) X(null_accepted) \
-    X(null_n0_refused) X(slow)
+    X(null_n0_refused) X(slow) X(memory)
 #define INFO(X) X(sequences) X(calls) X(errors) X(fd_checks) X(fd_kinks_matched) \
     X(fd_kinks_skipped) X(adjoint_checks) X(splits) X(split_skipped) X(roundtrips) \
-    X(deserialized) X(tampered_refused) X(null_out_tolerated) X(bytes_swept) X(cross_type_refused) X(null_checks) X(long_steps) \
-    X(max_call_us)
+    X(deserialized) X(tampered_refused) X(bytes_swept) X(cross_type_refused) X(null_checks) X(long_steps) \
+    X(max_call_us) X(heap_first) X(heap_last)
 #define DECL(k) static long n_##k;
 FINDINGS(DECL)
 INFO(DECL)
@@ -967,7 +977,8 @@ static void check_states(Host *h) {
                                            me ? "ME" : "CS");
                             else FIND(tampered_accepted, "bit %d of byte %zu of %zu flipped, "
                                       "accepted", bit, pos, n);
-                            a_free(y.c);   /* it holds that state now: a fresh one */
+                            a_free(y.c);   /* it holds that state now (and s4 is gone with it) */
+                            s4 = NULL;
                             if (!host_new(&y, me)) { y.c = NULL; break; }
                         }
                         if (s4 && y.c) a_free_state(y.c, &s4);
@@ -1092,8 +1103,9 @@ static void null_call(Host *h, int only) {
         }
         break;
     }
-    case 18: {   /* out-pointers: the standard gives no NULL meaning; an FMU may refuse (then
-                  * cleanly: logged, unchanged) or tolerate it (then the call took effect) */
+    case 18: {   /* out-pointers: FMI 3.0.2 section 2.2.1, "FMI function arguments must not be
+                  * NULL, unless explicitly allowed"; none is allowed here, so a defensive FMU
+                  * refuses (model.h: logged, unchanged); FMI 2 the same (eventInfo) */
         int needed = 0;
         out_pointer = 1;
         if (h->me && h->st == S_EVENT) {
@@ -1142,8 +1154,8 @@ static void null_call(Host *h, int only) {
         if (fn_allowed == F && r < 3) FIND(forbidden, "%s in %s", what, STATE_NAME[h->st]);
         return;
     }
-    if (r < 3 && out_pointer) n_null_out_tolerated++;
-    else if (r < 3) FIND(null_accepted, "%s answered %d in %s", what, r, STATE_NAME[h->st]);
+    (void)out_pointer;
+    if (r < 3) FIND(null_accepted, "%s answered %d in %s", what, r, STATE_NAME[h->st]);
     else judge_error_unchanged(h, &before, what);
     (void)fn_allowed;
 }
@@ -1228,8 +1240,8 @@ static void get_call(Host *h) {
             if (r == 0 && var && var->causality != 'i' && var->causality != 'p' && !isfinite(v[i]))
                 FIND(nonfinite, "GetReal(%s) = %g with OK", var->name, v[i]);
         }
-        if (past(h, h->t) && h->me && h->st != S_TERM)
-            FIND(past_stop, "GetReal at t = %.17g past stopTime %.17g answered %d", h->t, h->stop, r);
+        if (r == 0 && past(h, h->t) && h->me && h->st != S_TERM)   /* allowance: Warning */
+            FIND(past_stop, "GetReal at t = %.17g past stopTime %.17g answered OK", h->t, h->stop);
     }
     if (r >= 3 && risky) judge_error_unchanged(h, &before, "GetReal");
 }
@@ -1258,8 +1270,8 @@ static void me_array_call(Host *h, Fn fn) {
         if (fn == F_GETNOMINALS)
             for (size_t i = 0; i < n; i++)
                 if (!(x[i] > 0)) { FIND(nominal, "nominal[%zu] = %g", i, x[i]); break; }
-        if (evaluates && past(h, h->t) && h->st != S_TERM)
-            FIND(past_stop, "%s at t = %.17g past stopTime %.17g answered %d", what, h->t, h->stop, r);
+        if (r == 0 && evaluates && past(h, h->t) && h->st != S_TERM)   /* allowance: Warning */
+            FIND(past_stop, "%s at t = %.17g past stopTime %.17g answered OK", what, h->t, h->stop);
     } else {
         judge_error_unchanged(h, &before, what);
     }
@@ -1365,6 +1377,13 @@ static void lifecycle_call(Host *h, Fn fn) {
     default: return;
     }
     if ((fn == F_ENTERINIT || fn == F_EXITINIT) && h->configured) valid = 0;
+    /* model exchange: the solution advanced past stopTime must be refused (FMI 2.0.4 2.1.6,
+     * FMI 3.0.2 2.3.2: "the FMU has to return Error") */
+    if ((fn == F_COMPLETED || fn == F_ENTEREVENT) && h->me && past(h, h->t)) {
+        valid = 0;
+        if (r < 3 && allowed == A)
+            FIND(past_stop, "%s at t = %.17g past stopTime %.17g answered %d", what, h->t, h->stop, r);
+    }
     judge(h, allowed, r, valid && !(fn == F_SETTIME && past(h, h->t)), what);
     if (r >= 3) { judge_error_unchanged(h, &before, what); return; }
     if (allowed == F) {   /* accepted although forbidden (counted): follow the FMU's answer no further */
@@ -1551,6 +1570,14 @@ static int run(uint64_t seed, long nseq) {
         for (int i = 0; i < len; i++) random_call(&h);
         a_free(h.c);
         n_sequences++;
+        if (seq_no % 1000 == 999) {   /* every instance freed: the heap must not grow */
+            long live = (long)__sanitizer_get_current_allocated_bytes();
+            if (!n_heap_first) n_heap_first = live;
+            else if (live > n_heap_last && live > n_heap_first + 65536)
+                FIND(memory, "live heap %ld bytes after sequence %ld, %ld after the first 1000",
+                     live, seq_no, n_heap_first);
+            n_heap_last = live;
+        }
     }
     print_counters();
     return total_findings() ? 3 : 0;

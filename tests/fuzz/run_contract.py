@@ -33,7 +33,7 @@ SPLIT_TOL = {"plate": 1e-12, "plate_unilateral": 1e-12, "wheelset": 1e-10,
 FINDINGS = ("forbidden", "refused", "changed", "unlogged", "nonfinite", "nominal",
             "deriv_mismatch", "set_get", "count_mismatch", "past_stop", "dirder",
             "dirder_refused", "adjoint", "split", "roundtrip", "cross_type", "tampered_accepted",
-            "null_accepted", "null_n0_refused", "slow")
+            "null_accepted", "null_n0_refused", "slow", "memory")
 INFO = ("calls", "errors", "fd_checks", "fd_kinks_matched", "fd_kinks_skipped",
         "adjoint_checks", "splits", "roundtrips", "deserialized", "tampered_refused",
         "bytes_swept", "cross_type_refused", "null_checks", "long_steps")
@@ -81,11 +81,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--log", type=Path, default=None)
+    ap.add_argument("--build-dir", type=Path, default=None,
+                    help="keep the programs here; with --reuse, run those already built")
+    ap.add_argument("--reuse", action="store_true")
     a = ap.parse_args(argv)
     results = []
     with tempfile.TemporaryDirectory(prefix="plate3dof_contract_") as tmp:
-        exes = {(m, v): build_contract_fuzzer(m, v, Path(tmp) / f"{m}{v}")
-                for m in a.models for v in a.versions}
+        where = a.build_dir or Path(tmp)
+
+        def exe_of(m: str, v: int) -> Path:
+            built = where / f"{m}{v}" / f"contract_{m}_{v}"
+            if a.reuse and built.exists():
+                return built
+            return build_contract_fuzzer(m, v, where / f"{m}{v}")
+        exes = {(m, v): exe_of(m, v) for m in a.models for v in a.versions}
         jobs = []
         for (m, v), exe in exes.items():
             total = a.plate if m == "plate" else a.others
