@@ -18,8 +18,9 @@ pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc wit
 # the finding kinds of contract_fuzz.c (its FINDINGS list): each must be 0
 FINDINGS = ("forbidden", "refused", "changed", "unlogged", "nonfinite", "nominal",
             "deriv_mismatch", "set_get", "count_mismatch", "past_stop", "dirder",
-            "dirder_refused", "adjoint", "split", "roundtrip", "cross_type", "tampered_accepted",
-            "null_accepted", "null_n0_refused", "slow", "memory")
+            "dirder_refused", "dirder_refused_param", "adjoint", "split", "roundtrip",
+            "cross_type", "tampered_accepted", "null_accepted", "null_n0_refused", "slow",
+            "memory")
 # one step against two half steps, steps without an event (the fuzzer loosens it to 1e-6 where a
 # Boolean output such as a contact flag changed over the step): the plate's exact stepper
 # 1e-12 of each output's magnitude, the wheelsets' (wheel-rail stiffness 1e9 N/m) 1e-10

@@ -30,7 +30,9 @@
  *    defines in each mode (FMI 2.0.4 section 2.1.9, FMI 3.0.2 section 2.2.11): co-simulation
  *    outputs w.r.t. inputs; model exchange derivatives and outputs w.r.t. states (Continuous-
  *    Time Mode) and inputs; initial unknowns w.r.t. inputs and exact parameters in
- *    Initialization Mode ("dirder"; "dirder_refused" when the FMU refuses such a pair). Where
+ *    Initialization Mode ("dirder"; "dirder_refused" when the FMU refuses such a pair,
+ *    "dirder_refused_param" when the known is a parameter: FMI 2.0.4 2.2.8 / FMI 3.0.2 2.4.8
+ *    list the initial = exact variables among the knowns of Initialization Mode). Where
  *    the one-sided differences disagree (a kink) the FMU's value must match one side, else
  *    the point is skipped and counted (fd_kinks_skipped). FMI 3: the adjoint derivative
  *    against the same differences ("adjoint");
@@ -116,6 +118,7 @@ static int chance(double p) { return uniform() < p; }
 /* ---- counters ------------------------------------------------------------------------------- */
 #define FINDINGS(X) X(forbidden) X(refused) X(changed) X(unlogged) X(nonfinite) X(nominal) \
     X(deriv_mismatch) X(set_get) X(count_mismatch) X(past_stop) X(dirder) X(dirder_refused) \
+    X(dirder_refused_param) \
     X(adjoint) X(split) X(roundtrip) X(cross_type) X(tampered_accepted) X(null_accepted) \
     X(null_n0_refused) X(slow) X(memory)
 #define INFO(X) X(sequences) X(calls) X(errors) X(fd_checks) X(fd_kinks_matched) \
@@ -727,9 +730,13 @@ static void check_derivatives(Host *h) {
     } else if (!h->me && h->st == S_STEP) {   /* outputs w.r.t. inputs */
         for (int i = 0; i < n_real_outputs; i++) u[nu++] = real_outputs[i];
         for (int i = 0; i < n_inputs; i++) { kstate[nk] = -1; knowns[nk++] = inputs[i]; }
-    } else if (h->me && (h->st == S_CT || h->st == S_EVENT)) {   /* derivatives, outputs */
+    } else if (h->me && (h->st == S_CT || h->st == S_EVENT)) {
+        /* FMI 2.0.4 2.1.9: the state derivatives and the continuous Real outputs, in Event
+         * Mode also the discrete ones */
         for (int i = 0; i < CM_N_STATES; i++) u[nu++] = CM_DERIV_VR[i];
-        for (int i = 0; i < n_real_outputs; i++) u[nu++] = real_outputs[i];
+        for (int i = 0; i < n_real_outputs; i++)
+            if (h->st == S_EVENT || var_of(real_outputs[i])->variability == 'c')
+                u[nu++] = real_outputs[i];
         for (int i = 0; i < n_inputs; i++) { kstate[nk] = -1; knowns[nk++] = inputs[i]; }
         if (h->st == S_CT)   /* the states: set by SetContinuousStates in Continuous-Time Mode */
             for (int i = 0; i < CM_N_STATES; i++) { kstate[nk] = i; knowns[nk++] = CM_STATE_VR[i]; }
@@ -761,12 +768,17 @@ static void check_derivatives(Host *h) {
     int r = a_dirder(h->c, u, (size_t)nu, &k, 1, &seed, d);
     int refused[MAXV + 8] = {0};
     if (r >= 3) {   /* which unknowns: one by one, the others judged all the same */
-        int first = 1;
+        int first = 1, param = var_of(k)->causality == 'p';
         for (int i = 0; i < nu; i++) {
             if (a_dirder(h->c, &u[i], 1, &k, 1, &seed, &d[i]) < 3) continue;
             refused[i] = 1;
-            if (first) FIND(dirder_refused, "d%s/d%s refused in %s (%s)", var_of(u[i])->name,
-                            var_of(k)->name, STATE_NAME[h->st], h->me ? "ME" : "CS");
+            if (first) {   /* w.r.t. a parameter (Initialization Mode): counted apart */
+                if (param) FIND(dirder_refused_param, "d%s/d%s refused in %s (%s)",
+                                var_of(u[i])->name, var_of(k)->name, STATE_NAME[h->st],
+                                h->me ? "ME" : "CS");
+                else FIND(dirder_refused, "d%s/d%s refused in %s (%s)", var_of(u[i])->name,
+                          var_of(k)->name, STATE_NAME[h->st], h->me ? "ME" : "CS");
+            }
             first = 0;
         }
         if (first) FIND(dirder_refused, "d(all)/d%s refused, each alone answered", var_of(k)->name);
@@ -778,7 +790,9 @@ static void check_derivatives(Host *h) {
         double fmax_ = fmax(fabs(f0[i]), fmax(fabs(fp[i]), fabs(fm[i])));
         double c = (fp[i] - fm[i]) / (2 * hx);
         double dp = (fp[i] - f0[i]) / hx, dm = (f0[i] - fm[i]) / hx;
-        double noise = 1e3 * DBL_EPSILON * (fmax_ + 1e-300) / hx;
+        /* rounding of the differences, and an absolute floor for unknowns that are 0 up to
+         * rounding (a difference of 1e-21 is no derivative) */
+        double noise = 1e3 * DBL_EPSILON * fmax_ / hx + 1e-12;
         double tol = 1e-5 * (fabs(d[i]) + fabs(c)) + noise;
         double tol_k = 1e-5 * (fabs(dp) + fabs(dm)) + noise;
         s[i] = 0;

@@ -32,8 +32,9 @@ SPLIT_TOL = {"plate": 1e-12, "plate_unilateral": 1e-12, "wheelset": 1e-10,
              "wheelset_spring": 1e-10, "wheelset_unilateral": 1e-10}
 FINDINGS = ("forbidden", "refused", "changed", "unlogged", "nonfinite", "nominal",
             "deriv_mismatch", "set_get", "count_mismatch", "past_stop", "dirder",
-            "dirder_refused", "adjoint", "split", "roundtrip", "cross_type", "tampered_accepted",
-            "null_accepted", "null_n0_refused", "slow", "memory")
+            "dirder_refused", "dirder_refused_param", "adjoint", "split", "roundtrip",
+            "cross_type", "tampered_accepted", "null_accepted", "null_n0_refused", "slow",
+            "memory")
 INFO = ("calls", "errors", "fd_checks", "fd_kinks_matched", "fd_kinks_skipped",
         "adjoint_checks", "splits", "roundtrips", "deserialized", "tampered_refused",
         "bytes_swept", "cross_type_refused", "null_checks", "long_steps")
