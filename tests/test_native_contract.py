@@ -99,8 +99,7 @@ def test_contract_catches_planted_defects(tmp_path):
     src = write_sources("plate", 2, tmp_path)
     _plant(src, "fmi2Functions.c", "#define MASK_fmi2SetContinuousStates (FOR_ME | CONT)",
            "#define MASK_fmi2SetContinuousStates (FOR_ME | EVENT | CONT)")
-    _plant(src, "instance.c", "    if (h.checksum != inst_checksum(",
-           "    if (0 && h.checksum != inst_checksum(")
+    _plant(src, "instance.c", "    if (h.checksum != inst_", "    if (0 && h.checksum != inst_")
     _plant(src, "instance.c", "        inputsOnly = false;\n",
            "        inputsOnly = false;\n"
            "        for (size_t k = 0; k < i; k++) comp->st.values[vr[k]] = value[k];\n")
