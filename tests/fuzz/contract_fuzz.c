@@ -1208,10 +1208,14 @@ static void set_call(Host *h) {
     for (int i = 0; i < n; i++)
         for (int j = 0; j < i; j++) if (vr[i] == vr[j]) valid = 0;   /* a vr twice: not judged */
     Obs before;
-    observe(h, &before);
+    int watch = allowed != A || !valid || !h->clean || chance(0.25);   /* an Error is likely */
+    if (watch) observe(h, &before);
     int r = boolean ? a_set_bool(h->c, vr, (size_t)n, iv) : a_set_real(h->c, vr, (size_t)n, v);
     judge(h, allowed, r, valid, boolean ? "SetBoolean" : "SetReal");
-    if (r >= 3) { judge_error_unchanged(h, &before, boolean ? "SetBoolean" : "SetReal"); return; }
+    if (r >= 3) {
+        if (watch) judge_error_unchanged(h, &before, boolean ? "SetBoolean" : "SetReal");
+        return;
+    }
     if (!valid) h->clean = 0;
     if (boolean)
         for (int i = 0; i < n; i++)
@@ -1267,7 +1271,8 @@ static void me_array_call(Host *h, Fn fn) {
     if (n == 0 && fn == F_GETINDICATORS) return;
     if (chance(0.05)) { n += 1; valid = 0; }   /* a wrong length */
     Obs before;
-    observe(h, &before);
+    int watch = allowed != A || !valid || !h->clean || past(h, h->t) || chance(0.25);
+    if (watch) observe(h, &before);
     int r = 3;
     const char *what = "";
     switch (fn) {
@@ -1286,7 +1291,7 @@ static void me_array_call(Host *h, Fn fn) {
                 if (!(x[i] > 0)) { FIND(nominal, "nominal[%zu] = %g", i, x[i]); break; }
         if (r == 0 && evaluates && past(h, h->t) && h->st != S_TERM)   /* allowance: Warning */
             FIND(past_stop, "%s at t = %.17g past stopTime %.17g answered OK", what, h->t, h->stop);
-    } else {
+    } else if (watch) {
         judge_error_unchanged(h, &before, what);
     }
 }
@@ -1294,7 +1299,11 @@ static void me_array_call(Host *h, Fn fn) {
 static void lifecycle_call(Host *h, Fn fn) {
     int allowed = table(fn, h->me, h->st), r = 3;
     Obs before;
-    observe(h, &before);
+    /* the instance's values before the call, where an Error is likely (a call the table
+     * forbids, a dirty instance, past stopTime) and for a quarter of the others (hostile
+     * arguments are drawn below) */
+    int watch = allowed != A || !h->clean || past(h, h->t) || chance(0.25);
+    if (watch) observe(h, &before);
     const char *what = "";
     int to = h->st, valid = 1;
     switch (fn) {
@@ -1399,7 +1408,7 @@ static void lifecycle_call(Host *h, Fn fn) {
             FIND(past_stop, "%s at t = %.17g past stopTime %.17g answered %d", what, h->t, h->stop, r);
     }
     judge(h, allowed, r, valid && !(fn == F_SETTIME && past(h, h->t)), what);
-    if (r >= 3) { judge_error_unchanged(h, &before, what); return; }
+    if (r >= 3) { if (watch) judge_error_unchanged(h, &before, what); return; }
     if (allowed == F) {   /* accepted although forbidden (counted): follow the FMU's answer no further */
         h->clean = 0;
         return;

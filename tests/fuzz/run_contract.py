@@ -99,10 +99,12 @@ def main(argv: list[str] | None = None) -> int:
         jobs = []
         for (m, v), exe in exes.items():
             total = a.plate if m == "plate" else a.others
-            for i, start in enumerate(range(0, total, a.chunk)):
-                jobs.append((exe, m, v, a.seed + i, min(a.chunk, total - start)))
-        # the plate's long runs first, so that both workers finish together
-        jobs.sort(key=lambda j: -j[4] * (4 if j[1] == "plate_unilateral" else 1))
+            starts = range(0, total, a.chunk)
+            for i, start in enumerate(starts):
+                # (the fraction of this FMU's run done before the chunk: the sort key)
+                jobs.append((i / len(starts), exe, m, v, a.seed + i, min(a.chunk, total - start)))
+        # in proportion over the FMUs: a campaign cut short has covered every FMU alike
+        jobs = [j[1:] for j in sorted(jobs, key=lambda j: (j[0], j[2], j[3]))]
         with ThreadPoolExecutor(max_workers=a.jobs) as pool:
             for fut in as_completed([pool.submit(chunk, *j) for j in jobs]):
                 res = fut.result()
