@@ -665,6 +665,7 @@ static void judge(Host *h, int allowed, int status, int valid, const char *what)
     if (allowed == F && status < 3)
         FIND(forbidden, "%s answered %d in %s (%s)", what, status, STATE_NAME[h->st],
              h->me ? "ME" : "CS");
+    if (h->configured && h->st <= S_INIT) valid = 0;   /* the Booleans not yet accepted */
     if (allowed == A && valid && h->clean && status >= 3)
         FIND(refused, "%s refused in %s (%s)", what, STATE_NAME[h->st], h->me ? "ME" : "CS");
 }
@@ -755,18 +756,24 @@ static void check_derivatives(Host *h) {
         return;
     }
     double f0[MAXV + 8], fp[MAXV + 8], fm[MAXV + 8], fr[MAXV + 8], d[MAXV + 8];
+    double fp2[MAXV + 8], fm2[MAXV + 8];
     if (read_unknowns(h, u, nu, f0) >= 3) return;
     double hx = 1e-6 * fmax(1.0, fabs(x0));
     int rp = set_known(h, k, si, x0s, x0 + hx);
     int gp = rp < 3 ? read_unknowns(h, u, nu, fp) : 3;
     int rm = set_known(h, k, si, x0s, x0 - hx);
     int gm = rm < 3 ? read_unknowns(h, u, nu, fm) : 3;
+    /* and at half the step: the difference of the two central differences bounds their
+     * truncation error (a nonlinear law such as a stiff contact's) */
+    if (set_known(h, k, si, x0s, x0 + hx / 2) >= 3 || read_unknowns(h, u, nu, fp2) >= 3) gp = 3;
+    if (set_known(h, k, si, x0s, x0 - hx / 2) >= 3 || read_unknowns(h, u, nu, fm2) >= 3) gm = 3;
     set_known(h, k, si, x0s, x0);
     read_unknowns(h, u, nu, fr);
     if (rp >= 3 || rm >= 3 || gp >= 3 || gm >= 3) return;   /* e.g. a parameter at its bound */
     double seed = 1.0;
     int r = a_dirder(h->c, u, (size_t)nu, &k, 1, &seed, d);
     int refused[MAXV + 8] = {0};
+    if (r >= 3 && h->configured && h->st <= S_INIT) return;   /* may be the Booleans' refusal */
     if (r >= 3) {   /* which unknowns: one by one, the others judged all the same */
         int first = 1, param = var_of(k)->causality == 'p';
         for (int i = 0; i < nu; i++) {
@@ -788,12 +795,12 @@ static void check_derivatives(Host *h) {
     int use_adj = 0;
     for (int i = 0; i < nu; i++) {
         double fmax_ = fmax(fabs(f0[i]), fmax(fabs(fp[i]), fabs(fm[i])));
-        double c = (fp[i] - fm[i]) / (2 * hx);
+        double c1 = (fp[i] - fm[i]) / (2 * hx), c = (fp2[i] - fm2[i]) / hx;
         double dp = (fp[i] - f0[i]) / hx, dm = (f0[i] - fm[i]) / hx;
         /* rounding of the differences, and an absolute floor for unknowns that are 0 up to
          * rounding (a difference of 1e-21 is no derivative) */
-        double noise = 1e3 * DBL_EPSILON * fmax_ / hx + 1e-12;
-        double tol = 1e-5 * (fabs(d[i]) + fabs(c)) + noise;
+        double noise = 2e3 * DBL_EPSILON * fmax_ / hx + 1e-12;
+        double tol = 1e-6 * (fabs(d[i]) + fabs(c)) + noise + fabs(c1 - c);
         double tol_k = 1e-5 * (fabs(dp) + fabs(dm)) + noise;
         s[i] = 0;
         if (refused[i]) continue;
@@ -1421,6 +1428,7 @@ static void lifecycle_call(Host *h, Fn fn) {
         h->stopDefined = 0;
     }
     if (fn == F_ENTEREVENT) h->ev_time = h->t;
+    if (fn == F_EXITINIT) h->configured = 0;   /* the FMU accepted the Boolean parameters */
     h->st = to;
 }
 
