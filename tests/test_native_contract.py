@@ -82,7 +82,8 @@ def test_contract_is_reproducible(contract):
     a = run(exe, "5", "40", "1e-12")
     b = run(exe, "5", "40", "1e-12")
     c = run(exe, "6", "40", "1e-12")
-    assert a.stdout == b.stdout
+    same = [k for k in counters(a.stdout) if k != "max_call_us"]   # (a time)
+    assert [counters(a.stdout)[k] for k in same] == [counters(b.stdout)[k] for k in same]
     assert counters(a.stdout)["calls"] != counters(c.stdout)["calls"]
 
 
