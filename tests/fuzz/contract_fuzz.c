@@ -45,8 +45,8 @@
  *  - NULL for every pointer argument: with n > 0, and every out-pointer (FMI 3.0.2 section
  *    2.2.1: no NULL argument unless the standard allows it), an Error with a logged message
  *    ("null_accepted", "unlogged"); arrays with n = 0 allowed ("null_n0_refused");
- *  - a time limit per call ("slow": over LIMIT_S seconds; a call over HARD_S seconds ends the
- *    run with "hung 1"), the sanitizers (a report aborts the run; LeakSanitizer at exit), the
+ *  - a time limit per call ("slow": over LIMIT_S seconds of CPU time; a call over HARD_S
+ *    seconds of wall time ends the run with "hung 1"), the sanitizers (a report aborts the run; LeakSanitizer at exit), the
  *    live heap after every 1000th sequence, all instances freed ("memory": growing).
  *
  * Deliberate allowances (documented in docs/native_hosts.md):
@@ -192,6 +192,8 @@ static void on_alarm(int sig) {
     _exit(3);
 }
 
+/* the limit is on the CPU time the call takes (a shared machine's load stretches the wall
+ * time, not the work); the hard limit (alarm) is on the wall time */
 static struct timespec t_begin;
 static void begin(const char *fn) {
     cur_fn = fn;
@@ -199,15 +201,15 @@ static void begin(const char *fn) {
     last_message[0] = 0;
     n_calls++;
     alarm(HARD_S);
-    clock_gettime(CLOCK_MONOTONIC, &t_begin);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t_begin);
 }
 static int end(int status) {
     struct timespec t1;
-    clock_gettime(CLOCK_MONOTONIC, &t1);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t1);
     alarm(0);
     double s = (double)(t1.tv_sec - t_begin.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t_begin.tv_nsec);
     if (s * 1e6 > (double)n_max_call_us) n_max_call_us = (long)(s * 1e6);
-    if (s > LIMIT_S) FIND(slow, "%.2f s", s);
+    if (s > LIMIT_S) FIND(slow, "%.2f s of CPU time", s);
     if (status >= 3) {
         n_errors++;
         if (!logged_error) FIND(unlogged, "status %d without a logged error", status);
@@ -811,9 +813,9 @@ static void check_derivatives(Host *h) {
             continue;
         }
         if (fabs(d[i] - c) > tol)
-            FIND(dirder, "d%s/d%s = %.10g, central differences %.10g (%s, %s, t = %g)",
-                 var_of(u[i])->name, var_of(k)->name, d[i], c, STATE_NAME[h->st],
-                 h->me ? "ME" : "CS", h->t);
+            FIND(dirder, "d%s/d%s = %.10g, central differences %.10g (%s, %s, t = %g, %s = %.10g, "
+                 "%s = %.10g)", var_of(u[i])->name, var_of(k)->name, d[i], c, STATE_NAME[h->st],
+                 h->me ? "ME" : "CS", h->t, var_of(u[i])->name, f0[i], var_of(k)->name, x0);
         s[i] = (double)((int)below(3) - 1);
         expect += s[i] * c;
         expect_tol += fabs(s[i]) * tol;
