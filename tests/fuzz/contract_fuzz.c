@@ -1173,7 +1173,8 @@ static void null_call(Host *h, int only) {
     }
     }
     if (zero) {
-        if (fn_allowed == A && r >= 3 && h->clean) FIND(null_n0_refused, "%s refused in %s", what, STATE_NAME[h->st]);
+        if (fn_allowed == A && r >= 3 && h->clean && !(h->configured && h->st <= S_INIT))
+            FIND(null_n0_refused, "%s refused in %s", what, STATE_NAME[h->st]);
         if (fn_allowed == F && r < 3) FIND(forbidden, "%s in %s", what, STATE_NAME[h->st]);
         return;
     }
