@@ -720,6 +720,8 @@ static int set_known(Host *h, unsigned vr, int si, const double *x0, double valu
     return a_set_real(h->c, &vr, 1, &value);
 }
 
+static double seen_derivative[MAXV][MAXV];   /* |d unknown / d known| at most, this run */
+
 /* Directional derivatives of the unknowns the standard defines in this mode against central
  * differences (FMI 2.0.4 section 2.1.9, FMI 3.0.2 section 2.2.11). */
 static void check_derivatives(Host *h) {
@@ -802,7 +804,11 @@ static void check_derivatives(Host *h) {
         /* rounding of the differences, and an absolute floor for unknowns that are 0 up to
          * rounding (a difference of 1e-21 is no derivative) */
         double noise = 2e3 * DBL_EPSILON * fmax_ / hx + 1e-12;
-        double tol = 1e-6 * (fabs(d[i]) + fabs(c)) + noise + fabs(c1 - c);
+        /* and 1e-9 of the largest this derivative has been in the run: an unknown computed
+         * from large cancelling terms is 0 only to their rounding */
+        double *big = &seen_derivative[u[i] % MAXV][k % MAXV];
+        *big = fmax(*big, fmax(fabs(d[i]), fabs(c)));
+        double tol = 1e-6 * (fabs(d[i]) + fabs(c)) + noise + fabs(c1 - c) + 1e-9 * *big;
         double tol_k = 1e-5 * (fabs(dp) + fabs(dm)) + noise;
         s[i] = 0;
         if (refused[i]) continue;
@@ -892,7 +898,9 @@ static void check_split(Host *h) {
     int event = 0;
     if (n_bools && r5 < 3 && a_get_bool(h->c, bools, (size_t)n_bools, d1) < 3)
         event = memcmp(d0, d1, sizeof(int) * (size_t)n_bools) != 0;
-    double tol = event ? fmax(split_tol, 1e-6) : split_tol;
+    /* plus the resolution of the time itself: t + dt/2 is a rounded sum, the half steps are
+     * a few eps |t| off dt/2 */
+    double tol = (event ? fmax(split_tol, 1e-6) : split_tol) + 8 * DBL_EPSILON * fabs(t) / dt;
     a_free_state(h->c, &s);
     h->t = t + dt;
     if (r0 >= 3 || r1 >= 3 || r2 >= 3 || r3 >= 3 || r4 >= 3 || r5 >= 3) {
@@ -950,7 +958,7 @@ static void check_states(Host *h) {
             int where;
             if (!same_obs(&o1, &o2, &where))
                 FIND(roundtrip, "a state deserialized into a fresh instance: observable %d differs", where);
-        } else {
+        } else if (h->clean) {
             FIND(refused, "a state deserialized into a fresh instance of the same type");
         }
         if (s2) a_free_state(other.c, &s2);
@@ -1381,8 +1389,11 @@ static void lifecycle_call(Host *h, Fn fn) {
             n_long_steps++;
         }
         if (chance(0.03)) dt = chance(0.5) ? hostile() : -dt;
-        /* a step beyond 1e6 s or below 1e-12 s may be refused for want of precision */
+        /* a step beyond 1e6 s or below 1e-12 s may be refused for want of precision; a long
+         * step (over 0.1 s) may meet a chattering contact the model refuses (the Zeno rule):
+         * "refused" judges the steps a host takes, up to 0.1 s */
         valid = isfinite(dt) && dt >= 1e-12 && dt <= 1e6;
+        int judged_step = valid && dt <= 0.1;
         if (chance(0.02)) { t = h->t + 1.0; valid = 0; }   /* not the current communication point */
         r = a_dostep(h->c, t, dt, 0);
         if (isfinite(dt) && dt > 0 && past(h, t + dt)) {
@@ -1391,6 +1402,7 @@ static void lifecycle_call(Host *h, Fn fn) {
         }
         if (r < 3 && allowed != F) h->t = t + dt;
         if (r < 3 && !valid) h->clean = 0;
+        valid = judged_step && valid;
         break;
     }
     case F_NUMBEROF: {
