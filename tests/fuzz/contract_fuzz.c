@@ -767,8 +767,9 @@ static void check_derivatives(Host *h) {
     int gp = rp < 3 ? read_unknowns(h, u, nu, fp) : 3;
     int rm = set_known(h, k, si, x0s, x0 - hx);
     int gm = rm < 3 ? read_unknowns(h, u, nu, fm) : 3;
-    /* and at half the step: the difference of the two central differences bounds their
-     * truncation error (a nonlinear law such as a stiff contact's) */
+    /* and at half the step: twice the difference of the two central differences bounds their
+     * truncation error (a nonlinear law such as a stiff contact's) and their rounding noise
+     * (which doubles at half the step) */
     if (set_known(h, k, si, x0s, x0 + hx / 2) >= 3 || read_unknowns(h, u, nu, fp2) >= 3) gp = 3;
     if (set_known(h, k, si, x0s, x0 - hx / 2) >= 3 || read_unknowns(h, u, nu, fm2) >= 3) gm = 3;
     set_known(h, k, si, x0s, x0);
@@ -808,7 +809,7 @@ static void check_derivatives(Host *h) {
          * from large cancelling terms is 0 only to their rounding */
         double *big = &seen_derivative[u[i] % MAXV][k % MAXV];
         *big = fmax(*big, fmax(fabs(d[i]), fabs(c)));
-        double tol = 1e-6 * (fabs(d[i]) + fabs(c)) + noise + fabs(c1 - c) + 1e-9 * *big;
+        double tol = 1e-6 * (fabs(d[i]) + fabs(c)) + noise + 2 * fabs(c1 - c) + 1e-9 * *big;
         double tol_k = 1e-5 * (fabs(dp) + fabs(dm)) + noise;
         s[i] = 0;
         if (refused[i]) continue;
