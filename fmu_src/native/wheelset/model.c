@@ -358,6 +358,34 @@ static double largest_eig2(const double Minv[2], const double X[2][2]) {
     return h + sqrt(fmax(h * h - (a * d - b * c), 0.0));
 }
 
+/* K, B of contact set i: the closed wheels' Kelvin elements (the linear model's in the closed
+ * set) */
+static void set_KB(const WheelsetModel *m, int i, double K[2][2], double B[2][2]) {
+    if (i == WS_ALL_CLOSED) {
+        memcpy(K, m->K, sizeof(double) * 4);
+        memcpy(B, m->B, sizeof(double) * 4);
+        return;
+    }
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++) {
+            double sk = 0.0, sb = 0.0;
+            for (int w = 0; w < 2; w++)
+                if ((i >> w) & 1) {
+                    sk += kc * (m->Wc[a][w] * m->Wc[b][w]);
+                    sb += bc * (m->Wc[a][w] * m->Wc[b][w]);
+                }
+#if WHEELSET_MOTION   /* the axle-box springs stay whatever the wheels do */
+            for (int w = 0; w < 2; w++) {
+                sk += m->p[PAR_k_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
+                sb += m->p[PAR_b_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
+            }
+#endif
+            K[a][b] = sk;
+            B[a][b] = sb;
+        }
+}
+
 /* the set of index i, built on first use (the all-closed set is the linear model's A) */
 static const WheelsetContactSet *get_set(ModelData *data, int i) {
     WheelsetContactSet *st = &data->sets[i];
@@ -365,29 +393,10 @@ static const WheelsetContactSet *get_set(ModelData *data, int i) {
     const WheelsetModel *m = &data->m;
     memset(st, 0, sizeof *st);
     double K[2][2], B[2][2];
+    set_KB(m, i, K, B);
     if (i == WS_ALL_CLOSED) {
         memcpy(st->A, m->A, sizeof st->A);
-        memcpy(K, m->K, sizeof K);
-        memcpy(B, m->B, sizeof B);
     } else {
-        const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
-        for (int a = 0; a < 2; a++)
-            for (int b = 0; b < 2; b++) {
-                double sk = 0.0, sb = 0.0;
-                for (int w = 0; w < 2; w++)
-                    if ((i >> w) & 1) {
-                        sk += kc * (m->Wc[a][w] * m->Wc[b][w]);
-                        sb += bc * (m->Wc[a][w] * m->Wc[b][w]);
-                    }
-#if WHEELSET_MOTION   /* the axle-box springs stay whatever the wheels do */
-                for (int w = 0; w < 2; w++) {
-                    sk += m->p[PAR_k_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
-                    sb += m->p[PAR_b_L + w] * (m->Hq[a][w] * m->Hq[b][w]);
-                }
-#endif
-                K[a][b] = sk;
-                B[a][b] = sb;
-            }
         for (int r = 0; r < 2; r++) {
             st->A[r][2 + r] = 1.0;
             for (int c = 0; c < 2; c++) {
@@ -528,6 +537,162 @@ static double root_fn(void *ctx, double x) {
     return run_f(r, x, r->which);
 }
 
+/* the sample interval [a, b] of the scan (N, g: sigma N_w and its rate at a and b): roots[w]
+ * the far side of wheel w's zero, INFINITY where none; -1 failure, 0 none, 1 some */
+static int interval_roots(Run *run, const double sigma[2], double tol, double a, double b,
+                          const double Na[2], const double ga[2], const double Nb[2],
+                          const double gb[2], const double last_ok[2], double roots[2]) {
+    int any = 0, quiet = 1;
+    roots[0] = roots[1] = INFINITY;
+    for (int w = 0; w < 2; w++) {
+        int dip = ga[w] < 0 && gb[w] > 0;
+        double low = dip ? fmax(Na[w] + 2 * (b - a) * ga[w], Nb[w] - 2 * (b - a) * gb[w])
+                         : fmin(Na[w], Nb[w]);
+        if (!(low > -tol && Na[w] >= 0 && Nb[w] >= 0)) quiet = 0;
+    }
+    if (quiet) return 0;
+    for (int w = 0; w < 2; w++) {
+        run->e = w;
+        run->sigma = sigma[w];
+        double x_bad = -1.0, f_bad = 0.0;
+        if (Nb[w] < -tol) {
+            x_bad = b;
+            f_bad = Nb[w];
+        } else if (ga[w] < 0 && gb[w] > 0 && Na[w] > -tol) {   /* a dip inside */
+            run->which = 1;
+            double xm = root_brent(root_fn, run, &run->fail, a, b, ga[w], gb[w]);
+            run->which = 0;
+            double fm = run_f(run, xm, 0);
+            if (run->fail) return -1;
+            if (fm < -tol) { x_bad = xm; f_bad = fm; }
+        }
+        if (x_bad >= 0) {
+            if (last_ok[w] < 0) roots[w] = 0.0;   /* past zero since the start */
+            else {
+                double l = last_ok[w];
+                roots[w] = root_far(root_fn, run, &run->fail, l, x_bad, run_f(run, l, 0), f_bad);
+                if (run->fail) return -1;
+            }
+            any = 1;
+        }
+    }
+    return any;
+}
+
+/* the first of the roots and those within SIMULTANEOUS of it: the event's time, who, state */
+static int take_event(Run *run, const double roots[2], double *x_ev, double s_ev[4], int *who) {
+    double t_first = fmin(roots[0], roots[1]), t = -INFINITY;
+    *who = 0;
+    for (int w = 0; w < 2; w++)
+        if (roots[w] <= t_first + SIMULTANEOUS) { *who |= 1 << w; t = fmax(t, roots[w]); }
+    *x_ev = t;
+    return run_state(run, t, s_ev) ? -1 : 1;
+}
+
+/* sigma N_w and sigma dN_w/dt at state s, x into the run (rail r0 + dr x, force F0 + F1 x) */
+static void signed_N(const WheelsetModel *m, const WheelsetContactSet *st, const double sigma[2],
+                     const double s[4], const double r0[2], const double dr[2],
+                     const double F0[2], const double F1[2], double x, double N[2], double g[2]) {
+    double rail[2], F[2];
+    for (int w = 0; w < 2; w++) {
+        rail[w] = x == 0.0 ? r0[w] : r0[w] + dr[w] * x;
+        F[w] = x == 0.0 ? F0[w] : F0[w] + F1[w] * x;
+    }
+    for (int w = 0; w < 2; w++) {
+        N[w] = sigma[w] * wheel_N(m, s, rail, dr, w);
+        g[w] = sigma[w] * wheel_dN(m, st, s, F, dr, w);
+    }
+}
+
+/* the state at L with no event: one exact step from s0 (the linear step itself in the closed
+ * set for the step's first part) */
+static int rest_in_one(ModelData *data, int idx, const WheelsetContactSet *st, const double s0[4],
+                       const double F0[2], const double F1[2], double L, int first,
+                       const WheelsetDiscretisation *d_dt, double s_end[4]) {
+    const WheelsetDiscretisation *d;
+    WheelsetDiscretisation fresh;
+    if (first) d = set_disc(data, idx, L, d_dt);
+    else d = discretise_A(&data->m, st->A, L, &fresh) ? NULL : &fresh;
+    return !d || advance(d, s0, F0, F1, s_end);
+}
+
+/* A long rest of the step (more than LONG_SAMPLES sample intervals; plate_contact.c's
+ * next_event_long): the bound of the exact solution (la_quiet, linalg.h) proves stretches
+ * free of events, crossed in one exact step each; where it cannot (a transient, an approaching
+ * zero, a lifted wheel: the wheelset then rolls freely) the scan samples at h_sample, for at
+ * most LONG_SAMPLES intervals, then the rest at (rest) / LONG_SAMPLES: the cost of a step is
+ * bounded whatever its length. */
+#define LONG_SAMPLES 4096
+static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *st,
+                           const double sigma[2], const double s0[4], const double F0[2],
+                           const double F1[2], const double r0[2], const double dr[2], double L,
+                           int first, const WheelsetDiscretisation *d_dt, double *x_ev,
+                           double s_ev[4], int *who, double s_end[4]) {
+    const WheelsetModel *m = &data->m;
+    const double tol = data->tol, kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    double K[2][2], B[2][2], Minv[2][2] = {{m->Minv[0], 0.0}, {0.0, m->Minv[1]}};
+    double e[2], f[2], lq[2][2], lv[2][2];
+    set_KB(m, idx, K, B);
+    for (int w = 0; w < 2; w++) {   /* wheel_N: N0 + kc r + bc dr - kc Wc.q - bc Wc.qd */
+        e[w] = m->N0[w] + kc * r0[w] + bc * dr[w];
+        f[w] = kc * dr[w];
+        for (int a = 0; a < 2; a++) {
+            lq[w][a] = -kc * m->Wc[a][w];
+            lv[w][a] = -bc * m->Wc[a][w];
+        }
+    }
+    LaQuiet qb;
+    const int bounded = la_quiet_init(&qb, 2, &Minv[0][0], &K[0][0], &B[0][0], F0, F1, 2, e, f,
+                                      &lq[0][0], &lv[0][0], sigma);
+    double hs = st->h_sample;
+    const WheelsetDiscretisation *d_hs;
+    WheelsetDiscretisation own;
+    if (first) d_hs = set_disc(data, idx, hs, d_dt);
+    else d_hs = discretise_A(m, st->A, hs, &own) ? NULL : &own;
+    if (!d_hs) return -1;
+    double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], roots[2];
+    memcpy(sa, s0, sizeof sa);
+    signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
+    for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
+    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    double a = 0.0;
+    for (int n = 0; a < L; n++) {
+        if (n == LONG_SAMPLES) {   /* the bound did not tell for long: coarser from here */
+            hs = fmax(hs, (L - a) / LONG_SAMPLES);
+            if (discretise_A(m, st->A, hs, &own)) return -1;
+            d_hs = &own;
+        }
+        const double J = bounded ? la_quiet_length(&qb, sa, a) : 0.0;
+        const int jump = J >= 2 * hs;
+        const double bnd = jump ? (J >= L - a ? L : a + J) : (hs >= L - a ? L : a + hs);
+        if (jump && bnd == L) break;   /* no event up to L */
+        const double len = bnd - a;
+        WheelsetDiscretisation fresh;
+        const WheelsetDiscretisation *d = d_hs;
+        if (len != hs) {
+            if (discretise_A(m, st->A, len, &fresh)) return -1;
+            d = &fresh;
+        }
+        double Fa[2];
+        for (int w = 0; w < 2; w++) Fa[w] = a == 0.0 ? F0[w] : F0[w] + F1[w] * a;
+        if (advance(d, sa, Fa, F1, sb)) return -1;
+        signed_N(m, st, sigma, sb, r0, dr, F0, F1, bnd, Nb, gb);
+        if (!jump) {   /* the scan's test, as a short step's */
+            int r = interval_roots(&run, sigma, tol, a, bnd, Na, ga, Nb, gb, last_ok, roots);
+            if (r < 0) return -1;
+            if (r > 0) return take_event(&run, roots, x_ev, s_ev, who);
+        }
+        for (int w = 0; w < 2; w++) {
+            if (Nb[w] >= 0) last_ok[w] = bnd;
+            Na[w] = Nb[w];
+            ga[w] = gb[w];
+        }
+        memcpy(sa, sb, sizeof sa);
+        a = bnd;
+    }
+    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
+}
+
 /* The first event of set idx from s0 within [0, L] (plate_contact.c's next_event): its time
  * x_ev, the state there, the wheels switching (who bits); 0 none (s_end the state at L), 1
  * found, -1 failure. F0, F1: the set's force; r0, dr: the rails from s0 on. */
@@ -543,80 +708,35 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
     int nsub = 1;
     if (isfinite(st->h_sample)) {
         double q = ceil(L / st->h_sample);
-        nsub = q > 1 ? (q > 1e7 ? 10000000 : (int)q) : 1;
+        if (q > LONG_SAMPLES)
+            return next_event_long(data, idx, st, sigma, s0, F0, F1, r0, dr, L, first, d_dt,
+                                   x_ev, s_ev, who, s_end);
+        nsub = q > 1 ? (int)q : 1;
     }
     const double hs = L / nsub;
-    double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], rail[2], F[2];
+    double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], roots[2];
     memcpy(sa, s0, sizeof sa);
-    for (int w = 0; w < 2; w++) {
-        Na[w] = sigma[w] * wheel_N(m, sa, r0, dr, w);
-        ga[w] = sigma[w] * wheel_dN(m, st, sa, F0, dr, w);
-        last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
-    }
+    signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
+    for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
     Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    /* one length hs (the cache holds hs and dt); after an event one exponential, once */
+    const double len = nsub == 1 ? L : hs;
+    const WheelsetDiscretisation *d;
+    WheelsetDiscretisation fresh;
+    if (first) d = set_disc(data, idx, len, d_dt);
+    else d = discretise_A(m, st->A, len, &fresh) ? NULL : &fresh;
+    if (!d) return -1;
     double a = 0.0;
     for (int i = 0; i < nsub; i++) {
         const double b = i == nsub - 1 ? L : (i + 1) * hs;
-        const double len = nsub == 1 ? L : hs;   /* one length: the cache holds hs and dt */
-        const WheelsetDiscretisation *d;
-        WheelsetDiscretisation fresh;
-        if (first) d = set_disc(data, idx, len, d_dt);
-        else d = discretise_A(m, st->A, len, &fresh) ? NULL : &fresh;
         /* the interval from sa: its force at a */
         double Fa[2];
         for (int w = 0; w < 2; w++) Fa[w] = i == 0 ? F0[w] : F0[w] + F1[w] * a;
-        if (!d || advance(d, sa, Fa, F1, sb)) return -1;
-        for (int w = 0; w < 2; w++) {
-            rail[w] = r0[w] + dr[w] * b;
-            F[w] = F0[w] + F1[w] * b;
-        }
-        double roots[2] = {INFINITY, INFINITY};
-        int any = 0, quiet = 1;
-        for (int w = 0; w < 2; w++) {
-            Nb[w] = sigma[w] * wheel_N(m, sb, rail, dr, w);
-            gb[w] = sigma[w] * wheel_dN(m, st, sb, F, dr, w);
-            int dip = ga[w] < 0 && gb[w] > 0;
-            double low = dip ? fmax(Na[w] + 2 * (b - a) * ga[w], Nb[w] - 2 * (b - a) * gb[w])
-                             : fmin(Na[w], Nb[w]);
-            if (!(low > -tol && Na[w] >= 0 && Nb[w] >= 0)) quiet = 0;
-        }
-        if (!quiet) {
-            for (int w = 0; w < 2; w++) {
-                run.e = w;
-                run.sigma = sigma[w];
-                double x_bad = -1.0, f_bad = 0.0;
-                if (Nb[w] < -tol) {
-                    x_bad = b;
-                    f_bad = Nb[w];
-                } else if (ga[w] < 0 && gb[w] > 0 && Na[w] > -tol) {   /* a dip inside */
-                    run.which = 1;
-                    double xm = root_brent(root_fn, &run, &run.fail, a, b, ga[w], gb[w]);
-                    run.which = 0;
-                    double fm = run_f(&run, xm, 0);
-                    if (run.fail) return -1;
-                    if (fm < -tol) { x_bad = xm; f_bad = fm; }
-                }
-                if (x_bad >= 0) {
-                    if (last_ok[w] < 0) roots[w] = 0.0;   /* past zero since the start */
-                    else {
-                        double l = last_ok[w];
-                        roots[w] = root_far(root_fn, &run, &run.fail, l, x_bad, run_f(&run, l, 0),
-                                            f_bad);
-                        if (run.fail) return -1;
-                    }
-                    any = 1;
-                }
-            }
-        }
-        if (any) {
-            double t_first = fmin(roots[0], roots[1]), t = -INFINITY;
-            *who = 0;
-            for (int w = 0; w < 2; w++)
-                if (roots[w] <= t_first + SIMULTANEOUS) { *who |= 1 << w; t = fmax(t, roots[w]); }
-            *x_ev = t;
-            if (run_state(&run, t, s_ev)) return -1;
-            return 1;
-        }
+        if (advance(d, sa, Fa, F1, sb)) return -1;
+        signed_N(m, st, sigma, sb, r0, dr, F0, F1, b, Nb, gb);
+        int r = interval_roots(&run, sigma, tol, a, b, Na, ga, Nb, gb, last_ok, roots);
+        if (r < 0) return -1;
+        if (r > 0) return take_event(&run, roots, x_ev, s_ev, who);
         for (int w = 0; w < 2; w++) {
             if (Nb[w] >= 0) last_ok[w] = b;
             Na[w] = Nb[w];
@@ -626,15 +746,11 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
         a = b;
     }
     /* no event: the whole rest in one exact step (the linear step itself in the closed set) */
-    if (nsub == 1) memcpy(s_end, sb, sizeof sb);
-    else {
-        const WheelsetDiscretisation *d;
-        WheelsetDiscretisation fresh;
-        if (first) d = set_disc(data, idx, L, d_dt);
-        else d = discretise_A(m, st->A, L, &fresh) ? NULL : &fresh;
-        if (!d || advance(d, s0, F0, F1, s_end)) return -1;
+    if (nsub == 1) {
+        memcpy(s_end, sb, sizeof sb);
+        return 0;
     }
-    return 0;
+    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
 }
 
 /* the events of one step, logged once the step has succeeded */
@@ -1073,6 +1189,16 @@ static int index_of(const unsigned *vrs, int n, ValueReference vr) {
     return -1;
 }
 
+/* unilateral co-simulation: a pulling rail jump (r_w < r_end_w) transmits no damper impulse
+ * (contact_apply), so on its side the jump rule's derivative is 0 (issue 33 finding 9; at
+ * r_w = r_end_w the pushing side's, as contact_apply's rule) */
+#if !WHEELSET_MOTION
+static bool pulling(const ModelInstance *comp, int w) {
+    const ModelData *d = &comp->st.data;
+    return unilateral(comp) && comp->st.values[IN_VR[IN_r_L + w]] - d->r_end[w] < 0;
+}
+#endif
+
 /* the accelerations' partials in the contact set of a lifted wheel: the set's A for the
  * states; a lifted wheel's rail acts no more (co-simulation: but through a pushing jump's
  * impulse, the one-sided derivative of the jump rule); the axle-box inputs as linear */
@@ -1095,7 +1221,7 @@ static bool lifted_acc_partial(const ModelInstance *comp, int r, ValueReference 
         } else if (j >= IN_r_L) {
             const int w = j - IN_r_L;
             double v = data->contact.closed[w] ? m->Dr[i][w] : 0.0;
-            if (comp->type == CoSimulation)
+            if (comp->type == CoSimulation && !pulling(comp, w))
                 for (int c = 0; c < 4; c++) v += st->A[2 + r][c] * m->Bj[c][w];
             *value = v;
         } else {
@@ -1112,10 +1238,119 @@ static bool lifted_acc_partial(const ModelInstance *comp, int r, ValueReference 
     return false;
 }
 
+/* d F0 / d u_j, d F1 / d u_j of forces(): the generalised force and its rate per unit input */
+static void unit_forces(const WheelsetModel *m, int j, double dF0[2], double dF1[2]) {
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    for (int a = 0; a < 2; a++) {
+        dF0[a] = dF1[a] = 0.0;
+        if (j >= IN_dr_L && j < IN_dr_L + 2) {
+            dF0[a] = m->Wc[a][j - IN_dr_L] * bc;
+            dF1[a] = m->Wc[a][j - IN_dr_L] * kc;
+        } else if (j >= IN_r_L && j < IN_r_L + 2) {
+            dF0[a] = m->Wc[a][j - IN_r_L] * kc;
+#if WHEELSET_MOTION
+        } else if (j >= IN_dw_L && j < IN_dw_L + 2) {
+            dF0[a] = m->Hq[a][j - IN_dw_L] * m->p[PAR_b_L + j - IN_dw_L];
+            dF1[a] = m->Hq[a][j - IN_dw_L] * m->p[PAR_k_L + j - IN_dw_L];
+        } else {
+            dF0[a] = m->Hq[a][j - IN_w_L] * m->p[PAR_k_L + j - IN_w_L];
+#else
+        } else {
+            dF0[a] = -m->Hq[a][j - IN_Q_L];
+#endif
+        }
+    }
+}
+
+/* the direct term of input j in output i's row */
+static double direct_term(const WheelsetModel *m, int i, int j) {
+#if WHEELSET_MOTION   /* the inputs in the order w, r, dw, dr */
+    if (j >= IN_dr_L) return m->Ddr[i][j - IN_dr_L];
+    if (j >= IN_dw_L) return m->Ddw[i][j - IN_dw_L];
+    if (j >= IN_r_L) return m->Dr[i][j - IN_r_L];
+    return m->Dw[i][j - IN_w_L];
+#else
+    if (j >= IN_dr_L) return m->Ddr[i][j - IN_dr_L];
+    if (j >= IN_r_L) return m->Dr[i][j - IN_r_L];
+    return m->DQ[i][j - IN_Q_L];
+#endif
+}
+
+/* Initialization mode with start_on_inputs (issue 33 finding 8): the initial state rides the
+ * ramp of the inputs (model_initialize: K qd = F1, K q0 + B qd = F0, linear in every input),
+ * with no jump at t0 (r_end follows r): d y / d u_j = C s_ramp(e_j) + the direct term. In the
+ * contact set the outputs use (a lifted wheel: unilateral), the accelerations are the set's
+ * (its A on s_ramp, M^-1 times the force of the wheels on the rail) and F_w is N_w's while on
+ * the rail, 0 lifted. */
+static bool init_ramp_partial(const ModelInstance *comp, int i, int force_w, int j,
+                              double *value) {
+    ModelData *data = (ModelData *)&comp->st.data;   /* get_set fills the set cache only */
+    const WheelsetModel *m = &data->m;
+    double dF0[2], dF1[2], S[4] = {0, 0, 0, 0};
+    unit_forces(m, j, dF0, dF1);
+    LaMat A, B;
+    for (int pass = 0; pass < 2; pass++) {   /* model_initialize's two solves */
+        for (int a = 0; a < 2; a++) {
+            for (int b = 0; b < 2; b++) A[a][b] = m->K[a][b];
+            B[a][0] = pass == 0 ? dF1[a] : dF0[a] - (m->B[a][0] * S[2] + m->B[a][1] * S[3]);
+        }
+        la_lu_solve(2, A, 1, B);
+        for (int a = 0; a < 2; a++) S[pass == 0 ? 2 + a : a] = B[a][0];
+    }
+    WheelsetContact c = data->contact;
+    const bool uni = unilateral(comp);
+    if (uni && comp->type == CoSimulation && !WHEELSET_MOTION) {   /* unilateral_outputs' set */
+        double s[4];
+        memcpy(s, data->s, sizeof s);
+        const Inputs u = inputs(comp);
+        contact_apply(data, &c, s, &u, comp->st.time, NULL);
+    }
+    const bool on[2] = {!uni || c.closed[0], !uni || c.closed[1]};
+    if (force_w >= 0) i = OUT_N_L + force_w;
+    double row = direct_term(m, i, j);
+    for (int q = 0; q < 4; q++) row += m->C[i][q] * S[q];
+    if (force_w >= 0) {
+        *value = on[force_w] ? row : 0.0;
+        return true;
+    }
+    if ((i == OUT_ddz || i == OUT_ddtheta) && !(on[0] && on[1])) {
+        const int r = i - OUT_ddz;
+        const WheelsetContactSet *st = get_set(data, set_index(c.closed));
+        double f = dF0[r];
+        for (int w = 0; w < 2; w++)   /* a lifted wheel's rail pushes no more */
+            if (!on[w] && (j == IN_r_L + w || j == IN_dr_L + w)) f = 0.0;
+        double acc = m->Minv[r] * f;
+        for (int q = 0; q < 4; q++) acc += st->A[2 + r][q] * S[q];
+        *value = acc;
+        return true;
+    }
+    *value = row;
+    return true;
+}
+
 bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueReference known,
                    double *value) {
     const WheelsetModel *m = &comp->st.data.m;
     const int *closed = comp->st.data.contact.closed;
+    const bool init = comp->st.state == StateInitializationMode;
+    const int jk = index_of(IN_VR, N_IN, known), kk = index_of(STATE_VR, N_STATES, known);
+    if (jk < 0 && !(kk >= 0 && comp->type == ModelExchange)) return false;   /* not a known */
+    /* issue 33 finding 7: the lift-off counts and flight times depend on no input or state
+     * (piecewise constant in the knowns), N0_w (calculated parameters, initial unknowns) on
+     * the parameters only */
+    for (int w = 0; w < 2; w++)
+        if (unknown == (ValueReference)(vr_n_liftoff_L + w) ||
+            unknown == (ValueReference)(vr_t_flight_L + w) ||
+            (init && unknown == (ValueReference)(vr_N0_L + w))) {
+            *value = 0.0;
+            return true;
+        }
+    if (init && jk >= 0 && comp->st.values[vr_start_on_inputs] != 0.0) {
+        const int fw = unknown == vr_F_L ? 0 : unknown == vr_F_R ? 1 : -1;
+        const int io = index_of(OUT_VR, N_OUT, unknown);
+        if (fw >= 0 || io >= 0) return init_ramp_partial(comp, io, fw, jk, value);
+        return false;
+    }
     const bool lifted = comp->st.values[vr_unilateral] != 0.0 && !(closed[0] && closed[1]);
     if (unknown == vr_F_L || unknown == vr_F_R) {   /* N_w's while on the rail, 0 while lifted */
         const int w = unknown == vr_F_L ? 0 : 1;
@@ -1137,7 +1372,8 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
 #else
         if (j >= IN_dr_L) *value = m->Ddr[i][j - IN_dr_L];
         else if (j >= IN_r_L)
-            *value = comp->type == CoSimulation ? m->Jr[i][j - IN_r_L] : m->Dr[i][j - IN_r_L];
+            *value = comp->type == CoSimulation && !pulling(comp, j - IN_r_L)
+                         ? m->Jr[i][j - IN_r_L] : m->Dr[i][j - IN_r_L];
         else *value = m->DQ[i][j - IN_Q_L];
 #endif
         return true;
