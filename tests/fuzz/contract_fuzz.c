@@ -187,7 +187,7 @@ static void on_alarm(int sig) {
     (void)sig;
     static const char msg[] = "contract: a call did not return within the hard limit\n";
     if (write(2, msg, sizeof msg - 1) < 0) { /* nothing to do */ }
-    printf("hung 1\nhung_call %s\n", cur_fn);
+    printf("hung 1\nhung_call %s\nhung_sequence %ld\n", cur_fn, seq_no);
     print_counters();
     _exit(3);
 }
