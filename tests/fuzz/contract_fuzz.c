@@ -849,7 +849,7 @@ static void check_derivative_reads(Host *h) {
     double a[CM_N_STATES + 1], b[CM_N_STATES + 1];
     int ra = a_get_derivs(h->c, a, CM_N_STATES);
     int rb = a_get_real(h->c, CM_DERIV_VR, CM_N_STATES, b);
-    if (ra < 3 && rb < 3)
+    if (ra == 0 && rb == 0)   /* (a Warning says the values are not to be used) */
         for (int i = 0; i < CM_N_STATES; i++)
             if (memcmp(&a[i], &b[i], sizeof a[i])) {
                 FIND(deriv_mismatch, "GetDerivatives[%d] = %.17g, GetReal(%s) = %.17g (%s)", i, a[i],
