@@ -60,23 +60,8 @@ def test_contract_short_run(contract, model, version, n):
     # NULLs passed
     assert c["fd_checks"] > 0 and c["roundtrips"] > 0 and c["tampered_refused"] > 0, r.stdout
     assert c["splits"] > 0 and c["null_checks"] > 0 and c["bytes_swept"] > 0, r.stdout
-    found = {k: c[k] for k in FINDINGS if c[k] and k not in OPEN}
+    found = {k: c[k] for k in FINDINGS if c[k]}
     assert not found, (found, r.stderr[-4000:])
-
-
-# found by this fuzzer beyond issue 33's list and not fixed yet (the FMU's sources are not this
-# test's to change): the directional derivatives of the initial unknowns w.r.t. the parameters
-# (initial = exact: knowns of Initialization Mode by FMI 2.0.4 section 2.2.8 and FMI 3.0.2
-# section 2.4.8) are refused. Strict: once the FMU gives them, this fails and OPEN is emptied.
-OPEN = ("dirder_refused_param",)
-
-
-@pytest.mark.xfail(strict=True, reason="open FMU defect: Initialization-Mode derivatives w.r.t. "
-                   "parameters refused (FMI 2.0.4 2.2.8, FMI 3.0.2 2.4.8)")
-@pytest.mark.parametrize("version", [2, 3])
-def test_contract_init_derivatives_wrt_parameters(contract, version):
-    r, c = _run(contract("plate", version), 33, 300, SPLIT_TOL["plate"])
-    assert c["dirder_refused_param"] == 0, r.stderr[-2000:]
 
 
 def test_contract_table_from_the_model_description():
