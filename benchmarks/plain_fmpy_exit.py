@@ -38,9 +38,11 @@ def describe(rc: int) -> str:
 
 
 def child_env() -> dict[str, str]:
-    """The user's environment: no PYTHONPATH (plate3dof must not be importable by accident)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONSTARTUP")}
-    return env
+    """The user's environment: nothing that steers Python or the loader (no PYTHONPATH, so
+    plate3dof is not importable by accident; no PYTHONHOME or LD_PRELOAD that a C-host test of
+    the same process may have set)."""
+    return {k: v for k, v in os.environ.items()
+            if not k.startswith(("PYTHON", "LD_", "PLATE3DOF", "PYTEST", "COV_"))}
 
 
 def one_run(fmus: list[str], python: str = sys.executable, timeout: float = 120.0,

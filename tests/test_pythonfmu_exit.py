@@ -121,5 +121,5 @@ def test_plain_fmpy_scripts_exit_cleanly(fmus):
     """30 fresh interpreters, 2 at a time, each running the source FMU and the plate FMU with
     fmpy's FMU2Slave and nothing of plate3dof: every one exits 0 with the plate's result."""
     counts = exit_counts(fmus[0], runs=RUNS, jobs=2, source=fmus[1])
-    assert counts["outcomes"] == {"exit 0": RUNS}, counts
+    assert counts["outcomes"] == {"exit 0": RUNS}, (counts["outcomes"], counts["stderr"])
     assert len(counts["values"]) == 1 and 1e-5 < float(counts["values"][0]) < 1e-2
