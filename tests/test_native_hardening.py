@@ -40,7 +40,9 @@ pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc wit
 # of every unknown against finite differences of the FMU's own outputs with kink detection
 # (findings 7, 8, 9), GetDerivatives = GetReal of the derivatives (finding 12)
 MODEL_CASES = ("long-step", "derivatives-all-unknowns", "wheelset-init-derivatives",
-               "unilateral-derivatives", "derivatives-one-computation")
+               "unilateral-derivatives", "derivatives-one-computation",
+               # a wheel opened by its rail before any step (fails on the model.c of int a480a35)
+               "wheelset-open-contact-derivatives")
 PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
                "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null",
                # issue 33, findings 4, 5, 6, 10, 11 (each fails on the glue of commit 215966b)

@@ -2135,6 +2135,42 @@ static int cases(const char *name) {
         if (!has_var("unilateral")) { printf("SKIP no unilateral contacts\n"); return 0; }
         fd_everywhere(1, 0, 1, "unilateral, one support open");
         fd_everywhere(1, 1, 1, "unilateral, start_on_inputs, one support open at t0");
+    } else if (!strcmp(name, "wheelset-open-contact-derivatives")) {   /* issue 33 finding 9 */
+        /* a wheel opened (or closed) by its rail since the contact set was last decided: in
+         * initialization mode, at t0 before any step, and landed again after a step in flight;
+         * every output against finite differences (their open side: F_w and its followers 0) */
+        if (!has_var("unilateral") || !has_var("r_L")) { printf("SKIP no wheel-rail contacts\n"); return 0; }
+        const unsigned rl = vr_of("r_L");
+        const double drop = -0.01, back = 0.0;   /* the left rail 1 cm down, then back */
+        for (int type = 0; type < (has_me() ? 2 : 1); type++) {
+            const InterfaceType it = type == 0 ? CoSimulation : ModelExchange;
+            for (int phase = 0; phase < 3; phase++) {
+                ModelInstance *c = prepared(it, 1, 0, NULL, NULL, 0, phase == 0);
+                if (phase == 1 && it == ModelExchange) to_continuous_time(c);   /* states known */
+                typical_inputs(c);
+                set_reals(c, &rl, 1, &drop);
+                if (phase == 2) {   /* in flight after a step, then the rail back up */
+                    if (it == CoSimulation) do_step(c, 0.0, 1e-3);
+                    else to_continuous_time(c);
+                    set_reals(c, &rl, 1, &back);
+                }
+                char what[200];
+                snprintf(what, sizeof what, "%s %s", type == 0 ? "CS" : "ME",
+                         phase == 0 ? "initialization mode, r_L 1 cm down" :
+                         phase == 1 ? "r_L 1 cm down at t0" : "r_L 1 cm down, a step, r_L back");
+#if !WHEELSET_MOTION
+                if (it == CoSimulation) {   /* the situation meant: the outputs' set switched */
+                    const int on = get_bool(c, vr_of("contact_L"));
+                    char why[240];
+                    snprintf(why, sizeof why, "%s: contact_L %d (%s)", what, on,
+                             phase < 2 ? "lifted off by the rail" : "landed by the rail");
+                    expect(on == (phase == 2), why);
+                }
+#endif
+                check_fd(c, what);
+                free_instance(c);
+            }
+        }
     } else if (!strcmp(name, "derivatives-one-computation")) {   /* issue 33 finding 12 */
         if (!has_me() || !has_var("unilateral")) { printf("SKIP no model exchange contacts\n"); return 0; }
         for (int open = 0; open < 2; open++) {

@@ -1199,28 +1199,46 @@ static bool pulling(const ModelInstance *comp, int w) {
 }
 #endif
 
-/* the accelerations' partials in the contact set of a lifted wheel: the set's A for the
- * states; a lifted wheel's rail acts no more (co-simulation: but through a pushing jump's
- * impulse, the one-sided derivative of the jump rule); the axle-box inputs as linear */
-static bool lifted_acc_partial(const ModelInstance *comp, int r, ValueReference known,
-                               double *value) {
+/* the contact set the outputs use now (unilateral_outputs): force coupling, co-simulation,
+ * the set switched by the rails of the current time (a rail set since the last step can open
+ * or close a wheel before any step); otherwise the stored one. Its derivatives are the side
+ * of the law this set is on (issue 33 finding 9: a wheel opened by a rail showed N_w's). */
+static void output_set(const ModelInstance *comp, int closed[2]) {
+    ModelData *data = (ModelData *)&comp->st.data;   /* contact_apply reads it only */
+    WheelsetContact c = data->contact;
+    if (unilateral(comp) && comp->type == CoSimulation && !WHEELSET_MOTION) {
+        double s[4];
+        memcpy(s, data->s, sizeof s);
+        const Inputs u = inputs(comp);
+        contact_apply(data, &c, s, &u, comp->st.time, NULL);
+    }
+    closed[0] = c.closed[0];
+    closed[1] = c.closed[1];
+}
+
+/* the accelerations' partials in the contact set of a lifted wheel (closed: output_set's):
+ * the set's A for the states; a lifted wheel's rail acts no more (co-simulation: but through
+ * a pushing jump's impulse, the one-sided derivative of the jump rule); the axle-box inputs
+ * as linear */
+static bool lifted_acc_partial(const ModelInstance *comp, const int closed[2], int r,
+                               ValueReference known, double *value) {
     const ModelData *data = &comp->st.data;
     const WheelsetModel *m = &data->m;
-    const WheelsetContactSet *st = get_set((ModelData *)data, set_index(data->contact.closed));
+    const WheelsetContactSet *st = get_set((ModelData *)data, set_index(closed));
     const int i = OUT_ddz + r, j = index_of(IN_VR, N_IN, known);
     if (j >= 0) {
 #if WHEELSET_MOTION
-        if (j >= IN_dr_L) *value = data->contact.closed[j - IN_dr_L] ? m->Ddr[i][j - IN_dr_L] : 0.0;
+        if (j >= IN_dr_L) *value = closed[j - IN_dr_L] ? m->Ddr[i][j - IN_dr_L] : 0.0;
         else if (j >= IN_dw_L) *value = m->Ddw[i][j - IN_dw_L];
         else if (j >= IN_r_L)
-            *value = data->contact.closed[j - IN_r_L] ? m->Dr[i][j - IN_r_L] : 0.0;
+            *value = closed[j - IN_r_L] ? m->Dr[i][j - IN_r_L] : 0.0;
         else *value = m->Dw[i][j - IN_w_L];
 #else
         if (j >= IN_dr_L) {
-            *value = data->contact.closed[j - IN_dr_L] ? m->Ddr[i][j - IN_dr_L] : 0.0;
+            *value = closed[j - IN_dr_L] ? m->Ddr[i][j - IN_dr_L] : 0.0;
         } else if (j >= IN_r_L) {
             const int w = j - IN_r_L;
-            double v = data->contact.closed[w] ? m->Dr[i][w] : 0.0;
+            double v = closed[w] ? m->Dr[i][w] : 0.0;
             if (comp->type == CoSimulation && !pulling(comp, w))
                 for (int c = 0; c < 4; c++) v += st->A[2 + r][c] * m->Bj[c][w];
             *value = v;
@@ -1297,15 +1315,10 @@ static bool init_ramp_partial(const ModelInstance *comp, int i, int force_w, int
         la_lu_solve(2, A, 1, B);
         for (int a = 0; a < 2; a++) S[pass == 0 ? 2 + a : a] = B[a][0];
     }
-    WheelsetContact c = data->contact;
     const bool uni = unilateral(comp);
-    if (uni && comp->type == CoSimulation && !WHEELSET_MOTION) {   /* unilateral_outputs' set */
-        double s[4];
-        memcpy(s, data->s, sizeof s);
-        const Inputs u = inputs(comp);
-        contact_apply(data, &c, s, &u, comp->st.time, NULL);
-    }
-    const bool on[2] = {!uni || c.closed[0], !uni || c.closed[1]};
+    int closed[2];
+    output_set(comp, closed);
+    const bool on[2] = {!uni || closed[0], !uni || closed[1]};
     if (force_w >= 0) i = OUT_N_L + force_w;
     double row = direct_term(m, i, j);
     for (int q = 0; q < 4; q++) row += m->C[i][q] * S[q];
@@ -1315,7 +1328,7 @@ static bool init_ramp_partial(const ModelInstance *comp, int i, int force_w, int
     }
     if ((i == OUT_ddz || i == OUT_ddtheta) && !(on[0] && on[1])) {
         const int r = i - OUT_ddz;
-        const WheelsetContactSet *st = get_set(data, set_index(c.closed));
+        const WheelsetContactSet *st = get_set(data, set_index(closed));
         double f = dF0[r];
         for (int w = 0; w < 2; w++)   /* a lifted wheel's rail pushes no more */
             if (!on[w] && (j == IN_r_L + w || j == IN_dr_L + w)) f = 0.0;
@@ -1331,7 +1344,6 @@ static bool init_ramp_partial(const ModelInstance *comp, int i, int force_w, int
 bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueReference known,
                    double *value) {
     const WheelsetModel *m = &comp->st.data.m;
-    const int *closed = comp->st.data.contact.closed;
     const bool init = comp->st.state == StateInitializationMode;
     const int jk = index_of(IN_VR, N_IN, known), kk = index_of(STATE_VR, N_STATES, known);
     if (jk < 0 && !(kk >= 0 && comp->type == ModelExchange)) return false;   /* not a known */
@@ -1351,6 +1363,8 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
         if (fw >= 0 || io >= 0) return init_ramp_partial(comp, io, fw, jk, value);
         return false;
     }
+    int closed[2];   /* the set of the outputs, not the stored one */
+    output_set(comp, closed);
     const bool lifted = comp->st.values[vr_unilateral] != 0.0 && !(closed[0] && closed[1]);
     if (unknown == vr_F_L || unknown == vr_F_R) {   /* N_w's while on the rail, 0 while lifted */
         const int w = unknown == vr_F_L ? 0 : 1;
@@ -1361,7 +1375,7 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
     const int i = index_of(OUT_VR, N_OUT, unknown);   /* state derivatives are outputs too */
     if (i < 0) return false;
     if (lifted && (i == OUT_ddz || i == OUT_ddtheta))
-        return lifted_acc_partial(comp, i - OUT_ddz, known, value);
+        return lifted_acc_partial(comp, closed, i - OUT_ddz, known, value);
     const int j = index_of(IN_VR, N_IN, known);
     if (j >= 0) {
 #if WHEELSET_MOTION   /* no jump in the outputs: co-simulation and model exchange alike */
