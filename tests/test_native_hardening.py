@@ -36,11 +36,12 @@ ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "fmu_src" / "native"
 pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc with ASan/UBSan")
 
-# issue 33: a long unilateral step's time limit and step-split oracle (finding 3), derivatives
+# issue 33: a long unilateral step's time limit and step-split oracle (finding 3; long-step-ramp:
+# the contract fuzzer's step of 1e6 s under ramped inputs within a CPU-time limit), derivatives
 # of every unknown against finite differences of the FMU's own outputs with kink detection
 # (findings 7, 8, 9), GetDerivatives = GetReal of the derivatives (finding 12)
-MODEL_CASES = ("long-step", "derivatives-all-unknowns", "wheelset-init-derivatives",
-               "unilateral-derivatives", "derivatives-one-computation")
+MODEL_CASES = ("long-step", "long-step-ramp", "derivatives-all-unknowns",
+               "wheelset-init-derivatives", "unilateral-derivatives", "derivatives-one-computation")
 PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
                "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null",
                # issue 33, findings 4, 5, 6, 10, 11 (each fails on the glue of commit 215966b)

@@ -452,7 +452,10 @@ static int next_event_long(const PlateModel *m, ContactSets *cs, int idx, const 
         const double len = bnd - a;
         PlateDiscretisation fresh;
         const PlateDiscretisation *d = d_hs;
-        if (len != hs) {
+        /* a sample interval is one of length hs, also where a + hs - a differs from hs by the
+         * rounding of a (as a short step's intervals): one exponential for all of them, not
+         * one per interval (a 12 x 12 exponential each made a long scan cost seconds) */
+        if (jump || bnd == L) {
             if (discretise(m, st, len, &fresh)) return -1;
             d = &fresh;
         }

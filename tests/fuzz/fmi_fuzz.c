@@ -2125,6 +2125,39 @@ static int cases(const char *name) {
             free_instance(one);
             free_instance(split);
         }
+    } else if (!strcmp(name, "long-step-ramp")) {   /* issue 33 finding 3, the contract fuzzer's */
+        /* one step of 1e6 s (the longest a host may ask) under inputs ramped without end (h1, h3
+         * rise by 1.2 km and 8.4 km, h4 dropped 8.5 mm), after a 3 ms step on the drop: supports
+         * lift off one after another, the plate is left on sets whose closed supports do not
+         * hold it, where no bound proves a stretch free of events and the scan samples. Within 2 s
+         * of CPU time (the watchdog's wall limit is for a hang), with OK or a refusal (Discard
+         * or Error); it took 7.6 s when each sample interval computed its own exponential */
+#ifndef CONTACT_SETS
+        printf("SKIP the plate's supports only\n");
+        return 0;
+#else
+        if (!has_var("unilateral")) { printf("SKIP no unilateral contacts\n"); return 0; }
+        static const char *const names[] = {"h4", "dh1", "dh3"};
+        static const double values[] = {-0.0084838621508375889, 0.0011720852911616796,
+                                        0.0084040024339798909};
+        const double limit = 2.0, t0 = 0.0031917583663107372, L = 1e6 - t0;
+        ModelInstance *one = prepared(cs, 1, 0, names, values, 1, 0);
+        int st0 = do_step(one, 0.0, t0);
+        for (int i = 1; i < 3; i++) {   /* then the ramps */
+            unsigned vr = vr_of(names[i]);
+            set_reals(one, &vr, 1, &values[i]);
+        }
+        watchdog(60);
+        clock_t c0 = clock();
+        int st = do_step(one, t0, L);
+        double took = (double)(clock() - c0) / CLOCKS_PER_SEC;
+        watchdog(0);
+        char msg[300];
+        snprintf(msg, sizeof msg, "one step of %g s on ramped inputs: status %d in %.3f s of CPU "
+                 "time (limit %g s)", L, st, took, limit);
+        expect(st0 == 0 && took < limit && (st == 0 || st == 2 || st == 3), msg);
+        free_instance(one);
+#endif
     } else if (!strcmp(name, "derivatives-all-unknowns")) {   /* issue 33 finding 7 */
         fd_everywhere(has_var("unilateral") && VARIABLES[vr_of("unilateral")].start != 0.0, 0, 0,
                       "every unknown, every known");
