@@ -59,6 +59,18 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
 
 
 @pytest.fixture(scope="session")
+def pythonfmu_plate_and_source(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, str]:
+    """The pythonfmu plate and Heaviside source FMUs (paths), built once for all workers."""
+    from plate3dof.fmu_build.build import build_script_fmu
+
+    out = tmp_path_factory.mktemp("pyfmu")
+    d = cached_build("pythonfmu-plate-heaviside",
+                     lambda d: [build_script_fmu(m, d) for m in ("Plate3dofPlate", "SourceHeaviside")],
+                     fallback=out)
+    return str(d / "Plate3dofPlate.fmu"), str(d / "SourceHeaviside.fmu")
+
+
+@pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from plate3dof.fmu_build.build import build_all
 

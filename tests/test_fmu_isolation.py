@@ -19,8 +19,6 @@ from pathlib import Path
 import pytest
 
 import plate3dof
-from plate3dof.fmu_build.build import build_script_fmu
-from support.cache import cached_build
 
 CHECKOUT = Path(plate3dof.__file__).resolve()
 
@@ -55,12 +53,8 @@ print(json.dumps({"file": plate3dof.__file__, "path_same": path0 == path1, "path
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory) -> tuple[str, str]:
-    out = tmp_path_factory.mktemp("pyfmu")
-    d = cached_build("pythonfmu-plate-heaviside",
-                     lambda d: [build_script_fmu(m, d) for m in ("Plate3dofPlate", "SourceHeaviside")],
-                     fallback=out)
-    return str(d / "Plate3dofPlate.fmu"), str(d / "SourceHeaviside.fmu")
+def fmus(pythonfmu_plate_and_source) -> tuple[str, str]:
+    return pythonfmu_plate_and_source
 
 
 def _child(plate: str, source: str, order: str, cwd: Path) -> dict:

@@ -20,8 +20,6 @@ from pathlib import Path
 
 import pytest
 
-from plate3dof.fmu_build.build import build_script_fmu
-from support.cache import cached_build
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -32,12 +30,8 @@ DESTRUCTOR = "_ZN12_GLOBAL__N_115onLibraryUnloadEv"
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory) -> tuple[str, str]:
-    out = tmp_path_factory.mktemp("pyfmu")
-    d = cached_build("pythonfmu-plate-heaviside",
-                     lambda d: [build_script_fmu(m, d) for m in ("Plate3dofPlate", "SourceHeaviside")],
-                     fallback=out)
-    return str(d / "Plate3dofPlate.fmu"), str(d / "SourceHeaviside.fmu")
+def fmus(pythonfmu_plate_and_source) -> tuple[str, str]:
+    return pythonfmu_plate_and_source
 
 
 def _readelf(*args: str) -> str:
