@@ -60,13 +60,18 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
 
 @pytest.fixture(scope="session")
 def pythonfmu_plate_and_source(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, str]:
-    """The pythonfmu plate and Heaviside source FMUs (paths), built once for all workers."""
+    """The pythonfmu plate and Heaviside source FMUs (paths), built once for all workers and
+    copied into this session's folder, as fmu_dir is: in the full suite the cached folder was
+    gone while this worker's child processes read it (20 of 30 children: no such file), since
+    a cached build of a new digest removes the other digests' folders."""
     from plate3dof.fmu_build.build import build_script_fmu
 
     out = tmp_path_factory.mktemp("pyfmu")
     d = cached_build("pythonfmu-plate-heaviside",
                      lambda d: [build_script_fmu(m, d) for m in ("Plate3dofPlate", "SourceHeaviside")],
                      fallback=out)
+    if d != out:
+        d = copy_of(d, out)
     return str(d / "Plate3dofPlate.fmu"), str(d / "SourceHeaviside.fmu")
 
 
