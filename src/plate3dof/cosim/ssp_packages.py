@@ -12,8 +12,9 @@
   support geometry lx1..lx4, ly1..ly4 is written once and reaches both.
 - vehicle_system_native.ssp (issue 18, native FMUs only): the same wagon as a closed loop, the
   plate on its two wheelset FMUs (plate3dof.vehicle_system's 7-DOF model cut into components)
-  fed by a track source: the wedge at 5 km/h, FRA 4 at 80 and 120 km/h, German low at 160 km/h
-  and a dipped rail joint at 100 km/h (`VEHICLE_RUNS`). Every component starts riding the
+  fed by a track source: the wedge at 5 km/h (climbed and rolled down: no drop), FRA 4 at 80 and
+  120 km/h, German low at 160 km/h and a shallow dipped rail joint at 100 km/h (`VEHICLE_RUNS`;
+  every wheel stays on the rail, so the linear contacts never pull). Every component starts riding the
   initial rail heights (start_on_inputs), the wheelsets' Q0_L, Q0_R, y_L, y_R are the plate's
   Q0_j, ly_j (plate3dof.vehicles.wagon_wheelsets), so the whole vehicle starts in one
   equilibrium once the loop's start values agree.
@@ -193,19 +194,35 @@ def wagon_system(run: WagonRun, flavour: Flavour = PYTHONFMU) -> System:
 AXLES: tuple[tuple[str, int, tuple[int, int]], ...] = (("front", 0, (1, 4)), ("rear", 1, (2, 3)))
 """(instance, index in vehicles.wagon_wheelsets, (support of the left, of the right axle box))."""
 
-DIPPED_JOINT_ANGLE = 0.01
-"""Total dip angle 2 alpha of the dipped rail joint [rad]. Engineering estimate: the order of the
-dipped joints of Jenkins et al. (1974, the P1/P2 forces), 5 mrad down into the joint and 5 mrad
-up out of it."""
+DIPPED_JOINT_ANGLE = 0.002
+"""Total dip angle 2 alpha of the dipped rail joint [rad]: 1 mrad down into the joint and 1 mrad
+up out of it, a well-kept joint (engineering estimate). Chosen so that every wheel stays on the
+rail: the wheel-rail forces' dynamic part is linear in the angle (the vehicle stands still on
+flat rails until the joint), and the 10 mrad of a bad joint (the order of Jenkins et al. 1974's
+P1/P2 joints, this variant before issue 27) lifted the wheels at 100 km/h (N down to -102 kN,
+dN/N0 2.44), where the linear two-sided contact pulls on the rail. At 2 mrad the least wheel
+load is 0.51 of its static value, dN/N0 0.49 (the monolithic 7-DOF model at 0.25 ms, CHANGELOG);
+a joint that lifts a wheel belongs with unilateral wheelsets (docs/native_wheelset.md)."""
 DIPPED_JOINT_LEG = 1.0
-"""Length of each leg of the dip [m] (engineering estimate): a 5 mm deep V over 2 m."""
+"""Length of each leg of the dip [m] (engineering estimate): a 1 mm deep V over 2 m."""
 DIPPED_JOINT = dict(x=WHEELBASE / 2 + 2.0, depth=DIPPED_JOINT_ANGLE / 2 * DIPPED_JOINT_LEG,
                     leg=DIPPED_JOINT_LEG)
 """A dipped joint on both rails (suspended opposite joints), 2 m ahead of the front wheelset:
 a V of two ramps, the rail kinked at its ends and at the bottom."""
 
+VEHICLE_WEDGE = (f"ramp(x={WEDGE['x']!r}, height={WEDGE['height']!r}, length={WEDGE['length']!r}, "
+                 f"side=left); ramp(x={WEDGE['x'] + WEDGE['length']!r}, height={-WEDGE['height']!r}, "
+                 f"length={WEDGE['length']!r}, side=left)")
+"""The railway wagon's wedge with a back: the rail rises 30 mm over 1 m and comes down over the
+next metre. The wedge's drop is a step down of 30 mm, which a wheel on the 1e9 N/m two-sided
+contact cannot follow (it pulled the rail with -2.97e7 N); the plate alone on its springs
+(railway_wagon) follows the drop and keeps its wedge."""
+
 VEHICLE_RUNS: tuple[WagonRun, ...] = (
-    wagon_run("wedge_5kmh"), wagon_run("fra4_80kmh"), wagon_run("fra4_120kmh"),
+    WagonRun("wedge_5kmh", "obstacles", 5.0, 4.0, {"obstacles": VEHICLE_WEDGE},
+             "wheel 1 climbs a 30 mm wedge at 5 km/h and rolls down its back over 1 m (no drop: "
+             "the wheel stays on the rail)"),
+    wagon_run("fra4_80kmh"), wagon_run("fra4_120kmh"),
     WagonRun("german_low_160kmh", "rail", 160.0, 10.0, {"spectrum": "GERMAN_LOW", "seed": 1},
              "German low-disturbance track at 160 km/h (random track, seed 1)"),
     WagonRun("dipped_joint_100kmh", "obstacles", 100.0, 1.5,
@@ -215,7 +232,8 @@ VEHICLE_RUNS: tuple[WagonRun, ...] = (
                            f"height={DIPPED_JOINT['depth']!r}, length={DIPPED_JOINT['leg']!r}, "
                            "side=both)"},
              f"both wheelsets over a dipped rail joint at 100 km/h ({DIPPED_JOINT_ANGLE * 1e3:g} "
-             f"mrad total dip angle, {DIPPED_JOINT['depth'] * 1e3:g} mm deep)"),
+             f"mrad total dip angle, {DIPPED_JOINT['depth'] * 1e3:g} mm deep; every wheel stays "
+             "on the rail)"),
 )
 DEFAULT_VEHICLE_RUN = "fra4_120kmh"
 VEHICLE_STEP = 1e-3
