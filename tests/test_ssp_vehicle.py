@@ -419,3 +419,135 @@ def test_libcosim_records_the_states_the_project_master_records(motion_ssp):
         for c in MOTIONS:
             d = np.abs(lc[c] - gen[c][1:]).max() / np.abs(gen[c]).max()
             assert d < tol, (name, c, d)
+
+
+# --- issue 27: every variant inside the model (no linear contact in tension) -------------------
+CONTACT_PACKAGES = ("railway_wagon_native", "vehicle_system_native", "vehicle_system_motion_native")
+SHIPPED = [(p.name, v) for p in packages() if p.name in CONTACT_PACKAGES for v in p.variants]
+
+
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory, native_fmus) -> dict[str, Path]:
+    """Every native package with linear contacts (the plate alone on its springs, and the two
+    vehicle packages), packed with the host's native FMUs."""
+    out = tmp_path_factory.mktemp("shipped")
+    return {p.name: pack_ssp(out / p.file_name, p.default, native_fmus, dict(p.variants))
+            for p in packages() if p.name in CONTACT_PACKAGES}
+
+
+@pytest.mark.parametrize("package, variant", SHIPPED)
+def test_every_shipped_variant_keeps_its_linear_contacts_pressed(shipped, package, variant):
+    """Every variant of every package with contacts, run in the project's master at 1 ms for its
+    default duration: every recorded wheel load N_L, N_R of a linear (two-sided) contact > 0,
+    of a unilateral one >= 0, every spring load Q_j > 0 (the plate alone stands on them), and
+    the runner flags no contact. (Before issue 27: the wedge's drop pulled front.N_L to
+    -2.97e7 N at 1.080 s and plate.Q1 to -1.46e6 N, the 10 mrad dipped joint rear.N_R to
+    -9.55e4 N at 0.436 s; now the least wheel load is 2.55e4 N, FRA 4 at 120 km/h.)"""
+    ssp = shipped[package]
+    r = resolve(ssp, variant)
+    loads = [f"plate.Q{j}" for j in range(1, 5)] + [
+        f"{ws}.{n}" for ws, _, _ in AXLES if ws in r.components for n in ("N_L", "N_R")]
+    with SSPRunner(ssp) as runner:
+        res = runner.run(variant, step_size=1e-3, outputs=loads)
+        assert runner.flags == []
+    assert res["time"][-1] == pytest.approx(r.stop_time, abs=1e-9)
+    for c in loads:
+        if r.components[c.partition(".")[0]][1].get("unilateral", False):
+            assert res[c].min() >= 0, (c, res[c].min())
+        else:
+            assert res[c].min() > 0, (c, res[c].min(), res["time"][np.argmin(res[c])])
+
+
+@pytest.mark.parametrize("name", ["wedge_5kmh", "dipped_joint_100kmh"])
+def test_obstacle_variants_keep_every_wheel_loaded_in_the_monolithic_model(name):
+    """The same, with a margin, independent of the FMUs: the 7-DOF model (plate3dof.
+    vehicle_system, one exact stepper over the whole vehicle) on the variant's rails sampled at
+    0.25 ms (a kink of the obstacles between two samples of the FMUs' 1 ms grid shows here),
+    starting riding the rails: every wheel keeps at least 0.45 of its static load N0_j
+    (measured: the wedge climbed and rolled down 0.671, the 2 mrad dipped joint 0.512; the
+    wedge's drop was -237 N0, the 10 mrad joint -1.44 N0)."""
+    from vehicle_ssp import profile
+
+    from plate3dof.vehicle_system import simulate_vehicle
+
+    run, vs, dt = vehicle_run(name), wagon_system(), 2.5e-4
+    prof = profile(run)
+    t = dt * np.arange(int(round(run.stop_time / dt)) + 1)
+    res = simulate_vehicle(vs, prof.h(t), prof.dh(t), dt, on_inputs=True)
+    N = np.column_stack([res[f"N{j}"] for j in range(1, 5)])
+    ratio = (N / vs.static_contact_loads).min()
+    assert ratio >= 0.45, ratio
+    assert (N / vs.static_contact_loads).max() > 1.2   # the track does load the wheels
+
+
+# --- the SSP runner's contact flags (plate3dof.validity.contact_flags) -------------------------
+@pytest.fixture(scope="module")
+def lifting(tmp_path_factory, native_fmus) -> Path:
+    from support.lifting import lifting_ssp
+
+    return lifting_ssp(tmp_path_factory.mktemp("lifting") / "lifting.ssp", native_fmus)
+
+
+def _first_below(res, name: str, columns) -> float:
+    """The first time any of `columns` of the 7-DOF result is below 0."""
+    bad = np.column_stack([res[c] < 0 for c in columns]).any(axis=1)
+    assert bad.any(), name
+    return float(res.t[np.argmax(bad)])
+
+
+def test_runner_flags_a_linear_contact_in_tension_and_a_wheel_that_lifts(lifting):
+    """The 10 mrad joint lifts every wheel. With the linear contacts the runner flags each
+    wheelset contact_tension, naming the output and the first recorded time a load was below 0;
+    with unilateral wheelsets it flags each liftoff. The times against the 7-DOF model on the
+    same rail samples (its linear N_j below 0; its unilateral contacts' first opening event),
+    within a step; the flags are ValidityWarnings too, and the columns returned are those asked
+    for (the contact outputs are recorded besides)."""
+    from support.lifting import STOP, lifting_run
+    from vehicle_ssp import profile
+
+    from plate3dof.validity import ValidityWarning
+    from plate3dof.vehicle_system import simulate_vehicle
+
+    dt, vs = 1e-3, wagon_system()
+    prof = profile(lifting_run("joint"))
+    t = dt * np.arange(int(round(STOP / dt)) + 1)
+    lin = simulate_vehicle(vs, prof.h(t), prof.dh(t), dt, on_inputs=True)
+    uni = simulate_vehicle(vs, prof.h(t), prof.dh(t), dt, on_inputs=True, unilateral=True)
+    opens = {}
+    for e in uni.events:   # contact i is wheel i + 1: front 1 and 4, rear 2 and 3
+        if not e.closing:
+            opens.setdefault("front" if e.element in (0, 3) else "rear", e.t)
+    expected = {"front": (_first_below(lin, "front", ("N1", "N4")), opens["front"]),
+                "rear": (_first_below(lin, "rear", ("N2", "N3")), opens["rear"])}
+    with SSPRunner(lifting) as runner:
+        with pytest.warns(ValidityWarning) as warned:
+            res = runner.run("joint_linear", outputs=["plate.w"])
+            tension = runner.flags
+            runner.run("joint_unilateral", outputs=["plate.w"])
+            lifted = runner.flags
+        assert res.dtype.names == ("time", "plate.w")
+    assert [str(w.message) for w in warned] == [str(f) for f in tension + lifted]
+    assert [f.code for f in tension] == ["contact_tension"] * 2
+    assert [f.code for f in lifted] == ["liftoff"] * 2
+    for flags, which in ((tension, 0), (lifted, 1)):
+        for f, ws in zip(flags, ("front", "rear")):
+            assert f.message.startswith(f"{ws}.")
+            at = float(f.message.split(" at t = ")[1].split(" s")[0])
+            ref = expected[ws][which]
+            assert ref - 1e-9 <= at <= ref + dt + 1e-9, (f, ref)
+
+
+def test_runner_flags_nothing_where_every_wheel_stays_on_the_rail(lifting):
+    """The shipped 2 mrad joint, linear contacts, and the same with the unilateral wheelsets of
+    the lifting package's other variant: no flag, no ValidityWarning."""
+    import warnings
+
+    from plate3dof.validity import ValidityWarning
+
+    with SSPRunner(lifting) as runner, warnings.catch_warnings():
+        warnings.simplefilter("error", ValidityWarning)
+        runner.run("dipped_joint_100kmh", outputs=["plate.w"])
+        assert runner.flags == []
+        shallow = resolve(lifting, "dipped_joint_100kmh").components["track"][1]["obstacles"]
+        runner.run("joint_unilateral", outputs=["plate.w"], start_values={"track": {"obstacles": shallow}})
+        assert runner.flags == []

@@ -17,7 +17,9 @@ Two classes of rule (docs/cli.md "Results you can trust"):
   a support completely: the linear model's dQ/Q0 passes 1); a run shorter than one period of the lowest natural frequency (no full
   oscillation: peaks and settling not reached); a track band that ends below the highest mode
   at that speed (the RMS misses the resonance); an expected largest unloading dQ/Q0 above 1 in
-  the ride analysis (the wheel lifts, the linear model does not).
+  the ride analysis (the wheel lifts, the linear model does not); and, read off a co-simulation's
+  recorded outputs (`contact_flags`: SSP runs), a linear contact that pulled (`contact_tension`:
+  contact_lost or liftoff true, a wheel load N < 0) or a unilateral one that opened (`liftoff`).
 
 No FMI import here: the FMU shells call these functions.
 """
@@ -27,7 +29,7 @@ import math
 import os
 import sys
 from dataclasses import dataclass
-from typing import Iterable, Sequence, TextIO
+from typing import Iterable, Mapping, Sequence, TextIO
 
 import numpy as np
 
@@ -273,6 +275,74 @@ def unload_flags(expected_max_unload: float, limit_name: str = "expected_max_unl
         return []
     return [Flag("amplitude", f"{limit_name} = {expected_max_unload:.3g} > 1: the track drives "
                  f"the linear model's dQ/Q0 past 1 (the wheel lifts off; the model does not)")]
+
+
+# --- contacts, read off a co-simulation's recorded outputs (SSP runs) --------------------------------
+# the FMUs' contact outputs (variables.py, wheelset_variables.py): true while a linear contact pulls
+# (the plate's liftoff: some Q_j < 0; a wheelset's contact_lost: N_L or N_R < 0), the wheel loads
+# themselves, and what a unilateral contact adds (false while open; counts and flight times > 0)
+TENSION_OUTPUTS = ("contact_lost", "liftoff")
+LOAD_OUTPUTS = ("N_L", "N_R")
+OPEN_OUTPUTS = ("contact_L", "contact_R", "contact1", "contact2", "contact3", "contact4")
+FLIGHT_PREFIXES = ("n_liftoff", "t_flight")
+
+
+def contact_outputs(outputs: Iterable[str]) -> list[str]:
+    """Of one component's output names, those `contact_flags` reads."""
+    return [n for n in outputs if n in TENSION_OUTPUTS or n in LOAD_OUTPUTS or n in OPEN_OUTPUTS
+            or n.startswith(FLIGHT_PREFIXES)]
+
+
+def _earliest(time: np.ndarray, found: list[tuple[str, np.ndarray]]) -> tuple[str, float, float] | None:
+    """Of (output, where it is bad) pairs, the one bad first: (output, first time, the recorded
+    time it is bad: samples times the step); None when none is ever bad."""
+    dt = float(time[1] - time[0]) if len(time) > 1 else 0.0
+    hits = [(float(time[int(np.argmax(bad))]), i) for i, (_, bad) in enumerate(found) if bad.any()]
+    if not hits:
+        return None
+    t0, i = min(hits)
+    return found[i][0], t0, float(np.count_nonzero(found[i][1])) * dt
+
+
+def contact_flags(columns: Mapping[str, np.ndarray], time: np.ndarray,
+                  unilateral: Mapping[str, bool] | None = None) -> list[Flag]:
+    """One flag per component whose recorded contact outputs (`columns`: 'instance.variable',
+    the names of `contact_outputs`) left the linear model: a linear (two-sided) contact that
+    pulled at some sample, contact_tension (contact_lost or liftoff true, or a wheel load N < 0:
+    outside the model, a real wheel would lift); a unilateral one (`unilateral[instance]` true)
+    that opened, liftoff (contact_* false, or a lift-off count or flight time > 0: modelled,
+    but the run is no longer the linear one). Each names the output and its first time."""
+    unilateral = unilateral or {}
+    time = np.asarray(time, dtype=float)
+    by_inst: dict[str, dict[str, np.ndarray]] = {}
+    for col, x in columns.items():
+        inst, _, var = col.rpartition(".")
+        by_inst.setdefault(inst, {})[var] = np.asarray(x, dtype=float)
+    flags = []
+    for inst, cols in by_inst.items():
+        where = f"{inst}." if inst else ""
+        if unilateral.get(inst, False):
+            hit = _earliest(time, [(v, x == 0) for v, x in cols.items() if v in OPEN_OUTPUTS]
+                            + [(v, x > 0) for v, x in cols.items() if v.startswith(FLIGHT_PREFIXES)])
+            if hit:
+                flights = [float(x[-1]) for v, x in cols.items() if v.startswith("t_flight")]
+                flight = (f"{sum(flights) * 1e3:.4g} ms off in all" if flights else
+                          f"open in {hit[2] * 1e3:.4g} ms of the recorded samples")
+                flags.append(Flag("liftoff", f"{where}{hit[0]} at t = {hit[1]:.6g} s: a unilateral "
+                                  f"contact lifted off ({flight}); the flight is modelled, the "
+                                  "run is not the linear model's (loads while lifted are 0)"))
+            continue
+        hit = _earliest(time, [(v, x != 0) for v, x in cols.items() if v in TENSION_OUTPUTS]
+                        + [(v, x < 0) for v, x in cols.items() if v in LOAD_OUTPUTS])
+        if hit:
+            least = "".join(f", min {v} = {cols[v].min():.4g} N" for v in LOAD_OUTPUTS
+                            if v in cols and cols[v].min() < 0)
+            flags.append(Flag("contact_tension", f"{where}{hit[0]} at t = {hit[1]:.6g} s (for "
+                              f"{hit[2] * 1e3:.4g} ms of the recorded samples{least}): a linear "
+                              "two-sided contact pulled (a load below 0): outside the model, a "
+                              "real wheel lifts; use the unilateral contacts (unilateral = true) "
+                              "or a gentler track"))
+    return flags
 
 
 # --- reporting -------------------------------------------------------------------------------------

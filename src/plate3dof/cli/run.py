@@ -141,8 +141,9 @@ LIFT_OFF_OUTPUTS = ("contact", "F", "n_liftoff", "t_flight")
 def _run_ssp(args) -> tuple[dict[str, np.ndarray], list]:
     """An SSP package: its variant (a parameter set by name), its experiment unless overridden,
     and for its plate instance the named plate (--plate, --wagon) and --set overrides. The plate
-    the run will use is validated and flagged before the FMUs start."""
-    from ..cosim.ssp import resolve, run_ssp
+    the run will use is validated and flagged before the FMUs start; a contact that left the
+    linear model during the run is flagged after it (validity.contact_flags)."""
+    from ..cosim.ssp import SSPRunner, resolve
     from ..params import PARAMETER_NAMES, PlateParams
     from ..validity import RUN_BASE_BYTES, RUN_BYTES_PER_POINT, check_memory, check_steps, run_flags
 
@@ -175,8 +176,16 @@ def _run_ssp(args) -> tuple[dict[str, np.ndarray], list]:
             flags = run_flags(p, dt, stop - r.start_time)
         if overrides:
             start_values = {instance: overrides}
-    res = run_ssp(path, args.variant, stop_time=args.stop_ssp, step_size=args.dt_ssp,
-                  start_values=start_values)
+    import warnings
+
+    from ..validity import ValidityWarning
+
+    with SSPRunner(path) as runner, warnings.catch_warnings():
+        # the run's contact flags come back in runner.flags: printed as the other flags are
+        warnings.simplefilter("ignore", ValidityWarning)
+        res = runner.run(args.variant, stop_time=args.stop_ssp, step_size=args.dt_ssp,
+                         start_values=start_values)
+        flags = flags + runner.flags
     return {n: res[n] for n in res.dtype.names}, flags
 
 

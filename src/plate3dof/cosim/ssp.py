@@ -557,6 +557,7 @@ class SSPRunner:
         self._sims: dict[tuple, object] = {}
         self._resolved: dict[str | None, Resolved] = {}
         self.last = None   # the Cosimulation of the last run (its messages, iterations)
+        self.flags: list = []   # the last run's validity.Flags (contacts: `_contact_flags`)
 
     def _fmu(self, source: str) -> Path:
         if source not in self._files:
@@ -573,7 +574,10 @@ class SSPRunner:
         """One run. Bindings and DefaultExperiment come from the SSD; `stop_time`, `step_size`
         override them, `start_values` ({instance: {var: value}}) override bound values;
         `options` (scheme, tolerance, ...) go to Cosimulation.run. Returns the master's
-        structured array ('time' and 'instance.variable')."""
+        structured array ('time' and 'instance.variable'). Every component's contact outputs
+        are recorded too (returned only if asked for): `self.flags` says whether a linear
+        contact pulled or a unilateral one lifted (plate3dof.validity.contact_flags, each flag
+        also a ValidityWarning), as the library's runs flag what the model cannot vouch for."""
         from .master import Cosimulation, dependency_order
 
         if variant not in self._resolved:   # reading and validating the SSD: some 40 ms
@@ -600,7 +604,16 @@ class SSPRunner:
                 {n: (self._fmu(r.components[n][0]), {}) for n in order}, r.connections)
         values = {n: {**r.components[n][1], **((start_values or {}).get(n, {}))} for n in order}
         self.last = sim
-        return sim.run(stop, step, r.start_time, start_values=values, outputs=outputs, **options)
+        watched = _contact_columns(sim)
+        asked = None if outputs is None else list(outputs)
+        recorded = None if asked is None else asked + [c for c in watched if c not in asked]
+        res = sim.run(stop, step, r.start_time, start_values=values, outputs=recorded, **options)
+        self.flags = _contact_flags(sim, res, watched, values)
+        if asked is not None and len(recorded) > len(asked):
+            from numpy.lib.recfunctions import repack_fields
+
+            res = repack_fields(res[["time", *asked]])
+        return res
 
     def close(self) -> None:
         try:
@@ -617,11 +630,48 @@ class SSPRunner:
         self.close()
 
 
+def _contact_columns(sim) -> list[str]:
+    """'instance.variable' of every contact output of the system's components (validity.
+    contact_outputs: contact_lost, liftoff, N_L, N_R, contact_*, n_liftoff*, t_flight*): each
+    run records them, asked for or not, so that it can say whether a contact left the model."""
+    from ..validity import contact_outputs
+
+    return [f"{n}.{v}" for n, inst in sim.instances.items()
+            for v in contact_outputs(v.name for v in inst.md.modelVariables
+                                     if v.causality == "output")]
+
+
+def _truthy(value) -> bool:
+    return value is True or (isinstance(value, str) and value.strip().lower() in ("true", "1")) \
+        or (isinstance(value, (int, float)) and not isinstance(value, bool) and value != 0)
+
+
+def _contact_flags(sim, res, columns: Sequence[str], values: Mapping[str, Mapping]) -> list:
+    """The run's contact flags (validity.contact_flags): a component is unilateral when its
+    `unilateral` parameter is true in the run's values or, unset, by its start value. Each flag
+    is also issued as a validity.ValidityWarning (a library caller's warnings filter sees it)."""
+    import warnings
+
+    from ..validity import ValidityWarning, contact_flags
+
+    unilateral = {}
+    for n, inst in sim.instances.items():
+        var = inst.vars.get("unilateral")
+        if var is not None:
+            unilateral[n] = _truthy(values.get(n, {}).get("unilateral", var.start))
+    flags = contact_flags({c: res[c] for c in columns}, res["time"], unilateral)
+    for f in flags:
+        warnings.warn(str(f), ValidityWarning, stacklevel=3)
+    return flags
+
+
 def run_ssp(ssp: Path, variant: str | None = None, *, stop_time: float | None = None,
             step_size: float | None = None, outputs: Sequence[str] | None = None,
             start_values: Mapping[str, Mapping[str, Value]] | None = None):
     """One run of an .ssp (SystemStructure.ssd or a variant) with plate3dof's master; see
-    SSPRunner.run. For many runs of one archive use an SSPRunner (instances are reused)."""
+    SSPRunner.run. For many runs of one archive use an SSPRunner (instances are reused). A
+    contact that left the linear model (validity.contact_flags) is a ValidityWarning; an
+    SSPRunner keeps the last run's flags in `flags`."""
     with SSPRunner(ssp) as runner:
         return runner.run(variant, stop_time=stop_time, step_size=step_size, outputs=outputs,
                           start_values=start_values)
