@@ -209,6 +209,36 @@ def test_build_then_run_through_the_fmus_and_the_ssp(tmp_path):
     one_clear_line(cli("run", "--ssp", ssp, "--set", "k1=-1", ok=False), 2, "k1 = -1.0")
 
 
+def test_run_ssp_flags_a_wheel_that_lifts_and_not_one_that_stays(tmp_path, fmu_dir):
+    """`run --ssp` reports the SSP runner's contact flags as it reports the library's flags
+    (docs/cli.md "Results you can trust"): one warning line on stderr naming the component,
+    the output and its first time, the flag in the CSV's warnings column, exit status 0. The
+    wagon over the 10 mrad dipped joint with unilateral wheelsets lifts both wheelsets (the
+    front one first, at the joint's first kink 2 m ahead: 0.072 s at 100 km/h, the rear one
+    9 m later); with the linear contacts they pull; over the shipped 2 mrad joint nothing."""
+    from support.lifting import lifting_ssp
+
+    ssp = lifting_ssp(tmp_path / "lifting.ssp", {p.name: p for p in fmu_dir.glob("*.fmu")})
+    lines = {}
+    for variant in ("joint_unilateral", "joint_linear", "dipped_joint_100kmh"):
+        out = tmp_path / f"{variant}.csv"
+        r = cli("run", "--ssp", ssp, "--variant", variant, "--out", out)
+        lines[variant] = [ln for ln in r.stderr.splitlines() if ln.startswith("plate3dof run: warning:")]
+        with out.open(newline="") as f:
+            rows = list(csv.reader(f))
+        assert rows[1][rows[0].index("warnings")] == " | ".join(
+            ln.partition("warning: ")[2] for ln in lines[variant])
+    lifted, pulled = lines["joint_unilateral"], lines["joint_linear"]
+    assert len(lifted) == 2 and all(": warning: liftoff: " in ln for ln in lifted)
+    assert lifted[0].startswith("plate3dof run: warning: liftoff: front.contact_")
+    assert lifted[1].startswith("plate3dof run: warning: liftoff: rear.contact_")
+    t_front = float(lifted[0].split(" at t = ")[1].split(" s")[0])
+    assert 2.0 / (100 / 3.6) <= t_front <= 2.0 / (100 / 3.6) + 2e-3
+    assert len(pulled) == 2 and pulled[0].startswith(
+        "plate3dof run: warning: contact_tension: front.contact_lost at t = ")
+    assert lines["dipped_joint_100kmh"] == []
+
+
 def test_wagon_on_run_and_modes():
     """--wagon as on `ride`: the modes are the wagon's, the run is the wagon's closed form."""
     from plate3dof import modes

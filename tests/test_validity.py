@@ -288,3 +288,31 @@ def test_the_lab_supports_sweep_example_has_no_flag(tmp_path):
 
     rows = run_local(load_sweep(ROOT / "examples" / "sweep_lab_supports.toml"))
     assert [r["run"] for r in rows if r["warnings"]] == []
+
+
+def test_contact_flags_read_the_recorded_contact_outputs():
+    """validity.contact_flags on hand-made recordings (1 ms grid): a linear wheelset whose N_R
+    dips below 0 at 0.005 s for 2 ms is flagged contact_tension at that time, even where its
+    contact_lost was not recorded; a linear plate whose liftoff stays false is not; a
+    unilateral wheelset is judged by its contact flags (open from 0.004 s, 2.5 ms of flight),
+    not by its linear N (below 0 while it flies); another component's columns say nothing."""
+    from plate3dof.validity import contact_flags, contact_outputs
+
+    t = 1e-3 * np.arange(11)
+    N = np.full(11, 5e4)
+    N[5:7] = -2e3
+    closed = np.ones(11)
+    closed[4:7] = 0
+    cols = {"front.N_L": np.full(11, 6e4), "front.N_R": N, "plate.liftoff": np.zeros(11),
+            "plate.contact1": np.ones(11), "rear.N_L": N, "rear.contact_L": closed,
+            "rear.contact_lost": (N < 0).astype(float), "rear.t_flight_L": np.where(t > 4e-3, 2.5e-3, 0.0),
+            "track.h1": -np.ones(11)}
+    flags = contact_flags(cols, t, {"rear": True, "plate": False})
+    assert [f.code for f in flags] == ["contact_tension", "liftoff"]
+    assert flags[0].message.startswith("front.N_R at t = 0.005 s (for 2 ms of the recorded samples, "
+                                       "min N_R = -2000 N)")
+    assert flags[1].message.startswith("rear.contact_L at t = 0.004 s: a unilateral contact lifted "
+                                       "off (2.5 ms off in all)")
+    assert contact_flags({k: v for k, v in cols.items() if k.startswith(("plate", "track"))}, t) == []
+    assert contact_outputs(["w", "liftoff", "N_L", "contact_R", "t_flight3", "n_liftoff_L", "Q1"]) == [
+        "liftoff", "N_L", "contact_R", "t_flight3", "n_liftoff_L"]
