@@ -277,7 +277,9 @@ def test_motion_package_is_stable_in_libcosim(motion_ssp, dt):
         peak = np.abs(force).max(axis=1)
         assert np.all(np.isfinite(peak))
         n = len(peak)
-        assert peak[:n // 2].max() > 1e4   # the joint did excite it (N)
+        # the joint did excite it: the 7-DOF model's peak |S_j| over the 2 mrad joint is 2.6 kN
+        # (0.3 % of it is left in the last fifth); 13 kN over the 10 mrad joint of before
+        assert peak[:n // 2].max() > 2e3
         assert peak[-n // 5:].max() < 0.01 * peak[:n // 2].max(), dt
         assert peak[-n // 5:].max() < peak[-2 * n // 5:-n // 5].max()   # still decaying
 
