@@ -340,8 +340,8 @@ def contact_flags(columns: Mapping[str, np.ndarray], time: np.ndarray,
             flags.append(Flag("contact_tension", f"{where}{hit[0]} at t = {hit[1]:.6g} s (for "
                               f"{hit[2] * 1e3:.4g} ms of the recorded samples{least}): a linear "
                               "two-sided contact pulled (a load below 0): outside the model, a "
-                              "real wheel lifts; use the unilateral contacts (unilateral = true) "
-                              "or a gentler track"))
+                              "real wheel or support lifts off; use the unilateral contacts "
+                              "(unilateral = true) or a gentler excitation"))
     return flags
 
 
