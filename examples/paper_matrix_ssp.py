@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from plate3dof.cosim.ssp_packages import DEFAULT_LAB_RUN, ensure_ssp, scenario
 from plate3dof.report import (key_figures, matrix_caption, matrix_row, plot_paper_matrix,
                               scenario_flags, write_table)
 from plate3dof.scenarios import paper_matrix
+from plate3dof.validity import ValidityWarning
 
 ROOT = Path(__file__).resolve().parents[1]
 PLATE_COLUMNS = ("w", "phi_x", "phi_y", "ddw", *(f"{s}{j}" for s in ("w", "Q", "unload")
@@ -64,6 +66,9 @@ def main() -> None:
     start = time.perf_counter()
     variants = list_variants(ssp)
     runner = SSPRunner(ssp)          # one set of FMU instances for all 72 runs (reset between)
+    # the runner flags the 16 runs whose linear Q_j passes below 0 (contact_tension): this table
+    # shows them in its liftoff column, as the library's does, not as 16 console warnings
+    warnings.simplefilter("ignore", ValidityWarning)
     for name in variants:
         res = runner.run(name, outputs=outputs)
         cols = columns(res)
