@@ -33,13 +33,23 @@ PY = VENV / ("Scripts/python.exe" if sys.platform == "win32" else "bin/python")
 
 @dataclass(frozen=True)
 class SystemTool:
-    """A program some tests run. Found when one of `commands` is on PATH (or is an existing
-    absolute path) and every file of `files` exists; `debian` installs it."""
+    """A program (or library) some tests run. Found when one of `commands` is on PATH (or is
+    an existing absolute path) and every file of `files` exists (no commands: a library, found
+    by its files alone); `debian` installs it."""
 
     commands: tuple[str, ...]
     debian: tuple[str, ...]
     files: tuple[str, ...] = ()
     why: str = ""
+
+
+def _multiarch_lib(name: str) -> str:
+    """Debian's path of a shared library of this machine's architecture."""
+    import platform
+
+    arch = {"x86_64": "x86_64", "amd64": "x86_64", "aarch64": "aarch64", "arm64": "aarch64"}.get(
+        platform.machine().lower(), platform.machine().lower())
+    return f"/usr/lib/{arch}-linux-gnu/{name}"
 
 
 #: every system tool the test suite uses: name (as in @pytest.mark.needs_tool("...")) -> tool
@@ -56,6 +66,9 @@ SYSTEM_TOOLS: dict[str, SystemTool] = {
                                why="runs the aarch64 Linux FMU binaries"),
     "valgrind": SystemTool(("valgrind",), ("valgrind",), why="memory and instruction checks"),
     "gdb": SystemTool(("gdb",), ("gdb",), why="the pythonfmu FMUs' exit check (breakpoints)"),
+    # a library, not a program: found by its file (no command)
+    "libtbb12": SystemTool((), ("libtbb12",), files=(_multiarch_lib("libtbb.so.12"),),
+                           why="oneTBB, which ecos (ecospy's libecos) links against"),
 }
 
 def say(message: str) -> None:
@@ -74,6 +87,8 @@ def find_tool(name: str) -> str | None:
         return None
     if not all(Path(f).exists() for f in tool.files):
         return None
+    if not tool.commands:   # a library: its files are the tool
+        return tool.files[0]
     for cmd in tool.commands:
         if os.path.isabs(cmd):
             if os.access(cmd, os.X_OK):

@@ -36,7 +36,7 @@ def test_sets_the_issue_asks_for_are_there():
     assert lab == {f"lab_{m}_{d}.ssv" for m in MASS_CASES for d in ("damped", "undamped")} | \
         {f"E{i}.ssv" for i in range(6)}
     wagon = {p.split("/")[-1] for p in SOURCES if p.startswith("railway_wagon/resources/")}
-    assert wagon == {f"wagon_{r.name}.ssv" for r in WAGON_RUNS}
+    assert wagon == {f"{r.name}.ssv" for r in WAGON_RUNS}   # named as the run (ecos applies sets by name)
 
 
 @pytest.mark.parametrize("mass_case", sorted(MASS_CASES))

@@ -7,8 +7,8 @@ source, two wheelsets, the plate), against independent values:
   loads of the 7-DOF model's statics, summing to the total weight written here);
 - runs in the project's master and in libcosim against the monolithic 7-DOF model of
   plate3dof.vehicle_system (one exact stepper over all seven DOF, no coupling), on the same rail
-  samples and from the co-simulation's initial state (the plate at rest on its initial inputs:
-  its start_on_inputs has no ramp), so that the difference is the coupling's.
+  samples and from the co-simulation's initial state (the plate riding the axle boxes' initial
+  ramp, start_on_ramp), so that the difference is the coupling's.
 """
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ def test_archive_validates_and_holds_the_variants_the_issue_asks_for(ssp):
         xml = [n for n in names if n.endswith((".ssd", ".ssv"))]
         for n in xml:
             schemas_ok(n[-3:], zf.read(n))
-    assert len(xml) == 1 + 5 + 5 + 2   # SystemStructure, 5 variants, 5 track sets, 2 wheelsets
+    assert len(xml) == 1 + 5   # SystemStructure, 5 variants (every set inline, per component)
     assert list_variants(ssp) == sorted(["wedge_5kmh", "fra4_80kmh", "fra4_120kmh",
                                          "german_low_160kmh", "dipped_joint_100kmh"])
     assert sorted(n for n in names if n.endswith(".fmu")) == sorted(
@@ -118,20 +118,23 @@ def test_flat_start_is_the_whole_vehicles_equilibrium(ssp):
         assert np.abs(res[c]).max() < 1e-8 * total, c
 
 
-def test_random_track_start_plate_at_rest_wheelsets_on_the_ramp(ssp):
+def test_random_track_start_plate_and_wheelsets_on_the_ramp(ssp):
     """On FRA 4 the rails move at t0. The wheelsets start riding the ramp (their velocity the
-    rails' rate seen through their kinematics), the plate at rest in equilibrium on the axle-box
-    heights (its start_on_inputs); the loop's start values agree: the plate's S_j at t0 are the
-    springs' forces k_j (h_j - w_j) + b_j dh_j of those heights, rates and plate position."""
+    rails' rate seen through their kinematics), the plate riding the axle boxes' ramp (its
+    start_on_ramp; the rates against the whole vehicle's steady state are in
+    test_ssp_parameter_sets); the loop's start values agree: the plate's S_j at t0 are the
+    springs' forces k_j (h_j - w_j) + b_j (dh_j - dw_j) of those heights, rates and plate
+    motion."""
     with SSPRunner(ssp) as runner:
         res = runner.run("fra4_120kmh", stop_time=0.002, step_size=1e-3,
                          outputs=STATE + [f"plate.{n}{j}" for n in ("S", "w", "h", "dh")
-                                          for j in range(1, 5)] + ["track.dh1", "track.dh4"])
+                                          for j in range(1, 5)] + ["track.dh1", "track.dh4"]
+                         + [f"plate.dw{j}" for j in range(1, 5)])
     p = resolve(ssp, "fra4_120kmh").components["plate"][1]
-    for c in ("plate.dw", "plate.dphi_x", "plate.dphi_y"):
-        assert abs(res[c][0]) < 1e-15   # at rest (up to the rounding of its equilibrium solve)
+    assert abs(res["plate.dw"][0]) > 0.05   # moving with the rails (m/s), not at rest
     for j in range(1, 5):
-        S = p[f"k{j}"] * (res[f"plate.h{j}"][0] - res[f"plate.w{j}"][0]) + p[f"b{j}"] * res[f"plate.dh{j}"][0]
+        S = (p[f"k{j}"] * (res[f"plate.h{j}"][0] - res[f"plate.w{j}"][0])
+             + p[f"b{j}"] * (res[f"plate.dh{j}"][0] - res[f"plate.dw{j}"][0]))
         assert abs(res[f"plate.S{j}"][0] - S) <= 1e-9 * abs(S)
     # front wheelset's rates from its two rails: dz = (dr_L + dr_R)/2 (contacts at +-e0)
     assert math.isclose(res["front.dz"][0], (res["track.dh1"][0] + res["track.dh4"][0]) / 2,
@@ -233,13 +236,14 @@ def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp
     spring per support: each wheelset's k_L, k_R, b_L, b_R are the plate's k_j, b_j above it,
     its Q0, y those of the force package's wheelset (checked against the statics above). The
     plate is the force package's with continuous_inputs (its h, dh are the wheelsets' states)
-    and start_on_ramp (it starts riding the initial ramp, as the wheelsets do)."""
+    and start_on_ramp (it starts riding the initial ramp, as the wheelsets do; so does the force
+    package's plate)."""
     with zipfile.ZipFile(motion_ssp) as zf:
         names = zf.namelist()
         xml = [n for n in names if n.endswith((".ssd", ".ssv"))]
         for n in xml:
             schemas_ok(n[-3:], zf.read(n))
-    assert len(xml) == 1 + 5 + 5 + 2
+    assert len(xml) == 1 + 5
     assert list_variants(motion_ssp) == sorted(r.name for r in VEHICLE_RUNS)
     assert sorted(n for n in names if n.endswith(".fmu")) == sorted(
         ["resources/Plate3dofNative2.fmu", "resources/Plate3dofWheelsetSpring2.fmu",
@@ -248,11 +252,11 @@ def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp
         comps = {n: values for n, (_, values) in resolve(motion_ssp, run.name).components.items()}
         forced = {n: values for n, (_, values) in resolve(ssp, run.name).components.items()}
         p = comps["plate"]
-        own = ("continuous_inputs", "start_on_ramp")
+        own = ("continuous_inputs",)
         assert {k: v for k, v in p.items() if k not in own} == forced["plate"]
         assert comps["track"] == forced["track"]
-        assert p["start_on_inputs"] is True and all(p[k] is True for k in own)
-        assert not set(own) & set(forced["plate"])   # the force package: the exact rule, at rest
+        assert p["start_on_inputs"] is True and p["start_on_ramp"] is True and p["continuous_inputs"] is True
+        assert not set(own) & set(forced["plate"])   # the force package: the exact rule
         for ws, _, (left, right) in AXLES:
             w = comps[ws]
             assert (w["k_L"], w["k_R"], w["b_L"], w["b_R"]) == (

@@ -44,6 +44,8 @@ SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 OSP_ANNOTATION = "com.opensimulationplatform"
+MASTERS_ANNOTATION = "org.plate3dof.masters"
+P3_NS = "urn:plate3dof:ssp"
 # osp declared on the root: libcosim iterates osp:Algorithm's children with boost's property
 # tree, where an xmlns attribute on that element would read as an algorithm named <xmlattr>
 NSMAP_SSD = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS}
@@ -77,14 +79,28 @@ class ParameterSet:
 
 @dataclass(frozen=True)
 class Component:
-    """One FMU instance. `binding`: the ParameterSet bound to it (one at most: libcosim applies
-    only a component's first binding); `inline`: write that set into the SSD instead of a file."""
+    """One FMU instance. `binding`: the ParameterSet bound to it, its first ParameterBinding
+    (libcosim applies a component's first binding); `inline`: write the sets into the SSD
+    instead of files. `alternatives`: further named sets of the same names (other variants of
+    the system) for masters that apply a parameter set by name (ecos: init(parameter_set=...));
+    written after the binding, and the binding once more after them, so that SSP's rule (every
+    binding applied, a later one taking priority) gives the binding's values too."""
 
     name: str
     fmu: str                                   # file name under resources/
     variables: tuple[Variable, ...]
     binding: ParameterSet | None = None
     inline: bool = False
+    alternatives: tuple[ParameterSet, ...] = ()
+
+    @property
+    def bindings(self) -> tuple[ParameterSet, ...]:
+        """The sets in the order they are written (see the class)."""
+        if self.binding is None:
+            return ()
+        if not self.alternatives:
+            return (self.binding,)
+        return (self.binding, *self.alternatives, self.binding)
 
     @property
     def source(self) -> str:
@@ -109,6 +125,7 @@ class System:
     step_size: float
     start_time: float = 0.0
     description: str = ""
+    masters: str = ""   # which masters the system is offered for: an org.plate3dof.masters annotation
 
     def component(self, name: str) -> Component:
         for c in self.components:
@@ -122,10 +139,10 @@ class System:
         """The file-bound sets, by name (a set bound to several components appears once)."""
         out: dict[str, ParameterSet] = {}
         for c in self.components:
-            if c.binding is not None and not c.inline:
-                seen = out.setdefault(c.binding.name, c.binding)
-                if seen is not c.binding and dict(seen.values) != dict(c.binding.values):
-                    raise SSPError(f"two different parameter sets are named {c.binding.name!r}")
+            for ps in (() if c.inline else c.bindings):
+                seen = out.setdefault(ps.name, ps)
+                if seen is not ps and dict(seen.values) != dict(ps.values):
+                    raise SSPError(f"two different parameter sets are named {ps.name!r}")
         return out
 
 
@@ -162,23 +179,32 @@ def check_system(system: System) -> None:
             if v.causality == "input" and (c.name, v.name) not in fed:
                 raise SSPError(f"input {c.name}.{v.name} is not connected (every input connector "
                                "needs a connection)")
+    for c in system.components:
+        for alt in c.alternatives:
+            if c.binding is None or set(alt.values) != set(c.binding.values):
+                raise SSPError(f"component {c.name}: alternative parameter set {alt.name} must bind "
+                               f"the names its binding binds (SSP applies every binding, the "
+                               f"last taking priority: the binding is repeated last)")
+        if len({ps.name for ps in c.alternatives} | {c.binding.name if c.binding else None}) \
+                != len(c.alternatives) + 1:
+            raise SSPError(f"component {c.name}: two of its parameter sets have one name")
     for ps in system.parameter_sets.values():
-        holders = [c for c in system.components if c.binding is not None and c.binding.name == ps.name]
+        holders = [c for c in system.components if any(b.name == ps.name for b in c.bindings)]
         for n in ps.values:
             if not any(n in {v.name for v in c.variables} for c in holders):
                 raise SSPError(f"parameter set {ps.name}: {n!r} is a variable of none of the "
                                f"components bound to it ({', '.join(c.name for c in holders)})")
     for c in system.components:
-        if c.binding is not None:
-            for n, val in c.binding.values.items():
+        for ps in c.bindings:
+            for n, val in ps.values.items():
                 if n in {v.name for v in c.variables}:
                     v = c.variable(n)
                     if v.causality not in ("parameter", "input"):
-                        raise SSPError(f"parameter set {c.binding.name}: {c.name}.{n} is an "
+                        raise SSPError(f"parameter set {ps.name}: {c.name}.{n} is an "
                                        f"{v.causality}, only parameters and inputs can be bound")
-                    _check_value(v, val, f"parameter set {c.binding.name}: {c.name}.{n}")
+                    _check_value(v, val, f"parameter set {ps.name}: {c.name}.{n}")
                 elif c.inline:
-                    raise SSPError(f"inline parameter set {c.binding.name}: {c.name} has no variable {n!r}")
+                    raise SSPError(f"inline parameter set {ps.name}: {c.name} has no variable {n!r}")
     for label, val in (("start_time", system.start_time), ("stop_time", system.stop_time),
                        ("step_size", system.step_size)):
         if not math.isfinite(val):
@@ -253,7 +279,7 @@ def _parameters_element(ps: ParameterSet, types: Mapping[str, Variable]) -> etre
 def _set_types(system: System, ps: ParameterSet) -> dict[str, Variable]:
     types: dict[str, Variable] = {}
     for c in system.components:
-        if c.binding is not None and c.binding.name == ps.name:
+        if any(b.name == ps.name for b in c.bindings):
             for v in c.variables:
                 if v.name in ps.values:
                     seen = types.setdefault(v.name, v)
@@ -301,12 +327,13 @@ def ssd_bytes(system: System) -> bytes:
             etree.SubElement(con, _q(SSC_NS, v.type), attrs)
         if c.binding is not None:
             pbs = etree.SubElement(comp, _q(SSD_NS, "ParameterBindings"))
-            if c.inline:
-                pb = etree.SubElement(pbs, _q(SSD_NS, "ParameterBinding"))
-                pv = etree.SubElement(pb, _q(SSD_NS, "ParameterValues"))
-                pv.append(_parameters_element(c.binding, {v.name: v for v in c.variables}))
-            else:
-                etree.SubElement(pbs, _q(SSD_NS, "ParameterBinding"), source=c.binding.resource)
+            for ps in c.bindings:
+                if c.inline:
+                    pb = etree.SubElement(pbs, _q(SSD_NS, "ParameterBinding"))
+                    pv = etree.SubElement(pb, _q(SSD_NS, "ParameterValues"))
+                    pv.append(_parameters_element(ps, {v.name: v for v in c.variables}))
+                else:
+                    etree.SubElement(pbs, _q(SSD_NS, "ParameterBinding"), source=ps.resource)
     connections = etree.SubElement(sysel, _q(SSD_NS, "Connections"))
     for s, sv, d, dv in system.connections:
         etree.SubElement(connections, _q(SSD_NS, "Connection"), startElement=s,
@@ -320,7 +347,18 @@ def ssd_bytes(system: System) -> bytes:
                            type=OSP_ANNOTATION)
     alg = etree.SubElement(ann, _q(OSP_NS, "Algorithm"))
     etree.SubElement(alg, _q(OSP_NS, "FixedStepAlgorithm"), baseStepSize=repr(float(system.step_size)))
+    if system.masters:
+        ann = etree.SubElement(etree.SubElement(root, _q(SSD_NS, "Annotations")),
+                               _q(SSC_NS, "Annotation"), type=MASTERS_ANNOTATION)
+        etree.SubElement(ann, _q(P3_NS, "Masters"), nsmap={"p3": P3_NS}).text = system.masters
     return _xml_bytes(root)
+
+
+def masters_note(ssp: Path, variant: str | None = None) -> str:
+    """The org.plate3dof.masters annotation of an SSD (which masters it is offered for), or ""."""
+    el = _ssd_root(ssp, variant).find(f"{{{SSD_NS}}}Annotations/{{{SSC_NS}}}Annotation"
+                                      f"[@type='{MASTERS_ANNOTATION}']/{{{P3_NS}}}Masters")
+    return "" if el is None else el.text or ""
 
 
 def system_files(system: System) -> dict[str, bytes]:
@@ -458,13 +496,17 @@ def _model_variables(zf: zipfile.ZipFile, source: str) -> dict[str, object]:
     return {v.name: v for v in md.modelVariables}
 
 
-def resolve(ssp: Path, variant: str | None = None) -> Resolved:
+def resolve(ssp: Path, variant: str | None = None, parameter_set: str | None = None) -> Resolved:
     """Read the SSD and apply its ParameterBindings: system-level sets (names qualified
     `component.variable`) and component-level sets (plain names), from .ssv files or inline.
-    A component-level name the component lacks is skipped only when the same set is also bound
-    to a component that has it (a shared vehicle set); otherwise it is an error, as is a
-    variable bound twice to different values, a binding with a prefix or a mapping, and a
-    value whose type is not the variable's."""
+    A component's bindings apply in order, a later one taking priority (SSP); with
+    `parameter_set` only the sets of that name apply (ecos's rule: the project's SSDs carry
+    the other variants as named sets, see Component), and a component bound to sets none of
+    which has that name is an error. A component-level name the component lacks is skipped only
+    when the same set is also bound to a component that has it (a shared vehicle set);
+    otherwise it is an error, as is a variable bound twice to different values by different
+    sources (other than a component's later binding), a binding with a prefix or a mapping, and
+    a value whose type is not the variable's."""
     from fmpy.ssp.ssd import Component as FComponent, System as FSystem
 
     ssp = Path(ssp)
@@ -480,7 +522,7 @@ def resolve(ssp: Path, variant: str | None = None) -> Resolved:
     starts: dict[str, dict[str, Value]] = {c.name: {} for c in comps}
     bound_by: dict[tuple[str, str], str] = {}
 
-    def assign(comp: str, var: str, param, label: str) -> None:
+    def assign(comp: str, var: str, param, label: str, override: bool = False) -> None:
         where = f"{label}: {comp}.{var}"
         mv = mvars[comp][var]
         if mv.causality not in ("parameter", "input"):
@@ -490,7 +532,7 @@ def resolve(ssp: Path, variant: str | None = None) -> Resolved:
         if type(val) is not want:
             raise SSPError(f"{where}: binding gives a {param.type}, the FMU variable is {mv.type}")
         key = (comp, var)
-        if key in bound_by and starts[comp][var] != val:
+        if key in bound_by and starts[comp][var] != val and not override:
             raise SSPError(f"{where} bound twice with different values: {starts[comp][var]!r} "
                            f"({bound_by[key]}) and {val!r} ({label})")
         starts[comp][var] = val
@@ -518,14 +560,23 @@ def resolve(ssp: Path, variant: str | None = None) -> Resolved:
             if b.source:
                 holders.setdefault(b.source, set()).update(mvars[c.name])
     for c in comps:
-        for b in c.parameterBindings:
-            for label, ps in sets_of(b, f"component {c.name}"):
-                for p in ps.parameters:
-                    if p.name in mvars[c.name]:
-                        assign(c.name, p.name, p, label)
-                    elif not (b.source and p.name in holders[b.source]):
-                        raise SSPError(f"{label}: {p.name!r} is a variable of no component it is "
-                                       f"bound to (bound to {c.name})")
+        sets = [(b, label, ps) for b in c.parameterBindings
+                for label, ps in sets_of(b, f"component {c.name}")]
+        if parameter_set is not None and sets:
+            names = sorted({ps.name for _, _, ps in sets})
+            sets = [s for s in sets if s[2].name == parameter_set]
+            if not sets:
+                raise SSPError(f"{ssp}: component {c.name} has no parameter set named "
+                               f"{parameter_set!r} (its sets: {', '.join(names)})")
+        own: set[str] = set()   # names this component's earlier bindings gave: a later one overrides
+        for b, label, ps in sets:
+            for p in ps.parameters:
+                if p.name in mvars[c.name]:
+                    assign(c.name, p.name, p, label, override=p.name in own)
+                    own.add(p.name)
+                elif not (b.source and p.name in holders[b.source]):
+                    raise SSPError(f"{label}: {p.name!r} is a variable of no component it is "
+                                   f"bound to (bound to {c.name})")
     connections = []
     for con in sysobj.connections:
         if con.startElement is None or con.endElement is None:
@@ -555,7 +606,7 @@ class SSPRunner:
         self._tmp = tempfile.TemporaryDirectory(prefix="plate3dof_ssp_")
         self._files: dict[str, Path] = {}
         self._sims: dict[tuple, object] = {}
-        self._resolved: dict[str | None, Resolved] = {}
+        self._resolved: dict[tuple[str | None, str | None], Resolved] = {}
         self.last = None   # the Cosimulation of the last run (its messages, iterations)
 
     def _fmu(self, source: str) -> Path:
@@ -569,16 +620,19 @@ class SSPRunner:
 
     def run(self, variant: str | None = None, *, stop_time: float | None = None,
             step_size: float | None = None, outputs: Sequence[str] | None = None,
-            start_values: Mapping[str, Mapping[str, Value]] | None = None, **options):
-        """One run. Bindings and DefaultExperiment come from the SSD; `stop_time`, `step_size`
-        override them, `start_values` ({instance: {var: value}}) override bound values;
-        `options` (scheme, tolerance, ...) go to Cosimulation.run. Returns the master's
-        structured array ('time' and 'instance.variable')."""
+            start_values: Mapping[str, Mapping[str, Value]] | None = None,
+            parameter_set: str | None = None, **options):
+        """One run. Bindings and DefaultExperiment come from the SSD (`variant`: <variant>.ssd;
+        `parameter_set`: only the component sets of that name, as ecos applies them, see
+        `resolve`); `stop_time`, `step_size` override them, `start_values` ({instance: {var:
+        value}}) override bound values; `options` (scheme, tolerance, ...) go to
+        Cosimulation.run. Returns the master's structured array ('time' and
+        'instance.variable')."""
         from .master import Cosimulation, dependency_order
 
-        if variant not in self._resolved:   # reading and validating the SSD: some 40 ms
-            self._resolved[variant] = resolve(self.ssp, variant)
-        r = self._resolved[variant]
+        if (variant, parameter_set) not in self._resolved:   # reading and validating: some 40 ms
+            self._resolved[variant, parameter_set] = resolve(self.ssp, variant, parameter_set)
+        r = self._resolved[variant, parameter_set]
         stop = stop_time if stop_time is not None else r.stop_time
         step = step_size if step_size is not None else r.step_size
         if stop is None:
@@ -741,6 +795,146 @@ def _run_libcosim_here(ssp: Path, variant: str | None, outputs: Sequence[str],
                 for (col, _), val in zip(cols, get(idx, [r for _, r in cols])):
                     out[col][k] = val
         return out, ex   # the caller keeps the execution alive (see run_ssp_libcosim)
+
+
+def parameter_set_names(ssp: Path, variant: str | None = None) -> dict[str, list[str]]:
+    """{component: the names of its bound parameter sets, in binding order} of an SSD (the name
+    attribute of each ssv:ParameterSet, inline or in its .ssv file: what ecos and libcosim call
+    a parameter set)."""
+    root = _ssd_root(ssp, variant)
+    out: dict[str, list[str]] = {}
+    with zipfile.ZipFile(ssp) as zf:
+        for comp in root.iterfind(f"{{{SSD_NS}}}System/{{{SSD_NS}}}Elements/{{{SSD_NS}}}Component"):
+            names = out.setdefault(comp.get("name"), [])
+            for pb in comp.iterfind(f"{{{SSD_NS}}}ParameterBindings/{{{SSD_NS}}}ParameterBinding"):
+                if pb.get("source"):
+                    ps = etree.fromstring(zf.read(pb.get("source")))
+                else:
+                    ps = pb.find(f"{{{SSD_NS}}}ParameterValues/{{{SSV_NS}}}ParameterSet")
+                names.append(ps.get("name"))
+    return out
+
+
+def variant_archive(ssp: Path, variant: str, dest: Path) -> Path:
+    """A copy of the archive at `dest` whose SystemStructure.ssd is the variant's SSD (and no
+    other SSD): for masters that read only SystemStructure.ssd, such as ecos."""
+    dest = Path(dest)
+    with zipfile.ZipFile(ssp) as src:
+        if f"{variant}.ssd" not in src.namelist():
+            raise SSPError(f"{ssp}: no variant {variant!r} (variants: {', '.join(list_variants(ssp))})")
+        with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zf:
+            for n in src.namelist():
+                if n.endswith(".ssd") and "/" not in n:
+                    if n == f"{variant}.ssd":
+                        zf.writestr(DEFAULT_SSD, src.read(n))
+                    continue
+                zf.writestr(n, src.read(n), zipfile.ZIP_STORED if n.endswith(".fmu") else None)
+    return dest
+
+
+def ecos_target(ssp: Path, variant: str | None, folder: Path) -> tuple[Path, str]:
+    """(archive, parameter set) that run a variant in ecos, which reads only SystemStructure.ssd
+    and applies one named parameter set at init: the archive itself when every component of its
+    SystemStructure.ssd carries a set of the variant's name (None: the set every component
+    binds first, the default), else a `variant_archive` in `folder` (a variant on other FMUs)
+    with the set its components bind first."""
+    names = parameter_set_names(ssp)
+    if variant is not None and all(variant in n for n in names.values() if n):
+        return Path(ssp), variant
+    archive = Path(ssp) if variant is None else variant_archive(ssp, variant, Path(folder) / f"{variant}.ssp")
+    firsts = {n[0] for n in parameter_set_names(archive).values() if n}
+    if len(firsts) != 1:
+        raise SSPError(f"{ssp} ({variant or 'SystemStructure'}): its components bind first the "
+                       f"different sets {sorted(firsts)}; ecos applies one: give parameter_set")
+    return archive, firsts.pop()
+
+
+def run_ssp_ecos(ssp: Path, variant: str | None = None, *, outputs: Sequence[str],
+                 stop_time: float | None = None, step_size: float | None = None,
+                 parameter_set: str | None = None):
+    """Run an .ssp with ecos (ecospy), a third master, as a user would: it reads the archive's
+    SystemStructure.ssd and applies the parameter set named at init (`ecos_target` picks the
+    archive and the set of a variant; `parameter_set` overrides the set). ecos steps its
+    instances in parallel, then transfers (Jacobi). Rows start at t0 (read after init).
+    `outputs`: 'instance.variable' names of any causality (Real, Integer or Boolean: parameters
+    read back as the FMU holds them). Runs in a child process, as run_ssp_libcosim does."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    with tempfile.TemporaryDirectory(prefix="plate3dof_ecos_out_") as tmp:
+        out = Path(tmp) / "result.npy"
+        if parameter_set is None:
+            target, pset = ecos_target(ssp, variant, Path(tmp))
+        else:
+            target = Path(ssp) if variant is None else variant_archive(ssp, variant, Path(tmp) / "v.ssp")
+            pset = parameter_set
+        root = _ssd_root(ssp, variant)
+        start, stop, step = _experiment(root)
+        stop = stop_time if stop_time is not None else stop
+        step = step_size if step_size is not None else step
+        if stop is None or step is None:
+            raise SSPError(f"{ssp}: no stop time or step size in the DefaultExperiment; give them")
+        with zipfile.ZipFile(ssp) as zf:
+            sources = {c.get("name"): c.get("source") for c in root.iterfind(
+                f"{{{SSD_NS}}}System/{{{SSD_NS}}}Elements/{{{SSD_NS}}}Component")}
+            types = {}
+            for col in outputs:
+                inst, _, var = col.partition(".")
+                if inst not in sources:
+                    raise SSPError(f"output {col!r}: no instance {inst!r} (instances: {', '.join(sources)})")
+                mv = _model_variables(zf, sources[inst])
+                if var not in mv:
+                    raise SSPError(f"output {col!r}: {inst} has no variable {var!r}")
+                types[col] = mv[var].type
+        args = json.dumps([str(target.resolve()), pset, types, start, stop, step,
+                           str(out)])
+        proc = subprocess.run([sys.executable, "-c", "import sys, plate3dof.cosim.ssp as s; "
+                               "s._ecos_child(sys.argv[1])", args],
+                              capture_output=True, text=True, env={**os.environ, "TMPDIR": tmp})
+        if proc.returncode != 0:
+            tail = "\n".join((proc.stderr or proc.stdout).strip().splitlines()[-5:])
+            raise SSPError(f"ecos run of {ssp} ({variant or 'SystemStructure'}) failed: {tail}")
+        return np.load(out)
+
+
+def _ecos_child(args: str) -> None:
+    """Child process body: run, save, and leave at once (no teardown)."""
+    import os
+    import json
+    import sys
+
+    import numpy as np
+
+    target, pset, types, start, stop, step, out = json.loads(args)
+    try:
+        from ecospy import EcosSimulation
+        from ecospy.lib import EcosLib
+
+        EcosLib.set_log_level("err")
+        sim = EcosSimulation(ssp_path=target, step_size=step)
+        sim.init(start_time=start, parameter_set=pset)
+        n = int(round((stop - start) / step))
+        getters = {"Real": sim.get_real, "Integer": sim.get_integer, "Boolean": sim.get_bool}
+        cols = [(c, getters[t], c.replace(".", "::", 1)) for c, t in types.items()]
+        res = np.zeros(n + 1, dtype=[("time", float)] + [(c, bool if t == "Boolean" else float)
+                                                         for c, t in types.items()])
+        for k in range(n + 1):
+            if k:
+                sim.step(1)
+            res["time"][k] = sim.get_time()
+            for c, get, ident in cols:
+                res[c][k] = get(ident)
+        np.save(out, res)
+    except Exception as e:
+        sys.stderr.write(f"{type(e).__name__}: {e}\n")
+        sys.stderr.flush()
+        os._exit(1)
+    sys.stdout.flush()
+    os._exit(0)
 
 
 def fmpy_parameter_set(r: Resolved):

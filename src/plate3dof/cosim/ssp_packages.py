@@ -33,7 +33,7 @@ that they equal what this module writes); `build_ssps` packs the archives with t
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Mapping
@@ -171,12 +171,27 @@ def wagon_run(name: str) -> WagonRun:
 
 
 def wagon_set(run: WagonRun) -> ParameterSet:
-    """Wagon, speed and track of one run in one set, for plate and source: each takes the names
-    it has, lx1..lx4 and ly1..ly4 reach both. The wagon starts at rest on the track it meets."""
-    values = {**wagon(damped=True).as_dict(), "start_on_inputs": True, "v": run.speed_kmh * KMH,
-              "s0": 0.0, **run.extra}
-    return ParameterSet(f"wagon_{run.name}", values, f"loaded two-axle wagon (plate3dof.vehicles): "
-                                                     f"{run.description}")
+    """Wagon, speed and track of one run in one set named as the run (the name ecos's
+    init(parameter_set=...) takes), for plate and source: each takes the names it has, lx1..lx4
+    and ly1..ly4 reach both. The wagon starts riding the initial ramp of the track it meets
+    (start_on_ramp: at rest in equilibrium where the track is flat there, moving with it on a
+    random track, whose rails move at t0)."""
+    values = {**wagon(damped=True).as_dict(), "start_on_inputs": True, "start_on_ramp": True,
+              "v": run.speed_kmh * KMH, "s0": 0.0, **run.extra}
+    return ParameterSet(run.name, values, f"loaded two-axle wagon (plate3dof.vehicles): "
+                                          f"{run.description}")
+
+
+def _own_set(ps: ParameterSet, variables, description: str = "") -> ParameterSet:
+    """The names of `ps` a component has, as that component's set of the same name (written
+    inline: each component's set complete in every SSD, the name the variant's)."""
+    have = {v.name for v in variables}
+    return ParameterSet(ps.name, {k: v for k, v in ps.values.items() if k in have},
+                        description or ps.description)
+
+
+def _vehicle_component(name: str, fmu: str, variables, ps: ParameterSet, description: str = "") -> Component:
+    return Component(name, fmu, variables, _own_set(ps, variables, description), inline=True)
 
 
 def wagon_system(run: WagonRun, flavour: Flavour = PYTHONFMU) -> System:
@@ -254,19 +269,29 @@ def vehicle_connections() -> tuple[Connection, ...]:
     return tuple(cons)
 
 
+FORCE_PACKAGE_MASTERS = (
+    "for plate3dof's master only (plate3dof.cosim: it sets the plate's axle-box inputs before it "
+    "reads the spring forces Q_j that depend on them). Not offered for generic masters (libcosim, "
+    "ecos: every output read right after doStep): there the force coupling reads Q_j of the last "
+    "step's axle-box rates and is unstable from about 1.5 ms (docs/closed_loop.md); use "
+    "vehicle_system_motion_native.ssp, stable from 0.1 to 10 ms in them.")
+
+
 def vehicle_ssp_system(run: WagonRun) -> System:
     """The vehicle system of one run: native source, wheelset and plate FMUs."""
     from ..fmu_build.native import fmu_file
 
     spec = {"obstacles": OBSTACLES, "rail": RAIL}[run.source]
     ps = wagon_set(run)
-    comps = [Component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
+    comps = [_vehicle_component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
     for (name, _, _), ws in zip(AXLES, wheelset_sets()):
-        comps.append(Component(name, fmu_file("wheelset"), WHEELSET_VARIABLES, ws))
-    comps.append(_plate(ps, NATIVE))
+        comps.append(_vehicle_component(name, fmu_file("wheelset"), WHEELSET_VARIABLES,
+                                        ParameterSet(run.name, ws.values), ws.description))
+    comps.append(_vehicle_component("plate", NATIVE.plate_fmu(), PLATE_VARIABLES, ps))
     return System("vehicle_system", tuple(comps), vehicle_connections(), stop_time=run.stop_time,
                   step_size=VEHICLE_STEP,
-                  description=f"two-axle wagon on two wheelsets: {run.description}")
+                  description=f"two-axle wagon on two wheelsets: {run.description}",
+                  masters=FORCE_PACKAGE_MASTERS)
 
 
 # --- the same vehicle coupled by motion both ways (docs/closed_loop.md) -------------------------
@@ -309,13 +334,13 @@ def vehicle_motion_ssp_system(run: WagonRun) -> System:
     # the plate's h, dh are the wheelsets' states: continuous inputs (no damper jump on the
     # master's O(dt^2) sampling mismatch), so its w, dw are read right after doStep; it starts
     # riding the initial ramp as the wheelsets do (one steady state of the whole vehicle)
-    ps = ParameterSet(ps.name, {**ps.values, "continuous_inputs": True, "start_on_ramp": True},
-                      ps.description + "; the plate's inputs continuous (closed loop), riding "
-                      "the initial ramp")
-    comps = [Component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
+    ps = ParameterSet(ps.name, {**ps.values, "continuous_inputs": True},
+                      ps.description + "; the plate's inputs continuous (closed loop)")
+    comps = [_vehicle_component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
     for (name, _, _), ws in zip(AXLES, spring_wheelset_sets()):
-        comps.append(Component(name, fmu_file("wheelset_spring"), SPRING_WHEELSET_VARIABLES, ws))
-    comps.append(_plate(ps, NATIVE))
+        comps.append(_vehicle_component(name, fmu_file("wheelset_spring"), SPRING_WHEELSET_VARIABLES,
+                                        ParameterSet(run.name, ws.values), ws.description))
+    comps.append(_vehicle_component("plate", NATIVE.plate_fmu(), PLATE_VARIABLES, ps))
     return System("vehicle_system_motion", tuple(comps), vehicle_motion_connections(),
                   stop_time=run.stop_time, step_size=VEHICLE_STEP,
                   description=f"two-axle wagon on two wheelsets carrying its springs, coupled by "
@@ -343,10 +368,29 @@ def packages(flavours: tuple[Flavour, ...] = FLAVOURS) -> tuple[Package, ...]:
                 Package(f"railway_wagon{fl.suffix}", rail[DEFAULT_WAGON_RUN], rail)]
         if fl is NATIVE:   # no pythonfmu wheelset: this package is native only
             veh = {r.name: vehicle_ssp_system(r) for r in VEHICLE_RUNS}
-            out.append(Package("vehicle_system_native", veh[DEFAULT_VEHICLE_RUN], veh))
+            out.append(Package("vehicle_system_native", with_alternatives(veh[DEFAULT_VEHICLE_RUN], veh), veh))
             mot = {r.name: vehicle_motion_ssp_system(r) for r in VEHICLE_RUNS}
-            out.append(Package("vehicle_system_motion_native", mot[DEFAULT_VEHICLE_RUN], mot))
+            out.append(Package("vehicle_system_motion_native",
+                               with_alternatives(mot[DEFAULT_VEHICLE_RUN], mot), mot))
     return tuple(out)
+
+
+def with_alternatives(default: System, variants: Mapping[str, System]) -> System:
+    """SystemStructure.ssd of a vehicle package: the default variant, each component's first
+    binding its set (named as the variant: what libcosim applies, and SSP's rule as the set is
+    repeated last), followed by the sets of every other variant on the same FMUs, by name (what
+    ecos applies with init(parameter_set=name); ecos reads no other SSD). A variant on other
+    FMUs (another track source) has its own SSD only."""
+    fmus = [c.fmu for c in default.components]
+    others = [v for v in variants.values()
+              if v is not default and [c.fmu for c in v.components] == fmus
+              and v.connections == default.connections]
+    comps = tuple(replace(c, alternatives=tuple(v.component(c.name).binding for v in others))
+                  for c in default.components)
+    names = [s.components[0].binding.name for s in (default, *others)]
+    return replace(default, components=comps,
+                   description=f"{default.description}. Default variant {names[0]}; named "
+                               f"parameter sets (ecos: init(parameter_set=name)): {', '.join(names)}")
 
 
 def sources() -> dict[str, bytes]:
