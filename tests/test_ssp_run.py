@@ -75,8 +75,8 @@ def test_every_ssd_and_ssv_in_the_archives_validates(ssp_dir):
                     schemas_ok(name[-3:], zf.read(name))
                     n += 1
     # pythonfmu and native flavours; the native vehicle systems (force- and motion-coupled):
-    # 5 variants, 7 sets each
-    assert n == 2 * ((1 + 72 + 18) + (1 + 5 + 5)) + 2 * (1 + 5 + 7)
+    # 5 variants, their sets inline in the SSDs
+    assert n == 2 * ((1 + 72 + 18) + (1 + 5 + 5)) + 2 * (1 + 5)
 
 
 @pytest.mark.parametrize("variant", ["M5_E4_damped", "M1_E0_undamped"])
