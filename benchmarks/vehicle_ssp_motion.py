@@ -10,6 +10,11 @@ displacement errors at 1 and 0.5 ms, and the decay of the plate's S_j after the 
 
     PYTHONPATH=src python benchmarks/vehicle_ssp_motion.py NATIVE_FMU_DIR stability
 
+    PYTHONPATH=src python benchmarks/vehicle_ssp_motion.py NATIVE_FMU_DIR speed
+
+`speed`: the package per step in the project's master, libcosim and ecos, side by side in one
+run (the results file's last section).
+
 `table`: every variant of the package, libcosim and the project's master (Jacobi, Gauss-Seidel,
 iterative), dt = 4, 2, 1, 0.5, 0.25 ms, 1 s (the dipped joint 1.5 s): the largest error of the displacements w_j and of
 the springs' forces from the recorded motions, k_j (h_j - w_j) + b_j (dh_j - dw_j), relative to
@@ -21,6 +26,7 @@ neighbouring step sizes (benchmarks/vehicle_ssp_motion_results.txt).
 10 ms (vehicle_ssp.SCAN): stable when the deviation of w_j from the 7-DOF model (from the flat
 start) over the last fifth of the run stays below its maximum over the first half.
 """
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -144,5 +150,46 @@ def stability() -> None:
                       flush=True)
 
 
+def speed() -> None:
+    """The package per step in the project's master (compiled Jacobi), libcosim and ecos, side
+    by side in one run: FRA 4 at 120 km/h at 1 ms, each recording plate.w1 a step; the cost of a
+    step is the wall time of a 2 s run less that of a 0.2 s run, over the 1800 steps between
+    (process start and loading cancel), best of 3."""
+    import time
+
+    from plate3dof.cosim.ssp import SSPRunner, run_ssp_ecos
+    from plate3dof.cosim.ssp_packages import packages
+
+    (pkg,) = [p for p in packages() if p.name == "vehicle_system_motion_native"]
+    name, dt, cols = "fra4_120kmh", 1e-3, ["plate.w1"]
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = {q.name: q for q in Path(sys.argv[1]).glob("*.fmu")}
+        ssp = pack_ssp(Path(tmp) / pkg.file_name, pkg.default, fmus, dict(pkg.variants))
+        runner = SSPRunner(ssp)
+        engines = {
+            "project's master (Jacobi)": lambda stop: runner.run(name, stop_time=stop, step_size=dt,
+                                                                 outputs=cols)["plate.w1"][-1],
+            "libcosim": lambda stop: run_ssp_libcosim(ssp, name, outputs=cols, stop_time=stop,
+                                                      step_size=dt)["plate.w1"][-1],
+            "ecos": lambda stop: run_ssp_ecos(ssp, name, outputs=cols, stop_time=stop,
+                                              step_size=dt)["plate.w1"][-1],
+        }
+        last = {}
+        for label, fn in engines.items():
+            fn(0.2)   # warm: extraction, caches
+            walls = {}
+            for stop in (0.2, 2.0):
+                best = math.inf
+                for _ in range(3):
+                    t = time.perf_counter()
+                    last[label] = fn(stop)
+                    best = min(best, time.perf_counter() - t)
+                walls[stop] = best
+            per = (walls[2.0] - walls[0.2]) / 1800
+            print(f"{label:28s} {per * 1e6:8.1f} us per step   w1(2 s) = {last[label]:.12e} m",
+                  flush=True)
+        runner.close()
+
+
 if __name__ == "__main__":
-    {"table": table, "stability": stability}.get(" ".join(sys.argv[2:]), main)()
+    {"table": table, "stability": stability, "speed": speed}.get(" ".join(sys.argv[2:]), main)()
