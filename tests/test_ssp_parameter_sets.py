@@ -20,7 +20,8 @@ import pytest
 
 from plate3dof.cosim.ssp import (SSPRunner, ecos_target, masters_note, parameter_set_names, resolve,
                                  run_ssp_ecos, run_ssp_libcosim)
-from plate3dof.cosim.ssp_packages import AXLES, DEFAULT_VEHICLE_RUN, VEHICLE_RUNS, vehicle_run
+from plate3dof.cosim.ssp_packages import (AXLES, DEFAULT_VEHICLE_RUN, VEHICLE_RUNS, ramp_inputs,
+                                          vehicle_run)
 from plate3dof.vehicle_system import wagon_system
 from plate3dof.vehicles import KMH, wagon
 
@@ -153,26 +154,43 @@ def ramp(name: str) -> np.ndarray:
 PLATE_RATES = ["plate.dw", "plate.dphi_x", "plate.dphi_y"]
 
 
+def unseeded(pkg, name: str) -> dict[str, dict[str, float]]:
+    """start_values that set every loop input the package seeds (ramp_inputs) to 0 instead:
+    the project's master iterates the loop at initialization until it agrees, so its start
+    does not depend on them (a reference that does not share the seeds)."""
+    bound = {inst: vals for inst, (_, vals) in resolve(pkg, name).components.items()}
+    return {inst: {k: 0.0 for k in seeds if k in bound[inst]}
+            for inst, seeds in ramp_inputs(name).items()}
+
+
 @needs_ecos
 @pytest.mark.parametrize("package", PACKAGES)
 @pytest.mark.parametrize("name", ["fra4_120kmh", "german_low_160kmh"])
-def test_moving_rails_start_on_the_ramp_in_the_runner_and_ecos(request, package, name):
-    """On a random track the rails move at t0 (front.dz 0.048 m/s on FRA 4 at 120 km/h): the
-    plate starts with the rates of the whole vehicle's steady ramp response, in the runner to
-    1e-6 of the largest rate, in ecos to 2e-3 (its initialization exchanges a fixed number of
-    passes, one per instance, so the loop wheelset <-> plate is not converged: measured 1.2e-3
-    of the rates). On today's force package the plate started at rest (dw = 0)."""
+def test_moving_rails_start_on_the_ramp_in_every_master(request, package, name):
+    """On a random track the rails move at t0 (front.dz 0.048 m/s on FRA 4 at 120 km/h). The
+    project's master, its loop inputs started at 0 (not the package's seeds), starts the
+    plate with the rates of the whole vehicle's steady ramp response (7-DOF on_ramp) to 1e-6 of
+    the largest rate; ecos, which exchanges the loop's values once per instance at
+    initialization, starts where that converged loop does to 1e-9 of each state's and rate's
+    largest magnitude (the inputs' start values in the sets agree with it: before they were
+    bound, 1.9e-3 of the displacements and 1.2e-3 of the rates off on the motion package). The
+    force package's loop agrees at another point (its wheelsets get Q_j without its rate: their
+    roll rates are 0.2 % off the 7-DOF steady state), so ecos's passes from the seeds leave
+    1e-8 there (bound 1e-7). On today's force package the plate started at rest (dw = 0)."""
     pkg = request.getfixturevalue(package)
     x = ramp(name)
-    want = x[7:10]
-    scale = np.abs(x[7:]).max()
     with SSPRunner(pkg) as runner:
-        own = runner.run(name, stop_time=1e-3, step_size=1e-3, outputs=PLATE_RATES)
-    ec = run_ssp_ecos(pkg, name, outputs=PLATE_RATES, stop_time=1e-3, step_size=1e-3)
-    assert np.abs(want).max() > 0.02   # the plate does move at t0 (m/s, rad/s)
-    for master, res, tol in (("runner", own, 1e-6), ("ecos", ec, 2e-3)):
-        got = np.array([res[c][0] for c in PLATE_RATES])
-        assert np.abs(got - want).max() <= tol * scale, (master, got, want)
+        own = runner.run(name, stop_time=1e-3, step_size=1e-3, outputs=STATE,
+                         start_values=unseeded(pkg, name))
+    ec = run_ssp_ecos(pkg, name, outputs=STATE, stop_time=1e-3, step_size=1e-3)
+    got = np.array([own[c][0] for c in PLATE_RATES])
+    assert np.abs(x[7:10]).max() > 0.02   # the plate does move at t0 (m/s, rad/s)
+    assert np.abs(got - x[7:10]).max() <= 1e-6 * np.abs(x[7:]).max(), (got, x[7:10])
+    a = np.array([own[c][0] for c in STATE])
+    b = np.array([ec[c][0] for c in STATE])
+    tol = {"ssp": 1e-7, "motion_ssp": 1e-9}[package]
+    assert np.abs(a - b)[:7].max() <= tol * np.abs(a[:7]).max()
+    assert np.abs(a - b)[7:].max() <= tol * np.abs(a[7:]).max()
 
 
 def iterative_peaks(pkg, dt: float) -> tuple[float, float]:
@@ -203,3 +221,54 @@ def test_motion_package_is_bounded_in_ecos_and_libcosim_where_the_force_package_
     note = masters_note(ssp)
     assert "master only" in note and "Not offered for generic masters" in note
     assert "vehicle_system_motion_native.ssp" in note and masters_note(motion_ssp) == ""
+
+
+@needs_ecos
+@pytest.mark.parametrize("name", ["fra4_120kmh", "german_low_160kmh"])
+def test_three_masters_step_the_motion_package_to_the_same_numbers(motion_ssp, name):
+    """ecos, libcosim and the project's master in the generic Jacobi order (exchange='generic')
+    are one algorithm on this package: 0.5 s at 1 ms, every recorded motion within 1e-9 of its
+    peak (measured 1e-12; before the loop inputs' start values were bound ecos started 2e-3 and
+    libcosim 5e-6 of the peak off)."""
+    from test_ssp_vehicle import MOTIONS
+
+    with SSPRunner(motion_ssp) as runner:
+        gen = runner.run(name, stop_time=0.5, step_size=1e-3, outputs=MOTIONS, scheme="jacobi",
+                         exchange="generic")
+    lc = run_ssp_libcosim(motion_ssp, name, outputs=MOTIONS, stop_time=0.5, step_size=1e-3)
+    ec = run_ssp_ecos(motion_ssp, name, outputs=MOTIONS, stop_time=0.5, step_size=1e-3)
+    np.testing.assert_allclose(ec["time"], gen["time"], rtol=0, atol=1e-12)
+    for c in MOTIONS:
+        peak = np.abs(gen[c]).max()
+        assert np.abs(lc[c] - gen[c][1:]).max() <= 1e-9 * peak, ("libcosim", c)
+        assert np.abs(ec[c] - gen[c]).max() <= 1e-9 * peak, ("ecos", c)
+
+
+@pytest.fixture(scope="module")
+def wagon_ssp(tmp_path_factory, native_fmus) -> Path:
+    from plate3dof.cosim.ssp import pack_ssp
+    from plate3dof.cosim.ssp_packages import packages
+
+    (pkg,) = [p for p in packages() if p.name == "railway_wagon_native"]
+    return pack_ssp(tmp_path_factory.mktemp("wagon_ssp") / pkg.file_name, pkg.default,
+                    native_fmus, dict(pkg.variants))
+
+
+@needs_ecos
+@pytest.mark.parametrize("variant", [None, "fra4_80kmh"])
+def test_railway_wagon_applies_its_set_in_ecos_and_libcosim(wagon_ssp, variant):
+    """railway_wagon_native.ssp: one set for plate and source, named as the run, so ecos's
+    init(parameter_set=run) applies the wagon and the track (on main the set was
+    'wagon_<run>'); the plate rides the track's initial ramp (start_on_ramp)."""
+    from plate3dof.cosim.ssp_packages import DEFAULT_WAGON_RUN, wagon_run
+
+    name = variant or DEFAULT_WAGON_RUN
+    assert {n for names in parameter_set_names(wagon_ssp, variant).values() for n in names} == {name}
+    p = wagon(damped=True)
+    want = {"plate.m": p.m, "plate.Jy": p.Jy, "plate.k3": p.k3, "plate.start_on_inputs": True,
+            "plate.start_on_ramp": True, "source.v": wagon_run(name).speed_kmh * KMH,
+            "source.lx2": p.lx2}
+    for master, run in (("ecos", run_ssp_ecos), ("libcosim", run_ssp_libcosim)):
+        res = run(wagon_ssp, variant, outputs=list(want), stop_time=1e-3, step_size=1e-3)
+        for c, v in want.items():
+            assert np.isclose(float(res[c][0]), float(v), rtol=1e-12, atol=0), (master, c)

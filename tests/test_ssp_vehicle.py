@@ -262,7 +262,10 @@ def test_motion_package_validates_and_carries_the_plates_springs(motion_ssp, ssp
             assert (w["k_L"], w["k_R"], w["b_L"], w["b_R"]) == (
                 p[f"k{left}"], p[f"k{right}"], p[f"b{left}"], p[f"b{right}"])
             assert w["b_L"] > 0   # the damped wagon: the dampers are carried too
-            assert {k: v for k, v in w.items() if k not in ("k_L", "k_R", "b_L", "b_R")} == forced[ws]
+            # the loop inputs' start values differ with the coupling (w, dw here, Q there)
+            mine = ("k_L", "k_R", "b_L", "b_R", "w_L", "w_R", "dw_L", "dw_R")
+            assert {k: v for k, v in w.items() if k not in mine} == {
+                k: v for k, v in forced[ws].items() if k not in ("Q_L", "Q_R")}
 
 
 @pytest.mark.parametrize("dt", [1e-4, 2e-4, 5e-4, 1e-3, 1.4e-3, 1.5e-3, 2e-3, 3e-3, 5e-3, 1e-2])
@@ -412,10 +415,11 @@ def test_libcosim_records_the_states_the_project_master_records(motion_ssp):
     in the generic order (exchange='generic') to rounding, the plate's rates dw_j included: with
     continuous_inputs nothing the plate outputs moves when libcosim sets the new h_j, dh_j after
     recording (with the exact jump rule dw_j moved by several per cent of the peak). On a random
-    track libcosim's start is off the project master's converged one by its finite exchanges
-    (at most 3e-5 of the peak: the plate's start is on the wheelsets' h of the last pass)."""
+    track too, since the sets give the loop's inputs start values that agree with the vehicle's
+    steady state (ramp_inputs): before, libcosim's finite exchanges started 5e-6 (FRA 4) of the
+    peak off the project master's converged start (measured now: 4e-13)."""
     dt, stop = 1e-3, 0.5
-    for name, tol in (("dipped_joint_100kmh", 1e-12), ("fra4_120kmh", 3e-5)):
+    for name, tol in (("dipped_joint_100kmh", 1e-12), ("fra4_120kmh", 1e-9)):
         with SSPRunner(motion_ssp) as runner:
             gen = runner.run(name, stop_time=stop, step_size=dt, outputs=MOTIONS, scheme="jacobi",
                              exchange="generic")

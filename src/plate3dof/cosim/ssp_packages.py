@@ -256,6 +256,37 @@ def wheelset_sets() -> tuple[ParameterSet, ParameterSet]:
     return tuple(out)
 
 
+@lru_cache(maxsize=None)
+def ramp_inputs(run_name: str) -> dict[str, dict[str, float]]:
+    """{instance: {input: value}}: every loop input of the vehicle packages at t0 in the whole
+    vehicle's steady state on the rails' initial ramp (plate3dof.vehicle_system's 7-DOF model,
+    LinearSystem.on_ramp, on the profile the track FMU builds from the run's set), bound as the
+    inputs' start values. A master that exchanges the loop's values at initialization a fixed
+    number of times (ecos: one pass per instance) then starts from values that already agree,
+    instead of from the FMUs' default inputs (r = w = 0: 1.2e-3 of the rates off in ecos)."""
+    import numpy as np
+
+    from ..vehicle_system import wagon_system
+
+    run = vehicle_run(run_name)
+    spec = {"obstacles": OBSTACLES, "rail": RAIL}[run.source]
+    have = {v.name for v in spec.parameters}
+    prof = spec.build({k: v for k, v in wagon_set(run).values.items() if k in have})
+    r, dr = prof.h(np.zeros(1))[0], prof.dh(np.zeros(1))[0]   # wheel j under support j
+    vs = wagon_system()
+    y = dict(zip(vs.output_names, vs.output(vs.system.on_ramp(r, dr), r, dr)))
+    out: dict[str, dict[str, float]] = {"plate": {}}
+    for j in range(1, 5):
+        out["plate"][f"h{j}"], out["plate"][f"dh{j}"] = float(y[f"h{j}"]), float(y[f"dh{j}"])
+    for ws, _, (left, right) in AXLES:
+        out[ws] = {}
+        for side, j in (("L", left), ("R", right)):
+            out[ws].update({f"r_{side}": float(r[j - 1]), f"dr_{side}": float(dr[j - 1]),
+                            f"Q_{side}": float(y[f"Q{j}"]), f"w_{side}": float(y[f"w{j}"]),
+                            f"dw_{side}": float(y[f"dw{j}"])})
+    return out
+
+
 def vehicle_connections() -> tuple[Connection, ...]:
     """track -> wheelsets (rail heights and rates under each wheel: wheel j runs below support
     j, on the source's h_j), wheelsets -> plate (axle-box heights and rates), plate -> wheelsets
@@ -283,11 +314,15 @@ def vehicle_ssp_system(run: WagonRun) -> System:
 
     spec = {"obstacles": OBSTACLES, "rail": RAIL}[run.source]
     ps = wagon_set(run)
+    seeds = ramp_inputs(run.name)
     comps = [_vehicle_component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
     for (name, _, _), ws in zip(AXLES, wheelset_sets()):
         comps.append(_vehicle_component(name, fmu_file("wheelset"), WHEELSET_VARIABLES,
-                                        ParameterSet(run.name, ws.values), ws.description))
-    comps.append(_vehicle_component("plate", NATIVE.plate_fmu(), PLATE_VARIABLES, ps))
+                                        ParameterSet(run.name, {**ws.values, **seeds[name]}),
+                                        ws.description))
+    comps.append(_vehicle_component("plate", NATIVE.plate_fmu(), PLATE_VARIABLES,
+                                    ParameterSet(ps.name, {**ps.values, **seeds["plate"]},
+                                                 ps.description)))
     return System("vehicle_system", tuple(comps), vehicle_connections(), stop_time=run.stop_time,
                   step_size=VEHICLE_STEP,
                   description=f"two-axle wagon on two wheelsets: {run.description}",
@@ -336,11 +371,15 @@ def vehicle_motion_ssp_system(run: WagonRun) -> System:
     # riding the initial ramp as the wheelsets do (one steady state of the whole vehicle)
     ps = ParameterSet(ps.name, {**ps.values, "continuous_inputs": True},
                       ps.description + "; the plate's inputs continuous (closed loop)")
+    seeds = ramp_inputs(run.name)
     comps = [_vehicle_component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
     for (name, _, _), ws in zip(AXLES, spring_wheelset_sets()):
         comps.append(_vehicle_component(name, fmu_file("wheelset_spring"), SPRING_WHEELSET_VARIABLES,
-                                        ParameterSet(run.name, ws.values), ws.description))
-    comps.append(_vehicle_component("plate", NATIVE.plate_fmu(), PLATE_VARIABLES, ps))
+                                        ParameterSet(run.name, {**ws.values, **seeds[name]}),
+                                        ws.description))
+    comps.append(_vehicle_component("plate", NATIVE.plate_fmu(), PLATE_VARIABLES,
+                                    ParameterSet(ps.name, {**ps.values, **seeds["plate"]},
+                                                 ps.description)))
     return System("vehicle_system_motion", tuple(comps), vehicle_motion_connections(),
                   stop_time=run.stop_time, step_size=VEHICLE_STEP,
                   description=f"two-axle wagon on two wheelsets carrying its springs, coupled by "
