@@ -9,17 +9,24 @@ entries. Written so that three tools read the same file:
 - libcosim: it applies only the FIRST ParameterBinding of each component, ignores bindings on
   the system, needs startElement and endElement on every connection and a type on every
   connector, and takes its step size from the OSP FixedStepAlgorithm annotation of the
-  DefaultExperiment. Hence one binding per component, at component level; a set shared by two
-  components (vehicle geometry and speed: lx1..lx4, ly1..ly4, v) is one .ssv file bound to both,
-  each component taking the names it has (SSP: names a component lacks are not applied to it);
-- the runner below.
+  DefaultExperiment. Hence the binding a component is run with comes first, at component level;
+  a set shared by two components (vehicle geometry and speed: lx1..lx4, ly1..ly4, v) is one
+  .ssv file bound to both, each component taking the names it has (SSP: names a component lacks
+  are not applied to it);
+- ecos: it reads only SystemStructure.ssd and applies, at init(parameter_set=name), the sets of
+  that name (the ssv:ParameterSet's name attribute) of every component. Hence every set is
+  named as its run or variant, and a component may carry further variants' sets after its
+  binding (`Component.alternatives`; the binding is repeated last, so that SSP's rule, every
+  binding applied with a later one taking priority, gives the binding's values too);
+- the runner below, and `run_ssp_libcosim`, `run_ssp_ecos` (the other two masters).
 
 Archive (`pack_ssp`): SystemStructure.ssd at the root (the default scenario), variant SSDs
 <name>.ssd beside it (SSP 1.0: further .ssd files at the root are variants of the system), FMUs
 and .ssv files under resources/.
 
 Runner (`run_ssp`): reads the SSD with fmpy's reader (validating), applies the ParameterBindings
-of the system and of each component (.ssv files and inline values), the DefaultExperiment and
+of the system and of each component (.ssv files and inline values; a component's in order, or
+only the sets of one name with `parameter_set`), the DefaultExperiment and
 its step size, and runs the components with plate3dof.cosim.master in dependency order (the
 master's Gauss-Seidel order). A cycle in the component graph runs when the master can break
 it at outputs without direct feedthrough (a feedback loop, e.g. the vehicle system's plate and
