@@ -8,15 +8,21 @@
   (E0.ssv .. E5.ssv) for the source.
 - railway_wagon.ssp: the loaded two-axle wagon of plate3dof.vehicles on a wedge (one wheel
   climbs it at walking pace and drops) and on FRA class 4 and German low-disturbance track at
-  80 and 120 km/h. One parameter set per scenario, bound to both the plate and its source: the
-  support geometry lx1..lx4, ly1..ly4 is written once and reaches both.
+  80 and 120 km/h. One parameter set per scenario, named as it, bound to both the plate and its
+  source: the support geometry lx1..lx4, ly1..ly4 is written once and reaches both.
 - vehicle_system_native.ssp (issue 18, native FMUs only): the same wagon as a closed loop, the
   plate on its two wheelset FMUs (plate3dof.vehicle_system's 7-DOF model cut into components)
   fed by a track source: the wedge at 5 km/h, FRA 4 at 80 and 120 km/h, German low at 160 km/h
   and a dipped rail joint at 100 km/h (`VEHICLE_RUNS`). Every component starts riding the
-  initial rail heights (start_on_inputs), the wheelsets' Q0_L, Q0_R, y_L, y_R are the plate's
-  Q0_j, ly_j (plate3dof.vehicles.wagon_wheelsets), so the whole vehicle starts in one
-  equilibrium once the loop's start values agree.
+  rails' initial ramp (start_on_inputs, the plate's start_on_ramp), the wheelsets' Q0_L, Q0_R,
+  y_L, y_R are the plate's Q0_j, ly_j (plate3dof.vehicles.wagon_wheelsets), and the loop's
+  inputs start at their values in the vehicle's steady state there (`ramp_inputs`), so the
+  whole vehicle starts in it in every master. For the project's master only (the SSD's
+  org.plate3dof.masters annotation): generic masters read its spring forces one step stale
+  and go unstable from about 1.5 ms.
+  Each component of each variant SSD has its own complete set, inline, named as the variant;
+  SystemStructure.ssd is the default variant with the variants on the same FMUs as further
+  named sets (`with_alternatives`: what ecos's init(parameter_set=name) applies).
 - vehicle_system_motion_native.ssp: the same vehicle, variants and sets coupled by motion both
   ways (docs/closed_loop.md): the wheelsets (Plate3dofWheelsetSpring2) carry the axle-box springs
   (their k_L..b_R the plate's k_j, b_j) and take the plate's w_j, dw_j; no coupling output has
