@@ -31,6 +31,16 @@ def test_the_table_names_debian_packages_for_every_tool():
     assert SYSTEM_TOOLS["qemu-aarch64"].debian == ("qemu-user", "libc6-arm64-cross")
 
 
+def test_a_library_tool_is_found_by_its_file(monkeypatch):
+    """libtbb12 (ecos's oneTBB) has no command: it is there when its shared library is, and
+    hidden like any tool."""
+    tool = SYSTEM_TOOLS["libtbb12"]
+    assert tool.commands == () and tool.debian == ("libtbb12",)
+    assert find_tool("libtbb12") == (tool.files[0] if Path(tool.files[0]).is_file() else None)
+    monkeypatch.setenv("PLATE3DOF_HIDE_TOOLS", "libtbb12")
+    assert find_tool("libtbb12") is None
+
+
 def test_a_hidden_tool_is_missing(monkeypatch):
     monkeypatch.setenv("PLATE3DOF_HIDE_TOOLS", "wine,gcc")
     assert find_tool("wine") is None and find_tool("gcc") is None
