@@ -280,8 +280,20 @@ def wheelset_sets() -> tuple[ParameterSet, ParameterSet]:
     return tuple(out)
 
 
-@lru_cache(maxsize=None)
-def ramp_inputs(run_name: str) -> dict[str, dict[str, float]]:
+_RAMP_INPUTS: dict[str, dict[str, dict[str, float]]] = {}
+
+
+def ramp_inputs(run: "str | WagonRun") -> dict[str, dict[str, float]]:
+    """`_ramp_inputs` of a run (or of the shipped run of that name), cached by the run's repr
+    (a WagonRun holds a dict, so lru_cache cannot hash it)."""
+    run = vehicle_run(run) if isinstance(run, str) else run
+    key = repr(run)
+    if key not in _RAMP_INPUTS:
+        _RAMP_INPUTS[key] = _ramp_inputs(run)
+    return _RAMP_INPUTS[key]
+
+
+def _ramp_inputs(run: WagonRun) -> dict[str, dict[str, float]]:
     """{instance: {input: value}}: every loop input of the vehicle packages at t0 in the whole
     vehicle's steady state on the rails' initial ramp (plate3dof.vehicle_system's 7-DOF model,
     LinearSystem.on_ramp, on the profile the track FMU builds from the run's set), bound as the
@@ -292,7 +304,6 @@ def ramp_inputs(run_name: str) -> dict[str, dict[str, float]]:
 
     from ..vehicle_system import wagon_system
 
-    run = vehicle_run(run_name)
     spec = {"obstacles": OBSTACLES, "rail": RAIL}[run.source]
     have = {v.name for v in spec.parameters}
     prof = spec.build({k: v for k, v in wagon_set(run).values.items() if k in have})
@@ -338,7 +349,7 @@ def vehicle_ssp_system(run: WagonRun) -> System:
 
     spec = {"obstacles": OBSTACLES, "rail": RAIL}[run.source]
     ps = wagon_set(run)
-    seeds = ramp_inputs(run.name)
+    seeds = ramp_inputs(run)
     comps = [_vehicle_component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
     for (name, _, _), ws in zip(AXLES, wheelset_sets()):
         comps.append(_vehicle_component(name, fmu_file("wheelset"), WHEELSET_VARIABLES,
@@ -395,7 +406,7 @@ def vehicle_motion_ssp_system(run: WagonRun) -> System:
     # riding the initial ramp as the wheelsets do (one steady state of the whole vehicle)
     ps = ParameterSet(ps.name, {**ps.values, "continuous_inputs": True},
                       ps.description + "; the plate's inputs continuous (closed loop)")
-    seeds = ramp_inputs(run.name)
+    seeds = ramp_inputs(run)
     comps = [_vehicle_component("track", NATIVE.source_fmu(spec), spec.variables, ps)]
     for (name, _, _), ws in zip(AXLES, spring_wheelset_sets()):
         comps.append(_vehicle_component(name, fmu_file("wheelset_spring"), SPRING_WHEELSET_VARIABLES,
