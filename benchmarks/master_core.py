@@ -5,7 +5,8 @@ step and per recorded value) and ecos (ecospy, its CSV writer recording), side b
 run, on native SSP packages at 1 ms with one output recorded (plate.w).
 
     PYTHONPATH=src python benchmarks/master_core.py SSP_DIR          # the table
-    PYTHONPATH=src python benchmarks/master_core.py SSP_DIR sweep    # 64 closed-loop runs
+    PYTHONPATH=src python benchmarks/master_core.py SSP_DIR sweep [STOP [CORES]]
+        # 64 closed-loop runs of STOP seconds each (default 2), CORES among python, c
 
 SSP_DIR holds railway_wagon_native.ssp, vehicle_system_native.ssp and
 vehicle_system_motion_native.ssp (build_fmu.py --native host, or plate3dof.cosim.ssp_packages
@@ -225,7 +226,7 @@ SWEEP_STOP = 2.0
 _RUNNERS: dict = {}   # this process's runners (a worker's, or the serial runs')
 
 
-def sweep_chunk(ssp: str, variants: list[str], core: str) -> list[float]:
+def sweep_chunk(ssp: str, variants: list[str], core: str, stop: float = SWEEP_STOP) -> list[float]:
     """Closed-loop runs in a worker, on one SSPRunner per worker process (kept: its instances
     are reused run after run, as plate3dof.sweep's workers reuse theirs): each run's peak
     front wheel load."""
@@ -235,13 +236,13 @@ def sweep_chunk(ssp: str, variants: list[str], core: str) -> list[float]:
         _RUNNERS[ssp] = SSPRunner(Path(ssp))
     out = []
     for v in variants:
-        res = _RUNNERS[ssp].run(v, stop_time=SWEEP_STOP, step_size=STEP,
+        res = _RUNNERS[ssp].run(v, stop_time=stop, step_size=STEP,
                                outputs=[OUTPUT, "front.N_L"], core=core)
         out.append(float(np.abs(res["front.N_L"]).max()))
     return out
 
 
-def sweep(ssp_dir: Path) -> None:
+def sweep(ssp_dir: Path, stop: float = SWEEP_STOP, cores: tuple[str, ...] = ("python", "c")) -> None:
     """plate3dof.sweep's way (run_sweep): its LocalCluster (a worker process per core, one
     thread each) and the runs sent in chunks of about a quarter of a worker's share."""
     import math
@@ -265,16 +266,16 @@ def sweep(ssp_dir: Path) -> None:
     workers = os.cpu_count() or 1
     chunks = _chunks(jobs, max(1, math.ceil(N_RUNS / (4 * workers))))
     print(f"# {N_RUNS} runs of vehicle_system_motion_native ({len(variants)} variants in turn), "
-          f"{SWEEP_STOP:g} s at 1 ms, Jacobi, {len(chunks)} tasks; load {os.getloadavg()[0]:.1f}")
-    for core in ("python", "c"):
+          f"{stop:g} s at 1 ms, Jacobi, {len(chunks)} tasks; load {os.getloadavg()[0]:.1f}")
+    for core in cores:
         task(ssp, jobs[:1], core)   # the runner made, the core loaded: not timed
         t0 = time.perf_counter()
-        serial = task(ssp, jobs, core)
+        serial = task(ssp, jobs, core, stop)
         t_serial = time.perf_counter() - t0
         with local_cluster(workers) as cluster, Client(cluster) as client:
             client.run(task, ssp, jobs[:1], core)   # every worker warm
             t0 = time.perf_counter()
-            futures = [client.submit(task, ssp, c, core, pure=False) for c in chunks]
+            futures = [client.submit(task, ssp, c, core, stop, pure=False) for c in chunks]
             par = [x for f in futures for x in f.result()]
             t_par = time.perf_counter() - t0
         assert par == serial, "the sweep's results differ from the runs in one process"
@@ -287,6 +288,7 @@ if __name__ == "__main__":
     if sys.argv[1] == "--child":
         child(sys.argv[2])
     elif len(sys.argv) > 2 and sys.argv[2] == "sweep":
-        sweep(Path(sys.argv[1]))
+        sweep(Path(sys.argv[1]), *([float(sys.argv[3])] if len(sys.argv) > 3 else []),
+              *([tuple(sys.argv[4].split(","))] if len(sys.argv) > 4 else []))
     else:
         table(Path(sys.argv[1]))
