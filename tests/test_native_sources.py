@@ -208,10 +208,10 @@ def test_pchip_is_scipy_bit_for_bit(lib, tmp_path_factory, table):
 
 
 def test_csv_held_beyond_the_ends(lib, tmp_path):
-    path = _write(tmp_path, "t.csv", "0,0.1,0.2\n1,0.3,-0.1\n2,0.2,0.0\n")
+    path = _write(tmp_path, "t.csv", "0,0.01,0.02\n1,0.03,-0.01\n2,0.02,0.0\n")
     c = NativeSource(lib, "csv", {"v": 1.0, "s0": 0.0, "file": path})
     t = np.array([-10.0, 10.0])            # far before and after the table (support 1 at t + 0.45)
-    assert np.array_equal(c.h(t)[:, [0, 3]], [[0.1, 0.2], [0.2, 0.0]])
+    assert np.array_equal(c.h(t)[:, [0, 3]], [[0.01, 0.02], [0.02, 0.0]])
     assert np.array_equal(c.dh(t), np.zeros((2, 4)))
 
 
@@ -239,6 +239,15 @@ BAD = [
     ("rail", {"spectrum": "FRA7"}), ("rail", {"spectrum": ""}), ("rail", {"seed": -3}),
     ("rail", {"n_harmonics": 0}), ("rail", {"n_max": math.inf}),
     ("csv", {"file": "/nonexistent/track.csv"}),
+    # plausibility (docs/sources.md): a speed `ride` refuses, heights in mm
+    ("obstacles", {"v": 170.5}), ("iso8608", {"v": 1e6}), ("rail", {"v": 250.0}),
+    ("csv", {"v": 612.0}), ("harmonic", {"v": 1e300}),
+    ("heaviside", {"amplitude": 1.0}), ("heaviside", {"amplitude": -0.25}),
+    ("heaviside", {"case": -1, "mask3": -30.0}), ("heaviside", {"case": -1, "mask2": 0.9, "amplitude": 0.3}),
+    ("harmonic", {"amplitude_left": 5.0}), ("harmonic", {"amplitude_right": -0.2000001}),
+    ("obstacles", {"obstacles": "bump(x=1, height=30, length=0.5)"}),
+    ("obstacles", {"obstacles": "step(x=1, height=0.01); step(x=2, height=-0.21, side=left)"}),
+    ("obstacles", {"obstacles": "pothole(x=1, depth=50, length=0.3)"}),
 ]
 
 
@@ -258,7 +267,10 @@ def test_refusals_name_parameter_value_and_rule(lib, kind, values):
 @pytest.mark.parametrize("text,rule", [
     ("1,2\n3,4\n", "at least two rows"), ("0,1,2\n", "at least two rows"),
     ("0,1,2\n0,2,3\n", "strictly increasing"), ("0,1,2\n1,nan,3\n", "finite"),
-    ("0,1,2\n1,2\n", "three numbers"), ("h\n0,1,2\n1,x,3\n", "three numbers")])
+    ("0,1,2\n1,2\n", "three numbers"), ("h\n0,1,2\n1,x,3\n", "three numbers"),
+    # heights in mm: the first one above 0.2 m in row order, left before right, is named
+    ("d,l,r\n0,0.1,2.5\n1,-12.75,3\n", r"'right = 2.5 at distance 0.0' breaks the rule: \|right\| <= 0.2 m"),
+    ("0,0.0,0.0\n0.25,-0.2000001,0.2\n", r"'left = -0.2000001 at distance 0.25' breaks the rule: \|left\|")])
 def test_bad_tables_refused(lib, tmp_path, text, rule):
     path = _write(tmp_path, "bad.csv", text)
     with pytest.raises(ParameterError, match=rule):
@@ -322,14 +334,14 @@ def test_sanitizer_build_runs_every_case_clean(tmp_path):
     import subprocess
     import sys
 
-    from plate3dof.fmu_build.native_sources import NATIVE_DIR, SOURCES_C, write_tables
+    from plate3dof.fmu_build.native_sources import NATIVE_DIR, PYREPR_C, SOURCES_C, write_tables
 
     gcc = require_tool("gcc")
     write_tables(tmp_path)
     lib = tmp_path / "libsan.so"
     subprocess.run([gcc, "-std=c11", "-O1", "-g", "-ffp-contract=off", "-fno-omit-frame-pointer",
                     "-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-shared",
-                    "-fPIC", f"-I{tmp_path}", f"-I{NATIVE_DIR}", str(SOURCES_C), "-o", str(lib), "-lm"],
+                    "-fPIC", f"-I{tmp_path}", f"-I{NATIVE_DIR}", str(SOURCES_C), str(PYREPR_C), "-o", str(lib), "-lm"],
                    check=True)
     preload = ":".join(subprocess.run([gcc, f"-print-file-name={n}"], capture_output=True, text=True,
                                       check=True).stdout.strip() for n in ("libasan.so", "libubsan.so"))

@@ -69,10 +69,10 @@ def test_heaviside_cases_are_the_papers(idx, case):
 
 def test_heaviside_free_mask_and_tolerance():
     p = HEAVISIDE.build({"case": -1, "mask1": 0.5, "mask2": 0.0, "mask3": -1.0, "mask4": 2.0,
-                         "amplitude": 1.0, "t_step": 0.8})
+                         "amplitude": 0.01, "t_step": 0.8})
     # 0.7 + 0.1 is one ulp below 0.8: a master's t + dt must still hit the step
     assert (0.7 + 0.1) < 0.8
-    assert p.h(0.7 + 0.1).tolist() == [0.5, 0.0, -1.0, 2.0]
+    assert p.h(0.7 + 0.1).tolist() == [0.005, 0.0, -0.01, 0.02]   # mask times 0.01, exact
     with pytest.raises(ParameterError) as e:
         HEAVISIDE.build({"case": 6})
     assert e.value.parameter == "case"

@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "pyrepr.h"
 #include "source_tables.h"
 
 #ifndef M_PI
@@ -24,24 +25,9 @@
 /* messages: "parameter NAME = VALUE breaks the rule: RULE", VALUE as Python's repr          */
 /* ---------------------------------------------------------------------------------------- */
 
-static int parse_number(const char *b, const char *e, double *out);
 
-/* Python's repr of a float: the shortest %g that reads back, with ".0" on integral values. */
-static void repr_double(char *buf, size_t n, double x) {
-    if (isnan(x)) { snprintf(buf, n, "nan"); return; }
-    if (isinf(x)) { snprintf(buf, n, x > 0 ? "inf" : "-inf"); return; }
-    for (int p = 1; p <= 17; p++) {
-        snprintf(buf, n, "%.*g", p, x);
-        /* the host's locale may print a decimal comma: messages use the point */
-        for (char *c = buf; *c; c++) if (*c == ',') *c = '.';
-        double back;
-        if ((!parse_number(buf, buf + strlen(buf), &back) && back == x) || p == 17) break;
-    }
-    if (!strpbrk(buf, ".eni")) {
-        size_t l = strlen(buf);
-        if (l + 2 < n) { buf[l] = '.'; buf[l + 1] = '0'; buf[l + 2] = 0; }
-    }
-}
+/* Python's repr of a float (pyrepr.c, as the plate's messages): 50.0 and 1000000.0, not 5e+01 */
+static void repr_double(char *buf, size_t n, double x) { py_repr(x, buf, n); }
 
 static int fail(char *msg, size_t len, const char *name, const char *value, const char *rule) {
     if (msg && len) snprintf(msg, len, "parameter %s = %s breaks the rule: %s", name, value, rule);
@@ -88,6 +74,16 @@ static int check_positive(const char *name, double v, char *msg, size_t len) {
     if (v > 0) return 0;
     snprintf(rule, sizeof rule, "%s > 0", name);
     return fail_real(msg, len, name, v, rule);
+}
+
+/* validity.check_track_height: |value| <= SOURCE_MAX_TRACK_HEIGHT, the rule naming `what`;
+ * the value printed is `shown` (the parameter the user set, which may differ from the height) */
+static int check_height(const char *name, double shown, const char *what, double value,
+                        char *msg, size_t len) {
+    char rule[256];
+    if (!(fabs(value) > SOURCE_MAX_TRACK_HEIGHT)) return 0;
+    snprintf(rule, sizeof rule, SOURCE_HEIGHT_RULE, what);
+    return fail_real(msg, len, name, shown, rule);
 }
 
 /* rule text: head followed by the names joined with ", " (Python's ', '.join) */
@@ -195,6 +191,13 @@ static const int SIDE_OF_SUPPORT[4] = {0, 0, 1, 1};                /* base.SIDE_
 static int set_vehicle(Source *s, const SourceVehicle *veh, char *msg, size_t len) {
     if (check_finite("v", veh->v, msg, len)) return 1;
     if (veh->v < 0) return fail_real(msg, len, "v", veh->v, "v >= 0 (the vehicle drives forward, towards +X)");
+    if (veh->v > SOURCE_MAX_SPEED) {   /* validity.speed_rule: the speed in km/h as Python's .4g */
+        char here[40], rule[256];
+        snprintf(here, sizeof here, "%.4g", veh->v * 3.6);
+        for (char *c = here; *c; c++) if (*c == ',') *c = '.';   /* a decimal-comma locale */
+        snprintf(rule, sizeof rule, SOURCE_SPEED_RULE, "v", here);
+        return fail_real(msg, len, "v", veh->v, rule);
+    }
     for (int j = 0; j < 4; j++) if (check_positive(LX_NAME[j], veh->lx[j], msg, len)) return 1;
     for (int j = 0; j < 4; j++) if (check_positive(LY_NAME[j], veh->ly[j], msg, len)) return 1;
     if (check_finite("s0", veh->s0, msg, len)) return 1;
@@ -235,6 +238,13 @@ static int make_heaviside(Source *s, int64_t case_index, const double mask[4], d
     }
     if (check_finite("amplitude", amplitude, msg, len)) return 1;
     if (check_finite("t_step", t_step, msg, len)) return 1;
+    for (int j = 0; j < 4; j++) {   /* HeavisideProfile: the height each support steps by */
+        char what[32];
+        snprintf(what, sizeof what, "amplitude mask%d", j + 1);
+        const int by_mask = fabs(s->mask[j]) > 1;   /* named: the amplitude, or a mask above 1 */
+        if (check_height(by_mask ? MASK_NAME[j] : "amplitude", by_mask ? s->mask[j] : amplitude,
+                         what, amplitude * s->mask[j], msg, len)) return 1;
+    }
     s->amplitude = amplitude;
     s->t_step = t_step;
     return 0;
@@ -328,6 +338,10 @@ static int parse_item(const char *b, const char *e, SourceObstacle *o, char *msg
     o->on[1] = SIDE_ON[side][1];
     if (check_finite_field("x", o->x, msg, len) || check_finite_field("height", o->height, msg, len))
         return 1;
+    {
+        const char *hname = (fields & FIELD_DEPTH) ? "depth" : "height";
+        if (check_height(hname, o->height, hname, o->height, msg, len)) return 1;
+    }
     if (fields & FIELD_LENGTH) {
         char name[32];
         snprintf(name, sizeof name, "%s.length", OBSTACLE_NAME[kind]);
@@ -752,6 +766,16 @@ static int make_table(Source *s, const double *table, size_t rows, char *msg, si
     for (size_t i = 0; i + 1 < rows; i++)
         if (!(table[3 * (i + 1)] - table[3 * i] > 0))
             return fail(msg, len, "file", "'distance column'", "distance is strictly increasing");
+    for (size_t i = 0; i < 3 * rows; i++) {   /* MeasuredTrack: heights in metres, row order */
+        if (i % 3 == 0 || !(fabs(table[i]) > SOURCE_MAX_TRACK_HEIGHT)) continue;
+        const char *side = (i % 3 == 1) ? "left" : "right";
+        char z[40], x[40], v[128], rule[256];
+        repr_double(z, sizeof z, table[i]);
+        repr_double(x, sizeof x, table[i - i % 3]);
+        snprintf(v, sizeof v, "'%s = %s at distance %s'", side, z, x);
+        snprintf(rule, sizeof rule, SOURCE_HEIGHT_RULE, side);
+        return fail(msg, len, "file", v, rule);
+    }
     /* xs (N), per track y (N), c0..c3 and dc0..dc2 (N-1 each, N allotted), scratch dk hk mk */
     const size_t N = rows;
     if (take_block(s, 0, N * (1 + 2 * (1 + 7)) + 3 * N, msg, len)) return 1;
@@ -919,6 +943,7 @@ int source_make(Source *s, SourceKind kind, const SourceValue *v, size_t n_value
         rc = set_vehicle(s, &veh, msg, len);
         for (int i = 0; i < 2 && !rc; i++)   /* HarmonicTrack.__post_init__ order */
             rc = check_positive(NAMES[0][i], vals[0][i], msg, len) || check_finite(NAMES[1][i], vals[1][i], msg, len)
+                 || check_height(NAMES[1][i], vals[1][i], NAMES[1][i], vals[1][i], msg, len)
                  || check_finite(NAMES[2][i], vals[2][i], msg, len);
         for (int i = 0; i < 2 && !rc; i++) {
             s->wavelength[i] = vals[0][i];

@@ -7,6 +7,7 @@ All start at rest in the h = 0 equilibrium unless s0 is given.
 """
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -19,6 +20,7 @@ from .outputs import OutputMap
 from .params import ParameterError, PlateParams
 from .results import Result  # noqa: F401  (its home before results.py: simulate.Result)
 from .stepper import ExactStepper, StepperState
+from .validity import check_steps
 
 Inputs = Callable[[np.ndarray], np.ndarray]
 PROGRESS_EVERY = 10_000   # points between two progress callbacks of simulate_exact
@@ -29,9 +31,49 @@ def _model(params: PlateParams | PlateModel) -> PlateModel:
 
 
 def time_grid(stop: float, dt: float, start: float = 0.0) -> np.ndarray:
-    """Communication points start + k dt (computed by multiplication: no drift)."""
-    n = int(round((stop - start) / dt))
+    """Communication points start + k dt (computed by multiplication: no drift), ending at stop.
+    The CLI's rule (validity.check_steps): stop and dt finite and > 0, at least one step, and
+    stop - start a whole number of steps within rounding; else ParameterError (a ValueError)
+    naming the argument, its value and the rule, with the nearest dt or stop that fits."""
+    _finite("start", start)
+    n = check_steps(stop, dt, start)
     return start + dt * np.arange(n + 1)
+
+
+def _finite(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(name, value, "must be a real number")
+    if not math.isfinite(value):
+        raise ParameterError(name, value, f"{name} must be finite")
+    return float(value)
+
+
+def check_inputs(h, dh, dt: float, t0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """simulate_exact's arguments as the CLI would have them: dt finite and > 0, t0 finite, h
+    and dh (N, 4) of the same N >= 1 (a row per communication point, a column per support),
+    every entry finite. ParameterError naming the argument, its value (or shape) and the rule."""
+    if not (isinstance(dt, (int, float, np.integer, np.floating)) and not isinstance(dt, bool)
+            and math.isfinite(dt) and dt > 0):
+        raise ParameterError("dt", dt, "dt is finite and > 0 (the communication step)")
+    _finite("t0", t0)
+    out = []
+    for name, a in (("h", h), ("dh", dh)):
+        try:
+            a = np.asarray(a, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(name, type(a).__name__, f"{name} is an (N, 4) array of numbers") from None
+        if a.ndim != 2 or a.shape[1] != 4 or a.shape[0] < 1:
+            raise ParameterError(name, a.shape, f"{name} has shape (N, 4): a row per communication "
+                                 f"point, a column per support 1..4")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            k, j = divmod(int(np.argmax(bad)), 4)
+            raise ParameterError(f"{name}[{k}, {j}]", float(a[k, j]), f"{name} must be finite "
+                                 f"(row {k}: t = {float(t0) + k * float(dt):.6g} s, support {j + 1})")
+        out.append(a)
+    if out[1].shape != out[0].shape:
+        raise ParameterError("dh", out[1].shape, f"dh has the shape of h, {out[0].shape}")
+    return out[0], out[1]
 
 
 def _result(mdl: PlateModel, t, s, h, dh, xA: float, yA: float) -> Result:
@@ -49,9 +91,8 @@ def simulate_exact(params: PlateParams | PlateModel, h: np.ndarray, dh: np.ndarr
     unilateral=True: supports that lift off (plate3dof.unilateral, docs/liftoff.md), with
     exact events inside the steps; the result then also has contact1..4, F1..4, n_liftoff1..4,
     t_flight1..4 and its events. Default: the linear model."""
+    h, dh = check_inputs(h, dh, dt, t0)
     mdl = _model(params)
-    h = np.asarray(h, dtype=float)
-    dh = np.asarray(dh, dtype=float)
     if unilateral:
         if not jump_rule:
             raise ParameterError("jump_rule", jump_rule, "unilateral runs need the damper-jump rule")

@@ -121,9 +121,14 @@ def source_values(src: dict, plate_values: dict[str, float]) -> dict[str, Any]:
     return vals
 
 
+def source_profile(src: dict, plate_values: dict[str, float]):
+    """The run's source as a library profile (profiles.SOURCES), its parameters checked."""
+    return _sources()[src["kind"]].build(source_values(src, plate_values))
+
+
 def source_inputs(src: dict, plate_values: dict[str, float], t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """h, dh (N, 4) of the run's source at the communication points t (the library profile)."""
-    profile = _sources()[src["kind"]].build(source_values(src, plate_values))
+    profile = source_profile(src, plate_values)
     return np.asarray(profile.h(t), dtype=float), np.asarray(profile.dh(t), dtype=float)
 
 
@@ -402,11 +407,13 @@ def _row_start(index: int, sc: dict, varied: dict) -> dict:
 
 def _flag(row: dict, sweep: "Sweep", p: PlateParams, sc: dict, h: np.ndarray | None) -> None:
     """The run's validity flags into its row (the table shows them, not only the console)."""
-    from .validity import run_flags, warnings_cell
+    from .validity import run_flags, track_length_flags, warnings_cell
 
-    row["warnings"] = warnings_cell(run_flags(p, sweep.step_size, sweep.stop_time,
-                                              sc["source"].get("kind"), h,
-                                              bool(sc["start_on_inputs"])))
+    flags = run_flags(p, sweep.step_size, sweep.stop_time, sc["source"].get("kind"), h,
+                      bool(sc["start_on_inputs"]))
+    if sc["source"].get("kind") == "csv":   # a table shorter than the drive
+        flags += track_length_flags(source_profile(sc["source"], p.as_dict()), 0.0, sweep.stop_time)
+    row["warnings"] = warnings_cell(flags)
 
 
 def _fail(row: dict, err: BaseException | str) -> dict:

@@ -137,14 +137,68 @@ def check_memory(n_points: int, bytes_per_point: float, *, stop: float, dt: floa
                          f"{dt_name} >= {float(stop) / max_points:.3g}")
 
 
+# the rule texts of the plausibility refusals, {name} and {here} filled in: the native sources
+# print the same (fmu_build.native_sources writes them into source_tables.h as C formats)
+SPEED_RULE = ("{name} <= " f"{MAX_SPEED:g} m/s ({MAX_SPEED * 3.6:.0f} km/h, above the "
+              "wheel-on-rail speed record): here {here} km/h")
+
+
+def speed_rule(name: str, value: float) -> str:
+    """The rule text of a speed above MAX_SPEED: SPEED_RULE, the speed in km/h to 4 digits."""
+    return SPEED_RULE.format(name=name, here=f"{float(value) * 3.6:.4g}")
+
+
 def check_speed(v: float, name: str = "v") -> float:
     """A vehicle speed [m/s]: finite, > 0 and at most MAX_SPEED (faster than any wheeled
     vehicle has run: the track spectra were measured for road and rail traffic)."""
     value = _positive(name, v)
     if value > MAX_SPEED:
-        raise ParameterError(name, v, f"{name} <= {MAX_SPEED:g} m/s ({MAX_SPEED * 3.6:.0f} km/h, "
-                             f"above the wheel-on-rail speed record): here {value * 3.6:.4g} km/h")
+        raise ParameterError(name, v, speed_rule(name, value))
     return value
+
+
+# a track height (step, bump, waviness, a table's heights) beyond this is not a road or a rail
+# the model describes (a kerb is 0.10 to 0.15 m): most likely a table or value written in mm
+MAX_TRACK_HEIGHT = 0.2   # m
+
+
+HEIGHT_RULE = ("|{name}| <= " f"{MAX_TRACK_HEIGHT:g} m (track heights are in metres and a kerb "
+               "is 0.15 m: a larger value is most likely in mm)")
+
+
+def height_rule(name: str) -> str:
+    """The rule text of a track height above MAX_TRACK_HEIGHT: HEIGHT_RULE for `name`."""
+    return HEIGHT_RULE.format(name=name)
+
+
+def check_track_height(name: str, value: float, shown: object = None, what: str | None = None) -> None:
+    """Refuse a track height |value| > MAX_TRACK_HEIGHT, naming `name` (and `shown` as its value,
+    default the value itself; `what` the quantity in the rule, default the name)."""
+    if abs(float(value)) > MAX_TRACK_HEIGHT:
+        raise ParameterError(name, value if shown is None else shown, height_rule(what or name))
+
+
+def track_length_flags(profile, t_start: float, t_stop: float) -> list[Flag]:
+    """A measured track (a table) shorter than the distance the run drives: past the table's
+    end the track is held flat at its end value (dh = 0) and nothing excites the plate there.
+    The run computes (flagged, not refused: a run-out on a flat track may be wanted); the flag
+    says when the supports leave the table. A support that starts before the table (the rear
+    ones with the vehicle's centre at its start) is not flagged: the run starts on h(t0)."""
+    table = getattr(profile, "table", None)
+    veh = getattr(profile, "vehicle", None)
+    if table is None or veh is None or not float(veh.v) > 0:
+        return []
+    end = float(table[-1, 0])
+    s_stop = veh.positions(np.array(float(t_stop)))
+    if not float(s_stop.max()) > end:
+        return []
+    leave = (end - veh.positions(np.array(0.0))) / float(veh.v)   # each support's time at the end
+    first = max(float(leave.min()), float(t_start))
+    return [Flag("track_length", f"the track table ends at {end:g} m, the run drives to "
+                 f"{float(s_stop.max()):.4g} m (stop = {float(t_stop):g} s at v = "
+                 f"{float(veh.v):g} m/s): from t = {first:.4g} s on, supports past the end see a "
+                 f"flat track (held at the end value, no excitation); give a longer table, a "
+                 f"shorter run or a smaller s0")]
 
 
 # --- flagged --------------------------------------------------------------------------------------

@@ -73,10 +73,10 @@ def _run_title(args) -> str:
 
 def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     from ..simulate import simulate_exact, time_grid
-    from ..sweep import check_source, source_inputs, source_values
+    from ..sweep import check_source, source_profile, source_values
     from ..params import check_point
     from ..validity import (RUN_BASE_BYTES, RUN_BYTES_PER_POINT, check_memory, check_steps,
-                            progress, run_flags)
+                            progress, run_flags, track_length_flags)
 
     p = _params(args)
     xA, yA = check_point(0.0 if args.xA is None else args.xA, 0.0 if args.yA is None else args.yA)
@@ -93,8 +93,9 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     t = time_grid(stop, dt)
     # as in sweeps: the paper's step acts at t0, a track profile starts in equilibrium on itself
     on_inputs = start == "inputs" or (start == "auto" and src["kind"] != "heaviside")
-    h, dh = source_inputs(src, p.as_dict(), t)
-    flags = run_flags(p, dt, stop, kind, h, on_inputs)
+    profile = source_profile(src, p.as_dict())   # its parameters checked (docs/sources.md)
+    h, dh = np.asarray(profile.h(t), dtype=float), np.asarray(profile.dh(t), dtype=float)
+    flags = run_flags(p, dt, stop, kind, h, on_inputs) + track_length_flags(profile, 0.0, stop)
     if method == "library":
         from ..stepper import ExactStepper
 

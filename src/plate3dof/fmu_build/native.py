@@ -119,8 +119,8 @@ def _source_models() -> dict[str, NativeModel]:
     for name, spec in SOURCES.items():
         out[f"source_{name}"] = NativeModel(
             "source", {2: f"{spec.model_name}Native2", 3: f"{spec.model_name}Native3"},
-            spec.description + " (native C: plate3dof's sources.c)", ("sources.c",),
-            ("sources.h", TABLES_H), (), spec.variables,
+            spec.description + " (native C: plate3dof's sources.c)", ("sources.c", "pyrepr.c"),
+            ("sources.h", "pyrepr.h", TABLES_H), (), spec.variables,
             parameters=tuple(p.name for p in spec.parameters),
             outputs=tuple(v.name for v in OUTPUT_VARIABLES), inputs=(),
             defines=(("SOURCE_KIND", f"{KIND_INDEX[name]}  /* {name} */"),),

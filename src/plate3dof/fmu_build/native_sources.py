@@ -28,6 +28,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..paths import native_dir
+from .. import validity
 from ..profiles import base, obstacles, random_track, spectra
 from ..profiles.heaviside import CASES
 from ..profiles.measured import EXAMPLE_CSV
@@ -37,6 +38,7 @@ from .toolchain import host_platform, runtime_compiler
 
 NATIVE_DIR = native_dir()   # fmu_src/native of the checkout, or the wheel's copy (plate3dof.paths)
 SOURCES_C = NATIVE_DIR / "sources.c"
+PYREPR_C = NATIVE_DIR / "pyrepr.c"   # its messages print values as Python's repr
 TABLES_H = "source_tables.h"
 
 # SourceKind of sources.h, in its order (SOURCE_NONE = 0)
@@ -56,6 +58,13 @@ def _str(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+def _c_format(template: str) -> str:
+    """A validity rule template ({name}, {here}) as a printf format of strings."""
+    if "%" in template:
+        raise ValueError(f"a rule template holds no '%': {template!r}")
+    return template.format(name="%s", here="%s")
+
+
 def source_tables_header() -> str:
     """The text of source_tables.h (one translation unit includes it: sources.c)."""
     if list(KIND_INDEX) != list(SOURCES):
@@ -65,7 +74,12 @@ def source_tables_header() -> str:
          "#ifndef PLATE3DOF_SOURCE_TABLES_H", "#define PLATE3DOF_SOURCE_TABLES_H", "",
          f"#define SOURCE_EVENT_RTOL {_d(base.EVENT_RTOL)}   /* profiles.base.EVENT_RTOL */",
          f"#define SOURCE_MAX_HARMONICS {random_track.MAX_HARMONICS}",
-         f"#define SOURCE_EXAMPLE_CSV {_str(EXAMPLE_CSV)}", ""]
+         f"#define SOURCE_EXAMPLE_CSV {_str(EXAMPLE_CSV)}",
+         "/* plausibility (validity): the limits and the rules' texts as formats of (name[, here]) */",
+         f"#define SOURCE_MAX_SPEED {_d(validity.MAX_SPEED)}",
+         f"#define SOURCE_MAX_TRACK_HEIGHT {_d(validity.MAX_TRACK_HEIGHT)}",
+         f"#define SOURCE_SPEED_RULE {_str(_c_format(validity.SPEED_RULE))}",
+         f"#define SOURCE_HEIGHT_RULE {_str(_c_format(validity.HEIGHT_RULE))}", ""]
     L.append("/* parameters of each source, in its SourceSpec table's order (the FMU's order) */")
     for name, spec in SOURCES.items():
         pre = name.upper()
@@ -135,7 +149,7 @@ def compile_library(out_dir: Path, extra_flags: Sequence[str] = ()) -> Path:
     write_tables(out_dir)
     lib = out_dir / ("sources.dll" if os.name == "nt" else "libsources.so")
     cmd = [*runtime_compiler(host_platform()), "-std=c11", "-ffp-contract=off", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
-           f"-I{out_dir}", f"-I{NATIVE_DIR}", str(SOURCES_C), "-o", str(lib), "-lm", *extra_flags]
+           f"-I{out_dir}", f"-I{NATIVE_DIR}", str(SOURCES_C), str(PYREPR_C), "-o", str(lib), "-lm", *extra_flags]
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=out_dir)   # runtime_compiler
     if res.returncode != 0:
         raise RuntimeError(f"compiling {SOURCES_C} failed:\n{' '.join(cmd)}\n{res.stderr}")

@@ -20,6 +20,7 @@ from typing import Mapping
 import numpy as np
 
 from ..params import ParameterError
+from ..validity import MAX_SPEED, speed_rule
 
 LEFT, RIGHT = 0, 1
 SIDE_OF_SUPPORT = (LEFT, LEFT, RIGHT, RIGHT)           # supports 1, 2 left; 3, 4 right
@@ -64,6 +65,8 @@ class Vehicle:
         v = finite("v", self.v)
         if v < 0:
             raise ParameterError("v", self.v, "v >= 0 (the vehicle drives forward, towards +X)")
+        if v > MAX_SPEED:   # as `ride` refuses it: a speed unit slip (km/h for m/s x 1000)
+            raise ParameterError("v", self.v, speed_rule("v", v))
         for stem, vals in (("lx", self.lx), ("ly", self.ly)):
             if len(vals) != 4:
                 raise ParameterError(stem, vals, f"{stem} needs four values ({stem}1..{stem}4)")

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validity import check_track_height
 from .base import LEFT, TrackProfile, Vehicle, finite, positive
 
 
@@ -24,7 +25,7 @@ class HarmonicTrack(TrackProfile):
     def __post_init__(self) -> None:
         for i, side in enumerate(("left", "right")):
             positive(f"wavelength_{side}", self.wavelength[i])
-            finite(f"amplitude_{side}", self.amplitude[i])
+            check_track_height(f"amplitude_{side}", finite(f"amplitude_{side}", self.amplitude[i]))
             finite(f"phase_{side}", self.phase[i])
 
     def _arg(self, side: int, s: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..params import ParameterError
 from ..scenarios import EXCITATION_CASES
+from ..validity import MAX_TRACK_HEIGHT, height_rule
 from .base import Profile, finite, reached
 
 CASES: tuple[str, ...] = tuple(EXCITATION_CASES)   # index 0..5 = E0..E5
@@ -36,15 +37,19 @@ def case_mask(case: int, mask=None) -> tuple[float, float, float, float]:
 @dataclass(frozen=True)
 class HeavisideProfile(Profile):
     mask: tuple[float, float, float, float]
-    amplitude: float = 1.0
+    amplitude: float = 0.01   # m (the source FMU's default; the paper's steps are 5 mm)
     t_step: float = 0.0
 
     def __post_init__(self) -> None:
-        finite("amplitude", self.amplitude)
+        a = finite("amplitude", self.amplitude)
         finite("t_step", self.t_step)
+        for j, m in enumerate(self.mask, start=1):   # the height each support steps by
+            if abs(a * float(m)) > MAX_TRACK_HEIGHT:   # named: the amplitude, or a mask above 1
+                name, value = ("amplitude", self.amplitude) if abs(m) <= 1 else (f"mask{j}", m)
+                raise ParameterError(name, value, height_rule(f"amplitude mask{j}"))
 
     @classmethod
-    def case(cls, case: int | str, amplitude: float = 1.0, t_step: float = 0.0,
+    def case(cls, case: int | str, amplitude: float = 0.01, t_step: float = 0.0,
              mask=None) -> "HeavisideProfile":
         idx = CASES.index(case) if isinstance(case, str) and case in CASES else case
         return cls(case_mask(idx, mask), amplitude, t_step)  # type: ignore[arg-type]

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from ..params import ParameterError
+from ..params import ParameterError, format_value
+from ..validity import MAX_TRACK_HEIGHT, height_rule
 from .base import LEFT, TrackProfile, Vehicle
 
 EXAMPLE_CSV = "example_track_profile.csv"   # shipped in plate3dof/data and in the FMU resources
@@ -68,6 +69,12 @@ class MeasuredTrack(TrackProfile):
             raise ParameterError("file", "non-finite entry", "all table entries are finite")
         if not np.all(np.diff(t[:, 0]) > 0):
             raise ParameterError("file", "distance column", "distance is strictly increasing")
+        high = np.abs(t[:, 1:]) > MAX_TRACK_HEIGHT
+        if high.any():   # the first in row order, left before right (as sources.c reads it)
+            i, c = divmod(int(np.argmax(high)), 2)
+            side = ("left", "right")[c]
+            raise ParameterError("file", f"{side} = {format_value(t[i, 1 + c])} at distance "
+                                 f"{format_value(t[i, 0])}", height_rule(side))
         object.__setattr__(self, "table", t)
         spl = tuple(PchipInterpolator(t[:, 0], t[:, c], extrapolate=False) for c in (1, 2))
         object.__setattr__(self, "_spl", spl)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import ParameterError
+from ..validity import check_track_height
 from .base import SIDE_NAMES, TrackProfile, Vehicle, finite, positive, reached
 
 KINDS: dict[str, tuple[str, ...]] = {   # kind -> required fields besides x
@@ -47,7 +48,7 @@ class Obstacle:
         if self.kind not in KINDS:
             raise ParameterError("obstacles", self.kind, f"obstacle kind is one of {', '.join(KINDS)}")
         finite("x", self.x)
-        finite("height", self.height)
+        check_track_height("depth" if self.kind == "pothole" else "height", finite("height", self.height))
         if "length" in KINDS[self.kind]:
             positive(f"{self.kind}.length", self.length)
         if self.side not in SIDE_NAMES:
