@@ -304,6 +304,12 @@ class FMULogs:
             fmu.instantiate(loggingOn=True, logMessage=log)
 
     def errors(self) -> list[str]:
+        return self.with_status(self.ERROR)
+
+    def warnings(self) -> list[str]:
+        return self.with_status(1)   # fmi2Warning == fmi3Warning
+
+    def with_status(self, status: int) -> list[str]:
         if self.version == 2:
-            return [m for _, s, _, m in self.log.messages if s == self.ERROR]
-        return [m for s, m in self.messages if s == self.ERROR]
+            return [m for _, s, _, m in self.log.messages if s == status]
+        return [m for s, m in self.messages if s == status]

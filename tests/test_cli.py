@@ -99,6 +99,37 @@ def test_run_errors_are_one_clear_line(tmp_path):
     one_clear_line(cli(ok=False), 2, "plate3dof: error:")
 
 
+def test_wrong_units_refused_and_a_short_track_flagged(tmp_path):
+    """Issue 34 item 3: a CSV in mm ran (rms acceleration 642 m/s^2, exit 0), v = 1e6 m/s ran
+    (ride refuses it), a 10 m table driven 50 m was held flat without a word."""
+    from plate3dof.profiles import example_csv_path, read_table
+
+    d = read_table(example_csv_path()).tolist()
+    mm, short = tmp_path / "mm.csv", tmp_path / "short.csv"
+    mm.write_text("distance,left,right\n" + "\n".join(f"{x!r},{l * 1e3!r},{r * 1e3!r}" for x, l, r in d))
+    short.write_text("\n".join(f"{x!r},{l!r},{r!r}" for x, l, r in d if x <= 10.0))
+    one_clear_line(cli("run", "--source", "csv", "--source-set", f"file={mm}", ok=False), 2,
+                   "plate3dof run: error: parameter file = 'left = 2.522 at distance 0.0' breaks the "
+                   "rule: |left| <= 0.2 m", "most likely in mm")
+    one_clear_line(cli("run", "--source", "iso8608", "--source-set", "v=1e6", ok=False), 2,
+                   "parameter v = 1000000.0 breaks the rule: v <= 170 m/s", "3.6e+06 km/h")
+    one_clear_line(cli("run", "--source", "harmonic", "--source-set", "amplitude_left=5", ok=False),
+                   2, "parameter amplitude_left = 5.0 breaks the rule: |amplitude_left| <= 0.2 m")
+    out = tmp_path / "short_run.csv"
+    r = cli("run", "--source", "csv", "--source-set", f"file={short}", "--source-set", "v=10",
+            "--stop", "5", "--out", out)
+    assert "warning: track_length: the track table ends at 10 m, the run drives to 50.45 m" in r.stderr
+    with out.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert "track_length" in rows[0]["warnings"]
+    # past the table the heights are held at its end values: what the flag says
+    t = np.array([float(row["time"]) for row in rows])
+    h1 = np.array([float(row["h1"]) for row in rows])
+    end = [row for row in d if row[0] <= 10.0][-1]
+    assert end[0] == 10.0 and np.all(h1[t >= (10.0 - 0.45) / 10.0] == end[1])   # support 1: left
+    assert "track_length" not in cli("run", "--source", "csv").stderr   # the 200 m table, 10 m
+
+
 SWEEP = """\
 name = "cli_test"
 method = "batch"

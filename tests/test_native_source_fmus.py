@@ -32,6 +32,7 @@ from plate3dof.fmu_build.native import fmu_file
 from plate3dof.cosim.ssp import SSPRunner, list_variants, run_ssp_libcosim
 from plate3dof.cosim.ssp_packages import NATIVE, PYTHONFMU, build_ssps, packages
 from native_support import FMULogs
+from plate3dof.params import ParameterError
 from plate3dof.profiles import SOURCES
 
 from test_native_sources import PARAMETER_SETS, source_times
@@ -198,6 +199,72 @@ def test_refusals_logged_and_recoverable(fmu_dir, version):
         src.fmu.doStep(0.01, 0.01)
         getattr(src.fmu, put)(state)
         assert np.array_equal(src.y(), y)
+    finally:
+        src.close()
+
+
+def _mm_table(tmp_path) -> str:
+    """The shipped example track written in mm (its heights 1000 times too high)."""
+    from plate3dof.profiles import example_csv_path, read_table
+
+    d = read_table(example_csv_path())
+    path = tmp_path / "track_mm.csv"
+    path.write_text("distance,left,right\n" + "\n".join(f"{x},{l * 1e3!r},{r * 1e3!r}" for x, l, r in d.tolist()))
+    return str(path)
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_implausible_inputs_refused_at_exit_initialization(fmu_dir, tmp_path, version):
+    """Issue 34: a CSV in mm gave 1.41 m heights, v = 1e6 m/s ran. Now fmi2Error at
+    exitInitializationMode, the reason logged in the library's words (parameter, value, rule)."""
+    cases = [("iso8608", {"v": 1e6}, "parameter v = 1000000.0 breaks the rule: v <= 170 m/s"),
+             ("csv", {"file": _mm_table(tmp_path)}, "parameter file = 'left = 2.522 at distance 0.0' "
+              "breaks the rule: |left| <= 0.2 m"),
+             ("harmonic", {"amplitude_left": 5.0}, "parameter amplitude_left = 5.0 breaks the rule"),
+             ("obstacles", {"obstacles": "step(x=1, height=30)"}, "parameter height = 30.0 breaks"),
+             ("heaviside", {"amplitude": 1.0}, "parameter amplitude = 1.0 breaks the rule: "
+              "|amplitude mask1| <= 0.2 m")]
+    for kind, values, words in cases:
+        with pytest.raises(ParameterError) as py:
+            SOURCES[kind].build(values)
+        src = Src(str(fmu_dir / fmu_file(f"source_{kind}", version)), name=f"{kind}{version}")
+        try:
+            with pytest.raises(FMICallException) as e:
+                src.init(values, 0.0)
+            assert e.value.status == ERROR
+            assert any(words in m and str(py.value) in m for m in src.errors()), (kind, src.errors())
+            assert np.isnan(src.y()).all()     # no output from a refused profile
+        finally:
+            src.close()
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_short_table_flagged_with_the_library_words(fmu_dir, tmp_path, version):
+    """A 10 m table driven for 50 m: a warning at initialization (the run goes on), the text of
+    validity.track_length_flags; the first support leaves the table at (10 - lx1) / v."""
+    from plate3dof.profiles import example_csv_path, read_table
+    from plate3dof.validity import track_length_flags
+
+    d = read_table(example_csv_path())
+    path = tmp_path / "short.csv"
+    path.write_text("\n".join(f"{x!r},{l!r},{r!r}" for x, l, r in d[d[:, 0] <= 10.0].tolist()))
+    values = {"file": str(path), "v": 10.0}
+    flags = track_length_flags(SOURCES["csv"].build(values), 0.0, 5.0)
+    lx1 = SOURCES["csv"].defaults()["lx1"]
+    assert len(flags) == 1 and f"from t = {(10.0 - lx1) / 10.0:.4g} s on" in flags[0].message
+    src = Src(str(fmu_dir / fmu_file("source_csv", version)), name=f"short{version}")
+    try:
+        if version == 2:
+            src.fmu.setupExperiment(startTime=0.0, stopTime=5.0)
+            src.fmu.enterInitializationMode()
+        else:
+            src.fmu.enterInitializationMode(startTime=0.0, stopTime=5.0)
+        src.set(values)
+        src.fmu.exitInitializationMode()
+        src.fmu.doStep(0.0, 0.01)
+        got = [m for m in src.logs.warnings() if "track_length" in m]
+        assert got == [f"results outside the model's validity: {flags[0]}"], src.logs.warnings()
+        assert not src.errors()
     finally:
         src.close()
 

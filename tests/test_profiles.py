@@ -310,3 +310,87 @@ def test_rates_are_derivatives(name, params):
     dh = prof.dh(t)
     assert np.abs(dh).max() > 0
     assert np.allclose(dh, fd, rtol=0, atol=2e-6 * np.abs(dh).max())
+
+
+# --- plausibility (issue 34 item 3, docs/sources.md "Plausible inputs") -------------------------
+TRACK_KINDS = [k for k, s in SOURCES.items() if "v" in s.defaults()]
+
+
+@pytest.mark.parametrize("kind", TRACK_KINDS)
+def test_speeds_ride_refuses_are_refused_by_every_track_source(kind):
+    """`ride` refuses v = 1e6 m/s (validity.check_speed); the sources ran it (rms acceleration
+    1.3e5 m/s^2). Now the same rule, by the same words; the record speed itself still runs."""
+    from plate3dof.validity import check_speed
+
+    for v in (1e6, 170.0 * (1 + 1e-12), 250.0):
+        with pytest.raises(ParameterError) as ride:
+            check_speed(v)
+        with pytest.raises(ParameterError) as e:
+            SOURCES[kind].build({"v": v})
+        assert e.value.parameter == "v" and e.value.rule == ride.value.rule, str(e.value)
+    SOURCES[kind].build({"v": 170.0})   # 612 km/h: the limit itself is allowed
+    assert "3.6e+06 km/h" in str(pytest.raises(ParameterError, SOURCES[kind].build, {"v": 1e6}).value)
+
+
+def _mm(path, scale=1e3):
+    d = read_table(example_csv_path())
+    path.write_text("distance,left,right\n" + "\n".join(f"{x!r},{l * scale!r},{r * scale!r}"
+                                                        for x, l, r in d.tolist()))
+    return d
+
+
+def test_csv_in_mm_refused(tmp_path):
+    """The example track written in mm (heights up to 15.3 'm') ran with unload 405; now the
+    first height above 0.2 m is named with its row, the rule says metres."""
+    d = _mm(tmp_path / "mm.csv")
+    with pytest.raises(ParameterError) as e:
+        CSV.build({"file": str(tmp_path / "mm.csv")})
+    first = next((i, c) for i in range(len(d)) for c in (1, 2) if abs(d[i, c]) * 1e3 > 0.2)
+    side = ("left", "right")[first[1] - 1]
+    assert e.value.parameter == "file"
+    assert e.value.value == f"{side} = {float(d[first[0], first[1]]) * 1e3!r} at distance {float(d[first[0], 0])!r}"
+    assert f"|{side}| <= 0.2 m" in e.value.rule and "mm" in e.value.rule
+    _mm(tmp_path / "m.csv", 1.0)                  # the same table in metres: accepted
+    CSV.build({"file": str(tmp_path / "m.csv")})
+    (tmp_path / "edge.csv").write_text("0,0.2,-0.2\n1,0,0\n")   # exactly 0.2 m: accepted
+    CSV.build({"file": str(tmp_path / "edge.csv")})
+
+
+@pytest.mark.parametrize("kind,values,name", [
+    ("heaviside", {"amplitude": 1.0}, "amplitude"),          # the old 1 m default of the class
+    ("heaviside", {"amplitude": -0.21}, "amplitude"),
+    ("heaviside", {"case": -1, "mask4": 25.0}, "mask4"),      # 0.01 x 25 = 0.25 m
+    ("harmonic", {"amplitude_left": 5.0}, "amplitude_left"),  # 5 mm typed as 5
+    ("obstacles", {"obstacles": "wedge(x=1, height=30, length=0.5)"}, "height"),
+    ("obstacles", {"obstacles": "pothole(x=1, depth=0.3, length=0.5)"}, "depth")])
+def test_track_heights_beyond_a_kerb_refused(kind, values, name):
+    with pytest.raises(ParameterError) as e:
+        SOURCES[kind].build(values)
+    assert e.value.parameter == name and "<= 0.2 m" in e.value.rule, str(e.value)
+
+
+def test_heights_at_the_bound_run():
+    """0.2 m itself (a high kerb) is accepted by every kind with a height parameter."""
+    SOURCES["heaviside"].build({"amplitude": -0.2})
+    SOURCES["heaviside"].build({"case": -1, "mask1": 20.0, "mask2": 0.0, "mask3": 0.0, "mask4": 0.0})
+    SOURCES["harmonic"].build({"amplitude_left": 0.2, "amplitude_right": -0.2})
+    SOURCES["obstacles"].build({"obstacles": "step(x=1, height=-0.2); pothole(x=3, depth=0.2, length=1)"})
+
+
+def test_short_table_flagged_not_refused(tmp_path):
+    """A 10 m table driven for 50 m was held flat without a word. The run computes (refusing a
+    flat run-out would be wrong) and is flagged: the front support (lx1 = 0.45 m) leaves the
+    table at (10 - 0.45) / v; the shipped 200 m table over the default 2 s at 5 m/s is not."""
+    from plate3dof.validity import track_length_flags
+
+    d = read_table(example_csv_path())
+    path = tmp_path / "short.csv"
+    path.write_text("\n".join(f"{x!r},{l!r},{r!r}" for x, l, r in d.tolist() if x <= 10.0))
+    prof = CSV.build({"file": str(path), "v": 10.0})
+    (flag,) = track_length_flags(prof, 0.0, 5.0)
+    assert flag.code == "track_length" and "ends at 10 m" in flag.message
+    assert f"from t = {(10.0 - 0.45) / 10.0:.4g} s on" in flag.message
+    assert "drives to 50.45 m" in flag.message              # s0 + v stop + lx1
+    assert track_length_flags(prof, 0.0, 0.9) == []         # 9.45 m: still on the table
+    assert track_length_flags(CSV.build(), 0.0, 2.0) == []  # rear supports start before: no flag
+    assert track_length_flags(SOURCES["iso8608"].build(), 0.0, 1e3) == []   # not a table

@@ -11,6 +11,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from plate3dof.cosim.status import FMULog
+from plate3dof.params import ParameterError
 from plate3dof.profiles import SOURCES, TIMING
 
 SPEC_PARAMS = {   # a non-default parameter set per source
@@ -142,3 +143,61 @@ def test_fmpy_simulate_fmu_as_second_master(fmu_dir):
     h = lib.h(res["time"])
     assert np.allclose(np.column_stack([res[f"h{j}"] for j in range(1, 5)]), h, rtol=0, atol=1e-15)
     assert np.abs(h).max() > 0.01
+
+
+def _table(tmp_path, name: str, scale: float = 1.0, up_to: float = math.inf) -> str:
+    """The shipped example track, its heights times `scale` (1e3: written in mm), cut at up_to m."""
+    from plate3dof.profiles import example_csv_path, read_table
+
+    d = read_table(example_csv_path())
+    path = tmp_path / name
+    path.write_text("distance,left,right\n" + "\n".join(
+        f"{x!r},{l * scale!r},{r * scale!r}" for x, l, r in d.tolist() if x <= up_to))
+    return str(path)
+
+
+@pytest.mark.parametrize("kind,values,words", [
+    ("iso8608", {"v": 1e6}, "parameter v = 1000000.0 breaks the rule: v <= 170 m/s (612 km/h"),
+    ("rail", {"v": 171.0}, "parameter v = 171.0 breaks the rule: v <= 170 m/s"),
+    ("csv", "mm", "parameter file = 'left = 2.522 at distance 0.0' breaks the rule: |left| <= 0.2 m"),
+    ("obstacles", {"obstacles": "pothole(x=1, depth=40, length=0.3)"}, "parameter depth = 40.0"),
+    ("harmonic", {"amplitude_right": 5.0}, "parameter amplitude_right = 5.0 breaks the rule")])
+def test_implausible_inputs_refused(fmu_dir, tmp_path, kind, values, words):
+    """Issue 34: v = 1e6 m/s (rms acceleration 1.3e5 m/s^2) and a CSV in mm (1.41 m heights) ran.
+    Now the library's reason is logged with status error, the outputs read NaN and the first
+    doStep is refused (the pythonfmu sources' contract), as for any bad parameter."""
+    if values == "mm":
+        values = {"file": _table(tmp_path, "mm.csv", 1e3)}
+    with pytest.raises(ParameterError) as py:
+        SOURCES[kind].build(values)
+    src = Source(str(fmu_dir / f"{SOURCES[kind].model_name}.fmu"))
+    try:
+        src.fmu.setupExperiment(startTime=0.0)
+        src.set(values)
+        src.fmu.enterInitializationMode()
+        src.fmu.exitInitializationMode()
+        assert all(math.isnan(x) for x in src.y())
+        assert any(words in p and str(py.value) in p for p in src.log.problems()), src.log.problems()
+        with pytest.raises(fmpy.fmi1.FMICallException):   # Discard
+            src.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+    finally:
+        src.close()
+
+
+def test_short_table_flagged(fmu_dir, tmp_path):
+    """A 10 m table driven for 50 m (v = 10 m/s, stop 5 s) was held flat without a word: now a
+    warning at initialization (the run goes on), the first support leaving at (10 - lx1) / v."""
+    values = {"file": _table(tmp_path, "short.csv", up_to=10.0), "v": 10.0}
+    src = Source(str(fmu_dir / "SourceCSV.fmu"))
+    try:
+        src.fmu.setupExperiment(startTime=0.0, stopTime=5.0)
+        src.set(values)
+        src.fmu.enterInitializationMode()
+        src.fmu.exitInitializationMode()
+        src.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        warned = [m for _, s, _, m in src.log.messages if s == 1 and "track_length" in m]
+        lx1 = SOURCES["csv"].defaults()["lx1"]
+        assert len(warned) == 1 and "ends at 10 m" in warned[0], src.log.messages
+        assert f"from t = {(10.0 - lx1) / 10.0:.4g} s on" in warned[0]
+    finally:
+        src.close()

@@ -29,6 +29,12 @@
 /* Python's repr of a float (pyrepr.c, as the plate's messages): 50.0 and 1000000.0, not 5e+01 */
 static void repr_double(char *buf, size_t n, double x) { py_repr(x, buf, n); }
 
+/* x by a %g format as Python's format(x, "g") / ".4g" prints it (the point, whatever the locale) */
+static void format_g(char *buf, size_t n, const char *fmt, double x) {
+    snprintf(buf, n, fmt, x);
+    for (char *c = buf; *c; c++) if (*c == ',') *c = '.';   /* a decimal-comma locale */
+}
+
 static int fail(char *msg, size_t len, const char *name, const char *value, const char *rule) {
     if (msg && len) snprintf(msg, len, "parameter %s = %s breaks the rule: %s", name, value, rule);
     return 1;
@@ -193,8 +199,7 @@ static int set_vehicle(Source *s, const SourceVehicle *veh, char *msg, size_t le
     if (veh->v < 0) return fail_real(msg, len, "v", veh->v, "v >= 0 (the vehicle drives forward, towards +X)");
     if (veh->v > SOURCE_MAX_SPEED) {   /* validity.speed_rule: the speed in km/h as Python's .4g */
         char here[40], rule[256];
-        snprintf(here, sizeof here, "%.4g", veh->v * 3.6);
-        for (char *c = here; *c; c++) if (*c == ',') *c = '.';   /* a decimal-comma locale */
+        format_g(here, sizeof here, "%.4g", veh->v * 3.6);
         snprintf(rule, sizeof rule, SOURCE_SPEED_RULE, "v", here);
         return fail_real(msg, len, "v", veh->v, rule);
     }
@@ -1239,4 +1244,25 @@ int source_lines(const Source *s, size_t *K, const double *arrays[5]) {
     arrays[1] = s->cr[0]; arrays[2] = s->ci[0];
     arrays[3] = s->cr[1]; arrays[4] = s->ci[1];
     return 0;
+}
+
+/* validity.track_length_flags, number for number: support j at (s0 + v t) + X_j */
+int source_track_flag(const Source *s, double t_start, double t_stop, char *msg, size_t len) {
+    if (!s || s->kind != SOURCE_CSV || !(s->vehicle.v > 0) || s->N < 2) return 0;
+    const double end = s->xs[s->N - 1], v = s->vehicle.v, s0 = s->vehicle.s0;
+    double reach = -INFINITY, first = INFINITY;
+    for (int j = 0; j < 4; j++) {
+        reach = fmax(reach, (s0 + v * t_stop) + s->X[j]);
+        first = fmin(first, (end - ((s0 + v * 0.0) + s->X[j])) / v);
+    }
+    if (!(reach > end)) return 0;
+    first = fmax(first, t_start);
+    char e[40], r[40], st[40], vv[40], f[40];
+    format_g(e, sizeof e, "%g", end);
+    format_g(r, sizeof r, "%.4g", reach);
+    format_g(st, sizeof st, "%g", t_stop);
+    format_g(vv, sizeof vv, "%g", v);
+    format_g(f, sizeof f, "%.4g", first);
+    if (msg && len) snprintf(msg, len, SOURCE_TRACK_LENGTH_MESSAGE, e, r, st, vv, f);
+    return 1;
 }

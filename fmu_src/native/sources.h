@@ -126,6 +126,11 @@ void source_rng_uniform(uint64_t seed, double low, double high, size_t n, double
  * give the same bits; for the tests that hold them equal. */
 int source_kernel_width(const Source *s);
 
+/* A csv source whose table ends before the run from t_start to t_stop does: the flag's text
+ * (validity.track_length_flags, without the "track_length: " code) into msg, returns 1; else 0
+ * (any other kind, v = 0, or a table that lasts). */
+int source_track_flag(const Source *s, double t_start, double t_stop, char *msg, size_t len);
+
 size_t source_sizeof(void);   /* sizeof(Source), for hosts that allocate it (ctypes) */
 
 #endif

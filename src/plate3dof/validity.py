@@ -194,11 +194,17 @@ def track_length_flags(profile, t_start: float, t_stop: float) -> list[Flag]:
         return []
     leave = (end - veh.positions(np.array(0.0))) / float(veh.v)   # each support's time at the end
     first = max(float(leave.min()), float(t_start))
-    return [Flag("track_length", f"the track table ends at {end:g} m, the run drives to "
-                 f"{float(s_stop.max()):.4g} m (stop = {float(t_stop):g} s at v = "
-                 f"{float(veh.v):g} m/s): from t = {first:.4g} s on, supports past the end see a "
-                 f"flat track (held at the end value, no excitation); give a longer table, a "
-                 f"shorter run or a smaller s0")]
+    return [Flag("track_length", TRACK_LENGTH_MESSAGE.format(
+        end=f"{end:g}", reach=f"{float(s_stop.max()):.4g}", stop=f"{float(t_stop):g}",
+        v=f"{float(veh.v):g}", first=f"{first:.4g}"))]
+
+
+# the flag's text, the numbers filled in (end, stop, v as :g, reach, first as :.4g): the native
+# csv source logs the same (sources.c source_track_flag, its format from source_tables.h)
+TRACK_LENGTH_MESSAGE = ("the track table ends at {end} m, the run drives to {reach} m (stop = "
+                        "{stop} s at v = {v} m/s): from t = {first} s on, supports past the end "
+                        "see a flat track (held at the end value, no excitation); give a longer "
+                        "table, a shorter run or a smaller s0")
 
 
 # --- flagged --------------------------------------------------------------------------------------

@@ -3,7 +3,8 @@
  * initialization the values at the start time, after doStep(t, dt) those at t + dt (the glue sets
  * st.time = t + dt), the timing convention of the pythonfmu sources. Parameters are all fixed:
  * the profile is built once they are final, refused with the reason (parameter, value, rule) at
- * exitInitializationMode and at every step while it cannot be built. */
+ * exitInitializationMode and at every step while it cannot be built. A csv table shorter than
+ * the experiment's drive is logged as a warning (track_length) when initialization ends. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,6 +19,7 @@ static const unsigned OUT_VR[N_OUT] = OUT_VRS;
 typedef struct {
     Source source;
     int valid;
+    int flagged;   /* the track_length warning logged for this profile */
     double values[N_VARIABLES];
     char strings[N_STRINGS > 0 ? N_STRINGS : 1][STRING_LEN];
 } Cache;
@@ -58,6 +60,7 @@ static int build(ModelInstance *comp, char *failure, size_t len) {
     char msg[SOURCE_MSG_LEN];
     c->valid = source_make(&c->source, (SourceKind)SOURCE_KIND, v, N_PAR, comp->resourcePath,
                            NULL, msg, sizeof msg) == 0;
+    c->flagged = 0;
     memcpy(c->values, comp->st.values, sizeof c->values);
     memcpy(c->strings, comp->st.strings, sizeof c->strings);
     if (!c->valid && failure && len) {
@@ -67,13 +70,25 @@ static int build(ModelInstance *comp, char *failure, size_t len) {
     return c->valid;
 }
 
-void model_reset(ModelInstance *comp) { (void)comp; }
+void model_reset(ModelInstance *comp) {   /* a reset run is a new run: flag it again */
+    if (comp->modelCache) ((Cache *)comp->modelCache)->flagged = 0;
+}
 
 bool model_parameters(ModelInstance *comp, char *failure, size_t len) {
     return build(comp, failure, len) != 0;
 }
 
-void model_initialize(ModelInstance *comp) { (void)comp; }
+/* a csv table shorter than the experiment's drive (validity.track_length_flags): a warning, once
+ * per profile, when initialization ends with a stop time known; the run goes on */
+void model_initialize(ModelInstance *comp) {
+    Cache *c = (Cache *)comp->modelCache;
+    char flag[SOURCE_MSG_LEN];
+    if (!c || !c->valid || c->flagged || !comp->st.stopTimeDefined) return;
+    if (source_track_flag(&c->source, comp->st.time, comp->st.stopTime, flag, sizeof flag))
+        logMessage(comp, Warning, LOG_STATUS_WARNING, "results outside the model's validity: "
+                   "track_length: %s", flag);
+    c->flagged = 1;
+}
 
 void model_invalid_outputs(ModelInstance *comp) {
     for (int i = 0; i < N_OUT; i++) comp->st.values[OUT_VR[i]] = NAN;

@@ -11,6 +11,8 @@ profile at the current communication time:
 (the timing convention each source states in its description). Like the plate FMU, a callback
 never raises (pythonfmu would turn the exception into fmi2Fatal): a bad parameter is logged with
 status error, outputs read NaN, and every doStep is refused with fmi2Discard naming the reason.
+A measured table shorter than the experiment's drive (setupExperiment's stop time) is logged at
+exitInitializationMode as a warning (validity.track_length_flags); the run goes on.
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ from pythonfmu.enums import Fmi2Status
 
 from ..params import ParameterError
 from ..profiles.tables import SourceSpec
+from ..validity import track_length_flags
 
 def keep_namespace(namespace: dict) -> None:
     """Call as keep_namespace(globals()) at module level of an FMU script.
@@ -63,6 +66,7 @@ class SourceSlave(Fmi2Slave):
         self._types = {v.name: v.type for v in self.SPEC.parameters}
         self._outputs = [v.name for v in self.VARIABLES if v.causality == "output"]
         self._time = 0.0
+        self._stop_time: float | None = None   # the experiment's, for the track_length flag
         self._initialized = False
         self._profile = None
         self._profile_key: tuple | None = None
@@ -135,10 +139,15 @@ class SourceSlave(Fmi2Slave):
     # --- FMI life cycle -----------------------------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._time = float(start_time)
+        self._stop_time = None if stop_time is None else float(stop_time)
 
     def exit_initialization_mode(self):
         self._evaluate()
         self._initialized = True
+        if self._profile is not None and self._stop_time is not None:
+            # a table shorter than the experiment drives: the run goes on, the log says so
+            for f in track_length_flags(self._profile, self._time, self._stop_time):
+                self.log(f"results outside the model's validity: {f}", Fmi2Status.warning)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if not (step_size > 0 and math.isfinite(step_size)):

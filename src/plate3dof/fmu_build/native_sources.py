@@ -59,10 +59,10 @@ def _str(s: str) -> str:
 
 
 def _c_format(template: str) -> str:
-    """A validity rule template ({name}, {here}) as a printf format of strings."""
+    """A validity rule or flag template ({name}, {here}, ...) as a printf format of strings."""
     if "%" in template:
         raise ValueError(f"a rule template holds no '%': {template!r}")
-    return template.format(name="%s", here="%s")
+    return template.format(**{k: "%s" for k in ("name", "here", "end", "reach", "stop", "v", "first")})
 
 
 def source_tables_header() -> str:
@@ -79,7 +79,9 @@ def source_tables_header() -> str:
          f"#define SOURCE_MAX_SPEED {_d(validity.MAX_SPEED)}",
          f"#define SOURCE_MAX_TRACK_HEIGHT {_d(validity.MAX_TRACK_HEIGHT)}",
          f"#define SOURCE_SPEED_RULE {_str(_c_format(validity.SPEED_RULE))}",
-         f"#define SOURCE_HEIGHT_RULE {_str(_c_format(validity.HEIGHT_RULE))}", ""]
+         f"#define SOURCE_HEIGHT_RULE {_str(_c_format(validity.HEIGHT_RULE))}",
+         "/* validity.track_length_flags: (end, reach, stop, v, first) */",
+         f"#define SOURCE_TRACK_LENGTH_MESSAGE {_str(_c_format(validity.TRACK_LENGTH_MESSAGE))}", ""]
     L.append("/* parameters of each source, in its SourceSpec table's order (the FMU's order) */")
     for name, spec in SOURCES.items():
         pre = name.upper()
