@@ -282,3 +282,30 @@ def test_wagon_statics_and_unloading_through_its_ssp(runner):
     assert rep.limit == TWIST_UNLOADING_LIMIT
     assert rep.worst_wheel == 1 and res["time"][np.argmax(unload[:, 0])] >= t_top - 1e-9
     assert 0 < rep.peak.max() < 1 and not rep.lift_off
+
+
+def test_sources_refuse_wrong_units_and_flag_a_short_table(fmu_dir, tmp_path):
+    """Issue 34 item 3 through the SSP runner (it goes through the FMUs): a CSV source bound to
+    a table in mm is refused with the library's reason; one bound to a 10 m table driven for
+    50 m runs and its flag comes back in runner.flags."""
+    from plate3dof.cosim.master import CosimError
+    from plate3dof.profiles import example_csv_path, read_table
+    from plate3dof.profiles.tables import CSV
+
+    d = read_table(example_csv_path()).tolist()
+    short, mm = tmp_path / "short.csv", tmp_path / "mm.csv"
+    short.write_text("\n".join(f"{x!r},{l!r},{r!r}" for x, l, r in d if x <= 10.0))
+    mm.write_text("\n".join(f"{x!r},{l * 1e3!r},{r * 1e3!r}" for x, l, r in d))
+    src = Component("source", "SourceCSV.fmu", CSV.variables,
+                    ParameterSet("track", {"file": str(short), "v": 10.0}), inline=True)
+    plate = Component("plate", plate_fmu_name(), PLATE_VARIABLES,
+                      ParameterSet("p", lab_plate("M0").as_dict()))
+    sy = System("csv", (src, plate), connect_by_name(src, plate, INPUT_NAMES), 5.0, 1e-2)
+    ssp = pack_ssp(tmp_path / "csv.ssp", sy, {p.name: p for p in fmu_dir.glob("*.fmu")})
+    with SSPRunner(ssp) as rn, pytest.warns(Warning):
+        rn.run(outputs=["plate.w"])
+        (flag,) = [f for f in rn.flags if f.code == "track_length"]
+        assert flag.message.startswith("source: the track table ends at 10 m, the run drives to 50.45 m")
+        with pytest.raises(CosimError, match=r"parameter file = 'left = 2.522 at distance 0.0' "
+                                             r"breaks the rule: \|left\| <= 0.2 m"):
+            rn.run(outputs=["plate.w"], start_values={"source": {"file": str(mm)}})

@@ -169,7 +169,8 @@ def test_a_static_load_below_zero_is_flagged_with_the_hand_statics():
 
 
 def test_an_amplitude_in_the_wrong_unit_is_flagged():
-    r = cli("run", "--stop", 0.5, "--source-set", "amplitude=5")
+    # 5 cm: above the static deflection, below a kerb (5, mm typed as m, is refused: sources.md)
+    r = cli("run", "--stop", 0.5, "--source-set", "amplitude=0.05")
     assert r.returncode == 0, r.stderr
     (line,) = warnings_of(r.stderr)
     # the largest static spring deflection of M0: m g / 4 / k = 5.94 mm
@@ -177,6 +178,8 @@ def test_an_amplitude_in_the_wrong_unit_is_flagged():
     assert "metres" in line
     ok = cli("run", "--stop", 0.5, "--source-set", "amplitude=0.005")
     assert warnings_of(ok.stderr) == []
+    mm = cli("run", "--stop", 0.5, "--source-set", "amplitude=5")
+    assert mm.returncode == 2 and "|amplitude mask1| <= 0.2 m" in mm.stderr
 
 
 def test_a_run_shorter_than_one_period_is_flagged():
@@ -231,7 +234,7 @@ def test_a_sweep_table_shows_its_flagged_run(tmp_path):
     from plate3dof.sweep import read_table, run_local, sweep_from_dict, write_table
 
     sw = sweep_from_dict({"stop_time": 0.5, "base": {"plate": "M0"},
-                          "vary": {"source.amplitude": [0.005, 5.0]}}, "s.toml")
+                          "vary": {"source.amplitude": [0.005, 0.05]}}, "s.toml")
     files = write_table(run_local(sw), tmp_path / "t.csv")
     rows = read_table(files[0])
     assert rows[0]["warnings"] == "" and rows[1]["warnings"].startswith("amplitude")

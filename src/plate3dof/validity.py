@@ -5,7 +5,8 @@ Two classes of rule (docs/cli.md "Results you can trust"):
 - **refused**: an input whose only outcome is nonsense or a crash raises ParameterError naming
   what the user set (the option or key, its value and the rule): a step larger than the run, a
   run that is not a whole number of steps, a run whose output would not fit in memory, a speed
-  faster than any wheeled vehicle, a damping so light that the ride spectrum cannot resolve
+  faster than any wheeled vehicle (every track source too), a track height above a kerb's
+  (MAX_TRACK_HEIGHT: a value or a table in mm; the sources' constructors), a damping so light that the ride spectrum cannot resolve
   its resonance at the speed given.
 - **flagged**: a run that computes, but whose numbers the model cannot vouch for, gets a Flag:
   one line on the console (`warn`), the `warnings` column of every result table
@@ -16,7 +17,8 @@ Two classes of rule (docs/cli.md "Results you can trust"):
   amplitude larger than the largest static spring deflection max_j Q0_j / k_j (it can unload
   a support completely: the linear model's dQ/Q0 passes 1); a run shorter than one period of the lowest natural frequency (no full
   oscillation: peaks and settling not reached); a track band that ends below the highest mode
-  at that speed (the RMS misses the resonance); an expected largest unloading dQ/Q0 above 1 in
+  at that speed (the RMS misses the resonance); a measured track table that ends before the
+  run's drive (`track_length`: held flat past its end); an expected largest unloading dQ/Q0 above 1 in
   the ride analysis (the wheel lifts, the linear model does not); and, read off a co-simulation's
   recorded outputs (`contact_flags`: SSP runs), a linear contact that pulled (`contact_tension`:
   contact_lost or liftoff true, a wheel load N < 0) or a unilateral one that opened (`liftoff`).

@@ -607,8 +607,9 @@ class SSPRunner:
         watched = _contact_columns(sim)
         asked = None if outputs is None else list(outputs)
         recorded = None if asked is None else asked + [c for c in watched if c not in asked]
+        logged = {n: len(inst.log.messages) for n, inst in sim.instances.items()}
         res = sim.run(stop, step, r.start_time, start_values=values, outputs=recorded, **options)
-        self.flags = _contact_flags(sim, res, watched, values)
+        self.flags = _contact_flags(sim, res, watched, values) + _logged_flags(sim, logged)
         if asked is not None and len(recorded) > len(asked):
             from numpy.lib.recfunctions import repack_fields
 
@@ -660,6 +661,30 @@ def _contact_flags(sim, res, columns: Sequence[str], values: Mapping[str, Mappin
         if var is not None:
             unilateral[n] = _truthy(values.get(n, {}).get("unilateral", var.start))
     flags = contact_flags({c: res[c] for c in columns}, res["time"], unilateral)
+    for f in flags:
+        warnings.warn(str(f), ValidityWarning, stacklevel=3)
+    return flags
+
+
+# flags only an FMU can raise (it alone knows its table and the experiment's stop time); the
+# plate's own (static_load, coarse_sampling, short_run) the caller computes from the bindings
+FMU_FLAG_CODES = ("track_length",)
+VALIDITY_PREFIX = "results outside the model's validity: "   # the FMUs' warning text
+
+
+def _logged_flags(sim, since: Mapping[str, int]) -> list:
+    """The FMU_FLAG_CODES flags the components logged as warnings during the run (a source's
+    table shorter than the drive), each named by its instance; also a ValidityWarning."""
+    import warnings
+
+    from ..validity import Flag, ValidityWarning
+
+    flags = []
+    for n, inst in sim.instances.items():
+        for _, status, _, msg in inst.log.messages[since.get(n, 0):]:
+            code, _, text = msg.partition(VALIDITY_PREFIX)[2].partition(": ")
+            if status == 1 and code in FMU_FLAG_CODES:
+                flags.append(Flag(code, f"{n}: {text}"))
     for f in flags:
         warnings.warn(str(f), ValidityWarning, stacklevel=3)
     return flags
