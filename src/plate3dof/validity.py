@@ -173,11 +173,11 @@ def height_rule(name: str) -> str:
     return HEIGHT_RULE.format(name=name)
 
 
-def check_track_height(name: str, value: float, shown: object = None, what: str | None = None) -> None:
-    """Refuse a track height |value| > MAX_TRACK_HEIGHT, naming `name` (and `shown` as its value,
-    default the value itself; `what` the quantity in the rule, default the name)."""
+def check_track_height(name: str, value: float) -> float:
+    """A track height [m] `name` = value with |value| <= MAX_TRACK_HEIGHT, else ParameterError."""
     if abs(float(value)) > MAX_TRACK_HEIGHT:
-        raise ParameterError(name, value if shown is None else shown, height_rule(what or name))
+        raise ParameterError(name, value, height_rule(name))
+    return float(value)
 
 
 def track_length_flags(profile, t_start: float, t_stop: float) -> list[Flag]:
