@@ -5,7 +5,8 @@ Two classes of rule (docs/cli.md "Results you can trust"):
 - **refused**: an input whose only outcome is nonsense or a crash raises ParameterError naming
   what the user set (the option or key, its value and the rule): a step larger than the run, a
   run that is not a whole number of steps, a run whose output would not fit in memory, a speed
-  faster than any wheeled vehicle, a damping so light that the ride spectrum cannot resolve
+  faster than any wheeled vehicle (every track source too), a track height above a kerb's
+  (MAX_TRACK_HEIGHT: a value or a table in mm; the sources' constructors), a damping so light that the ride spectrum cannot resolve
   its resonance at the speed given.
 - **flagged**: a run that computes, but whose numbers the model cannot vouch for, gets a Flag:
   one line on the console (`warn`), the `warnings` column of every result table
@@ -16,7 +17,8 @@ Two classes of rule (docs/cli.md "Results you can trust"):
   amplitude larger than the largest static spring deflection max_j Q0_j / k_j (it can unload
   a support completely: the linear model's dQ/Q0 passes 1); a run shorter than one period of the lowest natural frequency (no full
   oscillation: peaks and settling not reached); a track band that ends below the highest mode
-  at that speed (the RMS misses the resonance); an expected largest unloading dQ/Q0 above 1 in
+  at that speed (the RMS misses the resonance); a measured track table that ends before the
+  run's drive (`track_length`: held flat past its end); an expected largest unloading dQ/Q0 above 1 in
   the ride analysis (the wheel lifts, the linear model does not); and, read off a co-simulation's
   recorded outputs (`contact_flags`: SSP runs), a linear contact that pulled (`contact_tension`:
   contact_lost or liftoff true, a wheel load N < 0) or a unilateral one that opened (`liftoff`).
@@ -137,14 +139,74 @@ def check_memory(n_points: int, bytes_per_point: float, *, stop: float, dt: floa
                          f"{dt_name} >= {float(stop) / max_points:.3g}")
 
 
+# the rule texts of the plausibility refusals, {name} and {here} filled in: the native sources
+# print the same (fmu_build.native_sources writes them into source_tables.h as C formats)
+SPEED_RULE = ("{name} <= " f"{MAX_SPEED:g} m/s ({MAX_SPEED * 3.6:.0f} km/h, above the "
+              "wheel-on-rail speed record): here {here} km/h")
+
+
+def speed_rule(name: str, value: float) -> str:
+    """The rule text of a speed above MAX_SPEED: SPEED_RULE, the speed in km/h to 4 digits."""
+    return SPEED_RULE.format(name=name, here=f"{float(value) * 3.6:.4g}")
+
+
 def check_speed(v: float, name: str = "v") -> float:
     """A vehicle speed [m/s]: finite, > 0 and at most MAX_SPEED (faster than any wheeled
     vehicle has run: the track spectra were measured for road and rail traffic)."""
     value = _positive(name, v)
     if value > MAX_SPEED:
-        raise ParameterError(name, v, f"{name} <= {MAX_SPEED:g} m/s ({MAX_SPEED * 3.6:.0f} km/h, "
-                             f"above the wheel-on-rail speed record): here {value * 3.6:.4g} km/h")
+        raise ParameterError(name, v, speed_rule(name, value))
     return value
+
+
+# a track height (step, bump, waviness, a table's heights) beyond this is not a road or a rail
+# the model describes (a kerb is 0.10 to 0.15 m): most likely a table or value written in mm
+MAX_TRACK_HEIGHT = 0.2   # m
+
+
+HEIGHT_RULE = ("|{name}| <= " f"{MAX_TRACK_HEIGHT:g} m (track heights are in metres and a kerb "
+               "is 0.15 m: a larger value is most likely in mm)")
+
+
+def height_rule(name: str) -> str:
+    """The rule text of a track height above MAX_TRACK_HEIGHT: HEIGHT_RULE for `name`."""
+    return HEIGHT_RULE.format(name=name)
+
+
+def check_track_height(name: str, value: float) -> float:
+    """A track height [m] `name` = value with |value| <= MAX_TRACK_HEIGHT, else ParameterError."""
+    if abs(float(value)) > MAX_TRACK_HEIGHT:
+        raise ParameterError(name, value, height_rule(name))
+    return float(value)
+
+
+def track_length_flags(profile, t_start: float, t_stop: float) -> list[Flag]:
+    """A measured track (a table) shorter than the distance the run drives: past the table's
+    end the track is held flat at its end value (dh = 0) and nothing excites the plate there.
+    The run computes (flagged, not refused: a run-out on a flat track may be wanted); the flag
+    says when the supports leave the table. A support that starts before the table (the rear
+    ones with the vehicle's centre at its start) is not flagged: the run starts on h(t0)."""
+    table = getattr(profile, "table", None)
+    veh = getattr(profile, "vehicle", None)
+    if table is None or veh is None or not float(veh.v) > 0:
+        return []
+    end = float(table[-1, 0])
+    s_stop = veh.positions(np.array(float(t_stop)))
+    if not float(s_stop.max()) > end:
+        return []
+    leave = (end - veh.positions(np.array(0.0))) / float(veh.v)   # each support's time at the end
+    first = max(float(leave.min()), float(t_start))
+    return [Flag("track_length", TRACK_LENGTH_MESSAGE.format(
+        end=f"{end:g}", reach=f"{float(s_stop.max()):.4g}", stop=f"{float(t_stop):g}",
+        v=f"{float(veh.v):g}", first=f"{first:.4g}"))]
+
+
+# the flag's text, the numbers filled in (end, stop, v as :g, reach, first as :.4g): the native
+# csv source logs the same (sources.c source_track_flag, its format from source_tables.h)
+TRACK_LENGTH_MESSAGE = ("the track table ends at {end} m, the run drives to {reach} m (stop = "
+                        "{stop} s at v = {v} m/s): from t = {first} s on, supports past the end "
+                        "see a flat track (held at the end value, no excitation); give a longer "
+                        "table, a shorter run or a smaller s0")
 
 
 # --- flagged --------------------------------------------------------------------------------------
