@@ -16,6 +16,7 @@ from plate3dof import PlateModel, simulate_closed_form, simulate_exact, time_gri
 from plate3dof.outputs import peak_relative_errors
 from plate3dof.report import (key_figures, matrix_caption, matrix_row, plot_paper_matrix,
                               scenario_flags, write_table)
+from plate3dof.validity import warnings_cell
 from plate3dof.scenarios import paper_matrix
 
 
@@ -36,7 +37,11 @@ def main() -> None:
         lever = float(np.mean(np.concatenate([mdl.p.lx, mdl.p.ly])))
         err = max(peak_relative_errors(r.y, ref.y, lever).values())
         runs[sc.name] = r
-        rows.append(matrix_row(sc, key_figures(r), err, scenario_flags(sc, t, "paper_matrix")))
+        # the paper's own cases, as published: the 16 undamped runs whose linear Q_j passes 0
+        # (docs/model.md lists them) carry contact_tension in the warnings column
+        flags = " | ".join(filter(None, (scenario_flags(sc, t, "paper_matrix"),
+                                         warnings_cell(r.liftoff_flags()))))
+        rows.append(matrix_row(sc, key_figures(r), err, flags))
     table = write_table(rows, args.out / "results.csv",
                         matrix_caption("exact stepper against the closed form of eq. 11"))
     plots = plot_paper_matrix(t, runs, args.out, "library")

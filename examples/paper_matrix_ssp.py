@@ -23,7 +23,7 @@ from plate3dof.cosim.ssp_packages import DEFAULT_LAB_RUN, ensure_ssp, scenario
 from plate3dof.report import (key_figures, matrix_caption, matrix_row, plot_paper_matrix,
                               scenario_flags, write_table)
 from plate3dof.scenarios import paper_matrix
-from plate3dof.validity import ValidityWarning
+from plate3dof.validity import ValidityWarning, warnings_cell
 
 ROOT = Path(__file__).resolve().parents[1]
 PLATE_COLUMNS = ("w", "phi_x", "phi_y", "ddw", *(f"{s}{j}" for s in ("w", "Q", "unload")
@@ -66,8 +66,9 @@ def main() -> None:
     start = time.perf_counter()
     variants = list_variants(ssp)
     runner = SSPRunner(ssp)          # one set of FMU instances for all 72 runs (reset between)
-    # the runner flags the 16 runs whose linear Q_j passes below 0 (contact_tension): this table
-    # shows them in its liftoff column, as the library's does, not as 16 console warnings
+    # the runner flags the 16 paper runs whose linear Q_j passes below 0 (contact_tension, the
+    # paper's own cases: docs/model.md lists them): the table's warnings column shows them, as
+    # the library's does, and the count is printed, not 16 console warnings
     warnings.simplefilter("ignore", ValidityWarning)
     for name in variants:
         res = runner.run(name, outputs=outputs)
@@ -78,7 +79,9 @@ def main() -> None:
         dev = max(np.abs(cols[c] - ref[c]).max() / max(np.abs(ref[c]).max(), 1e-300)
                   for c in ("w", "w1", "Q1"))
         runs[name] = cols
-        rows.append(matrix_row(sc, key_figures(cols), dev, scenario_flags(sc, t, "paper_matrix_ssp")))
+        flags = " | ".join(filter(None, (scenario_flags(sc, t, "paper_matrix_ssp"),
+                                         warnings_cell(runner.flags))))
+        rows.append(matrix_row(sc, key_figures(cols), dev, flags))
     runner.close()
     elapsed = time.perf_counter() - start
     order = [sc.name for sc in paper_matrix()]          # the rows in the library table's order

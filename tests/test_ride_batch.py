@@ -21,7 +21,7 @@ def _inputs(R, N, dt, seed=0):
     ph = rng.uniform(0, 2 * np.pi, (R, 1, 4))
     h = 0.01 * np.sin(2 * np.pi * f * t[:, None] + ph)
     dh = 0.01 * 2 * np.pi * f * np.cos(2 * np.pi * f * t[:, None] + ph)
-    h[:, 256:] += 0.004 * excitation_case("E5").h(np.array([0.0]))[0]
+    h[:, 256:] += excitation_case("E5", 0.004).h(np.array([0.0]))[0]
     return h, dh
 
 

@@ -34,6 +34,15 @@ class Result:
     def liftoff(self) -> np.ndarray:
         return lift_off(self.y)
 
+    def liftoff_flags(self) -> list:
+        """Whether the run left the linear model (validity.liftoff_flags, the rule every entry
+        point applies): a linear run whose wheel load Q_j passed below 0 (contact_tension,
+        naming the support, its first time and the least Q), a unilateral run whose support
+        lifted off (liftoff). [] when neither happened."""
+        from .validity import liftoff_flags
+
+        return liftoff_flags(self, self.t, unilateral="contact1" in self.extra)
+
     def as_structured(self) -> np.ndarray:
         """numpy structured array with 'time' and every output (fmpy's result layout)."""
         dtype = [("time", float)] + [(n, float) for n in (*OUTPUT_NAMES, *self.extra)]
@@ -44,6 +53,14 @@ class Result:
         for n, v in self.extra.items():
             out[n] = v
         return out
+
+
+def column_names(columns) -> set[str]:
+    """The column names of a Result (its outputs and extras), a structured array or a dict."""
+    if isinstance(columns, Result):
+        return {*OUTPUT_NAMES, *columns.extra}
+    names = getattr(getattr(columns, "dtype", None), "names", None)
+    return set(names) if names else set(columns)
 
 
 @dataclass

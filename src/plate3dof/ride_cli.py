@@ -34,7 +34,8 @@ def add_parser(sub, plate_args: Callable[[argparse.ArgumentParser], None]) -> No
     r.add_argument("--track", choices=("iso8608", "rail"),
                    help="random track kind (profiles.SOURCES); default iso8608, rail for --wagon")
     r.add_argument("--track-set", action="append", metavar="NAME=VALUE",
-                   help="a track parameter of that source, e.g. road_class=C, spectrum=FRA4")
+                   help="a track parameter of that source, e.g. road_class=C, spectrum=FRA4 "
+                   f"(the lab plate's road: class {LAB_ROAD_CLASS} unless set)")
     r.add_argument("--speed", action="append", metavar="V|A:B:N",
                    help="speed, or N speeds from A to B (repeatable; default 10 m/s or 80 km/h)")
     r.add_argument("--kmh", action="store_true", help="speeds in km/h (default m/s)")
@@ -163,6 +164,13 @@ def _option_value(name: str, value: float, rule: str, ok: bool) -> None:
         raise ParameterError(name, value, rule)
 
 
+# The lab plate's default road: ISO 8608 class A (a very good road). Its 5.9 mm static spring
+# deflection is a laboratory rig's, not a car's: on class C at 10 m/s the linear model's
+# expected largest dQ/Q0 is 2.24 (the wheels would lift; flagged), on class B 1.12, on class A
+# 0.56 (contact kept). The source's own default (profiles: class C) stays for other uses.
+LAB_ROAD_CLASS = "A"
+
+
 def cmd_ride(args) -> int:
     from .cli.common import UsageError, _assignments, _params, _where
     from .params import ParameterError
@@ -171,6 +179,8 @@ def cmd_ride(args) -> int:
     p = _params(args)
     kind = args.track or ("rail" if args.wagon else "iso8608")
     values = _assignments(args.track_set, "--track-set")
+    if kind == "iso8608" and not args.wagon:   # the lab plate's road unless one is named
+        values = {"road_class": LAB_ROAD_CLASS, **values}
     speeds = _speeds(args.speed, args.kmh, UsageError)
     points = _points(args.point, p, args.wagon, UsageError)
     # the options by their own names (not the library's `level`, `duration`)

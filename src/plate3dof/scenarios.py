@@ -57,7 +57,8 @@ def lab_plate(mass_case: str = "M0", damped: bool = True) -> PlateParams:
                                    b=s["b"] if damped else 0.0)
 
 
-def excitation_case(case: str, amplitude: float = 1.0, t0: float = 0.0) -> Excitation:
+def excitation_case(case: str, amplitude: float = PAPER_AMPLITUDE, t0: float = 0.0) -> Excitation:
+    """The paper's step of `amplitude` [m] (default its 5 mm) at t0 under the supports of `case`."""
     try:
         mask = np.asarray(EXCITATION_CASES[case])
     except KeyError:

@@ -409,6 +409,33 @@ def _flag(row: dict, sweep: "Sweep", p: PlateParams, sc: dict, h: np.ndarray | N
                                               bool(sc["start_on_inputs"])))
 
 
+def _flag_result(row: dict, columns, t: np.ndarray) -> None:
+    """What the run did into its row's warnings (validity.liftoff_flags: a linear wheel load
+    below 0 is contact_tension, the support, first time and least Q named)."""
+    from .validity import liftoff_flags, warnings_cell
+
+    row["warnings"] = " | ".join(filter(None, (row["warnings"],
+                                               warnings_cell(liftoff_flags(columns, t)))))
+
+
+LOAD_NAMES = ("Q1", "Q2", "Q3", "Q4")
+
+
+def _flag_lifting(sweep: "Sweep", good: list, inputs: list) -> None:
+    """The batch's runs whose key figures say some Q_j < 0, solved again keeping only Q1..Q4
+    (the figures keep no histories) to say which support pulled first, when, and how far."""
+    lifting = [i for i, g in enumerate(good) if g[0].get("liftoff")]
+    per = max(1, int(BATCH_MEMORY // (8 * 8 * len(inputs[0][0])))) if lifting else 1
+    for part in _chunks(lifting, per):
+        r = simulate_batch([good[i][1] for i in part], np.stack([inputs[i][0] for i in part]),
+                           np.stack([inputs[i][1] for i in part]), sweep.step_size,
+                           xA=np.array([good[i][2] for i in part]),
+                           yA=np.array([good[i][3] for i in part]),
+                           state=[good[i][4] for i in part], outputs=LOAD_NAMES, keep_states=False)
+        for k, i in enumerate(part):
+            _flag_result(good[i][0], {n: r[n][k] for n in LOAD_NAMES}, r.t)
+
+
 def _fail(row: dict, err: BaseException | str) -> dict:
     row["status"] = STATUS_FAILED
     row["error"] = err if isinstance(err, str) else (f"{type(err).__name__}: {err}"
@@ -471,12 +498,14 @@ def run_batch_chunk(sweep: Sweep, items: Sequence[tuple[int, dict]]) -> list[dic
                                  state=[g[4] for g in good])
             for i, g in enumerate(good):
                 _put_figures(g[0], {k: figs[k][i] for k in FIGURE_NAMES})
+            _flag_lifting(sweep, good, inputs)
         except Exception:  # noqa: BLE001 - isolate the culprit: run each on its own
             for g, (h, dh) in zip(good, inputs):
                 try:
                     r = simulate_batch([g[1]], h, dh, sweep.step_size, xA=g[2], yA=g[3],
                                        state=[g[4]])
                     _put_figures(g[0], {k: v[0] for k, v in r.figures().items()})
+                    _flag_result(g[0], {n: r[n][0] for n in LOAD_NAMES}, r.t)
                 except Exception as e:  # noqa: BLE001
                     _fail(g[0], e)
     return rows
@@ -596,7 +625,9 @@ def run_fmu_chunk(sweep: Sweep, items: Sequence[tuple[int, dict]], fmus: dict[st
         try:
             sim = worker_cosimulation(*pair)
             res = sim.run(sweep.stop_time, sweep.step_size, start_values=start, outputs=outputs)
-            _put_figures(row, key_figures({n: res[f"plate.{n}"] for n in OUTPUT_NAMES}))
+            cols = {n: res[f"plate.{n}"] for n in OUTPUT_NAMES}
+            _put_figures(row, key_figures(cols))
+            _flag_result(row, cols, res["time"])
         except CosimError as e:   # an FMU refused: the row says why; reset serves the next run
             _fail(row, str(e))
             if any(i.fatal for i in sim.instances.values()):

@@ -38,6 +38,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .linear_system import DiscretisationCache, LinearSystem
+from .results import column_names
 
 ROOT_XTOL = 1e-14       # s: brentq's tolerance on an event time
 SIMULTANEOUS = 1e-12    # s: zeros closer than this switch together
@@ -411,6 +412,35 @@ def march_unilateral(stepper: UnilateralStepper, h: np.ndarray, dh: np.ndarray, 
     return s, closed, n_lift, t_fl
 
 
+# the contact columns of a unilateral result, grouped by quantity (contact1..4, F1..4,
+# n_liftoff1..4, t_flight1..4): the order the FMUs' outputs are recorded in (cli/run.py)
+CONTACT_COLUMNS = ("contact", "F", "n_liftoff", "t_flight")
+
+
+def _extras(closed: np.ndarray, F: np.ndarray, n_lift: np.ndarray,
+            t_fl: np.ndarray) -> dict[str, np.ndarray]:
+    arrays = (closed.astype(float), F, n_lift, t_fl)
+    return {f"{name}{j + 1}": a[:, j] for name, a in zip(CONTACT_COLUMNS, arrays)
+            for j in range(closed.shape[1])}
+
+
+UNILATERAL_UNITS = {"min_F": ("N", 1.0), "max_F": ("N", 1.0), "n_liftoff": ("", 1.0),
+                    "t_flight": ("ms", 1e3)}   # as tables and key figures show them
+
+
+def unilateral_figures(columns) -> dict[str, float]:
+    """The key figures of a unilateral plate run from what the contacts transmit (columns:
+    F1..4, n_liftoff1..4, t_flight1..4 by name, as a Result or the FMU's recording has them),
+    in place of the linear indicator Q's: min_F and max_F the least and largest force a support
+    transmitted [N] (0 while it flies), n_liftoff the lift-offs of all supports in the run,
+    t_flight the longest time one support spent off [s]."""
+    J = [j for j in range(1, 5) if f"F{j}" in column_names(columns)]
+    F = np.stack([np.asarray(columns[f"F{j}"], dtype=float) for j in J])
+    return {"min_F": float(F.min()), "max_F": float(F.max()),
+            "n_liftoff": float(sum(np.asarray(columns[f"n_liftoff{j}"])[-1] for j in J)),
+            "t_flight": float(max(np.asarray(columns[f"t_flight{j}"])[-1] for j in J))}
+
+
 def simulate_unilateral(model, h: np.ndarray, dh: np.ndarray, dt: float, t0: float = 0.0,
                         state=None, xA: float = 0.0, yA: float = 0.0, zeno_tol: float = 1e-9,
                         max_events: int = 1000):
@@ -436,12 +466,7 @@ def simulate_unilateral(model, h: np.ndarray, dh: np.ndarray, dt: float, t0: flo
     s, closed, n_lift, t_fl = march_unilateral(st, h, dh, dt)
     y = OutputMap(mdl, xA, yA)(s, h, dh)
     F = transmitted(mdl, y, closed, xA, yA)
-    extra = {}
-    for j in range(4):
-        extra[f"contact{j + 1}"] = closed[:, j].astype(float)
-        extra[f"F{j + 1}"] = F[:, j]
-        extra[f"n_liftoff{j + 1}"] = n_lift[:, j]
-        extra[f"t_flight{j + 1}"] = t_fl[:, j]
+    extra = _extras(closed, F, n_lift, t_fl)
     t = t0 + dt * np.arange(len(h))
     return Result(t, s, h, dh, y, extra, tuple(st.events))
 
@@ -518,12 +543,7 @@ def simulate_vehicle_unilateral(vs, r: np.ndarray, dr: np.ndarray, dt: float, t0
             sd_lin = vs.system.derivative(s[kk], r[kk], dr[kk])
             y[kk, acc] += R @ (sd_set[n:] - sd_lin[n:])
     N = np.array([pw.Q(si, ri, dri) for si, ri, dri in zip(s, r, dr)])
-    extra = {}
-    for i in range(pw.m):
-        extra[f"contact{i + 1}"] = closed[:, i].astype(float)
-        extra[f"F{i + 1}"] = np.where(closed[:, i], N[:, i], 0.0)
-        extra[f"n_liftoff{i + 1}"] = n_lift[:, i]
-        extra[f"t_flight{i + 1}"] = t_fl[:, i]
+    extra = _extras(closed, np.where(closed, N, 0.0), n_lift, t_fl)
     t = t0 + dt * np.arange(len(r))
     res = VehicleResult(t, s, r, dr, y, vs.output_names)
     res.extra, res.events = extra, tuple(st.events)

@@ -238,11 +238,15 @@ def source_amplitude(kind: str, h: np.ndarray, start_on_inputs: bool) -> float |
 
 
 def run_flags(p: PlateParams, dt: float, duration: float, kind: str | None = None,
-              h: np.ndarray | None = None, start_on_inputs: bool = False) -> list[Flag]:
-    """Every flag of one time-domain run (the plate p, step dt, length `duration`, the source
-    kind and its sampled heights h (N, 4))."""
+              h: np.ndarray | None = None, start_on_inputs: bool = False,
+              unilateral: bool = False) -> list[Flag]:
+    """Every flag of one time-domain run known before it runs (the plate p, step dt, length
+    `duration`, the source kind and its sampled heights h (N, 4)); what the run did is judged
+    after it by `liftoff_flags`. A unilateral run has no amplitude flag: the contacts it
+    models are what an amplitude that unloads a support brings (its lift-off is reported by
+    `liftoff_flags`)."""
     flags = static_load_flags(p) + sampling_flags(p, dt) + short_run_flags(p, duration)
-    if kind is not None and h is not None:
+    if kind is not None and h is not None and not unilateral:
         a = source_amplitude(kind, h, start_on_inputs)
         if a is not None:
             flags += amplitude_flags(p, a, f"amplitude ({kind}, largest change of h_j)")
@@ -280,9 +284,10 @@ def unload_flags(expected_max_unload: float, limit_name: str = "expected_max_unl
 # --- contacts, read off a co-simulation's recorded outputs (SSP runs) --------------------------------
 # the FMUs' contact outputs (variables.py, wheelset_variables.py): true while a linear contact pulls
 # (the plate's liftoff: some Q_j < 0; a wheelset's contact_lost: N_L or N_R < 0), the wheel loads
-# themselves, and what a unilateral contact adds (false while open; counts and flight times > 0)
+# themselves (a wheelset's N_L, N_R; the plate's Q1..Q4), and what a unilateral contact adds
+# (false while open; counts and flight times > 0)
 TENSION_OUTPUTS = ("contact_lost", "liftoff")
-LOAD_OUTPUTS = ("N_L", "N_R")
+LOAD_OUTPUTS = ("N_L", "N_R", "Q1", "Q2", "Q3", "Q4")
 OPEN_OUTPUTS = ("contact_L", "contact_R", "contact1", "contact2", "contact3", "contact4")
 FLIGHT_PREFIXES = ("n_liftoff", "t_flight")
 
@@ -343,6 +348,23 @@ def contact_flags(columns: Mapping[str, np.ndarray], time: np.ndarray,
                               "real wheel or support lifts off; use the unilateral contacts "
                               "(unilateral = true) or a gentler excitation"))
     return flags
+
+
+# --- lift-off, read off a finished run's wheel loads (library, CLI, sweeps) ----------------------
+def liftoff_flags(columns: Mapping[str, np.ndarray], time: np.ndarray,
+                  unilateral: bool = False) -> list[Flag]:
+    """The contact flags of one plate run of the library (a Result, or columns by output name:
+    Q1..Q4, and for a unilateral run contact1..4, n_liftoff1..4, t_flight1..4): the same rule
+    and code as an SSP run's (`contact_flags`). Linear: some Q_j < 0 is contact_tension (the
+    support would have to pull: outside the model), naming the support, the first time and the
+    least Q; unilateral: a support that opened is liftoff (modelled)."""
+    from .results import column_names
+
+    have = column_names(columns)
+    names = [n for n in (*OPEN_OUTPUTS, *(f"{s}{j}" for s in FLIGHT_PREFIXES for j in range(1, 5)))
+             if n in have] if unilateral else []
+    names += [n for n in LOAD_OUTPUTS if n in have]
+    return contact_flags({n: columns[n] for n in names}, time, {"": unilateral})
 
 
 # --- reporting -------------------------------------------------------------------------------------

@@ -135,13 +135,14 @@ def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
     return rows[0], rows[1:]
 
 
-def _print_figures(figs: dict) -> None:
+def _print_figures(figs: dict, units: dict | None = None) -> None:
     """Key figures in the units of the tables and plots (report.TABLE_UNITS: peak_w in mm,
-    angles in mrad, loads in N), so one quantity reads the same everywhere."""
+    angles in mrad, loads in N; `units` adds others), so one quantity reads the same everywhere."""
     from ..report import TABLE_UNITS
 
+    table_units = {**TABLE_UNITS, **(units or {})}
     for k, v in figs.items():
-        unit, scale = TABLE_UNITS.get(k, ("", 1.0))
+        unit, scale = table_units.get(k, ("", 1.0))
         print(f"{k:>12} = {v}" if isinstance(v, bool)
               else f"{k:>12} = {v * scale:.6g}" + (f" {unit}" if unit not in ("", "1") else ""))
 

@@ -28,7 +28,8 @@ def cmd_plot(args) -> int:
 def _plot_series(columns: dict[str, np.ndarray], out: Path, title: str | None) -> list[Path]:
     """Paper figs. 3-6: w and w1..w4 [mm] with roll and pitch [mrad] beside them
     (report.plot_supports), and a second figure (<name>_loads.png) with the wheel loads [N]
-    and the unloading dQ/Q0. Returns both files."""
+    and the unloading dQ/Q0, or for a unilateral run (columns F1..F4) the forces the contacts
+    transmit and their states. Returns both files."""
     from ..report import plot_panels, plot_supports
 
     cols = _plate_columns(columns)
@@ -38,9 +39,18 @@ def _plot_series(columns: dict[str, np.ndarray], out: Path, title: str | None) -
     title = title or "vertical displacement of the gravity centre T and of the supports"
     path = plot_supports(t, {"": cols}, out, title)       # the title once, above both panels
     J = [j for j in range(1, 5) if f"Q{j}" in cols]
-    panels = [[("wheel load [N]", [(f"Q{j}", cols[f"Q{j}"]) for j in J]
-                + [("Q = 0 (lift-off)", np.zeros_like(t), "ref")])]]
-    if all(f"unload{j}" in cols for j in J):
+    if all(f"F{j}" in columns for j in J):   # unilateral: what the contacts transmit (0 in flight)
+        panels = [[("support force transmitted F [N]",
+                    [(f"F{j}", np.asarray(columns[f"F{j}"], dtype=float)) for j in J]
+                    + [("F = 0 (lifted off)", np.zeros_like(t), "ref")])]]
+        if all(f"contact{j}" in columns for j in J):
+            panels.append([("contact (1 closed, 0 open) [-]",
+                            [(f"contact{j}", np.asarray(columns[f"contact{j}"], dtype=float))
+                             for j in J])])
+    else:
+        panels = [[("wheel load [N]", [(f"Q{j}", cols[f"Q{j}"]) for j in J]
+                    + [("Q = 0 (lift-off)", np.zeros_like(t), "ref")])]]
+    if "F1" not in columns and all(f"unload{j}" in cols for j in J):
         panels.append([("unloading dQ/Q0 [-]", [(f"dQ{j}/Q0_{j}", cols[f"unload{j}"]) for j in J])])
     second = plot_panels(t, panels, path.with_name(path.stem + "_loads" + path.suffix), title)
     return [path, second]

@@ -40,7 +40,14 @@ def cmd_run(args) -> int:
     warn(flags, _where(args))
     plate_cols = _plate_columns(columns)
     if plate_cols is not None:
-        _print_figures(key_figures(plate_cols))
+        figs, units = key_figures(plate_cols), None
+        if "F1" in columns:   # --unilateral: what the contacts transmit, not the linear Q_j
+            from ..unilateral import UNILATERAL_UNITS, unilateral_figures
+
+            figs = {**{k: v for k, v in figs.items() if k not in LINEAR_FIGURES},
+                    **unilateral_figures(columns)}
+            units = UNILATERAL_UNITS
+        _print_figures(figs, units)
     if args.out:
         print(f"wrote {_write_csv(Path(args.out), columns, warnings_cell(flags))}")
     if args.plot:
@@ -49,6 +56,11 @@ def cmd_run(args) -> int:
         for path in _plot_series(columns, Path(args.plot), args.title or _run_title(args)):
             print(f"wrote {path}")
     return 0
+
+
+# key figures of the linear indicator Q_j that a unilateral run replaces by what its contacts
+# transmit (unilateral.unilateral_figures)
+LINEAR_FIGURES = ("min_Q", "max_Q", "max_unload", "liftoff")
 
 
 def _run_title(args) -> str:
@@ -68,7 +80,8 @@ def _run_title(args) -> str:
     damping = "undamped" if args.undamped else "damped"
     sets = "".join(f", {s}" for s in args.set or ())
     plate = "two-axle wagon" if args.wagon else f"lab plate {args.plate or 'M0'}"
-    return f"{plate} ({damping}{sets}); {kind} source ({src or 'defaults'})"
+    contacts = ", unilateral supports (lift-off modelled)" if args.unilateral else ""
+    return f"{plate} ({damping}{sets}{contacts}); {kind} source ({src or 'defaults'})"
 
 
 def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
@@ -76,7 +89,7 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     from ..sweep import check_source, source_inputs, source_values
     from ..params import check_point
     from ..validity import (RUN_BASE_BYTES, RUN_BYTES_PER_POINT, check_memory, check_steps,
-                            progress, run_flags)
+                            liftoff_flags, progress, run_flags)
 
     p = _params(args)
     xA, yA = check_point(0.0 if args.xA is None else args.xA, 0.0 if args.yA is None else args.yA)
@@ -94,7 +107,7 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     # as in sweeps: the paper's step acts at t0, a track profile starts in equilibrium on itself
     on_inputs = start == "inputs" or (start == "auto" and src["kind"] != "heaviside")
     h, dh = source_inputs(src, p.as_dict(), t)
-    flags = run_flags(p, dt, stop, kind, h, on_inputs)
+    flags = run_flags(p, dt, stop, kind, h, on_inputs, unilateral=args.unilateral)
     if method == "library":
         from ..stepper import ExactStepper
 
@@ -113,7 +126,7 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
 
         cols = {"time": res.t, **{n: res.y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
                 **res.extra, **{f"h{j}": h[:, j - 1] for j in range(1, 5)}}
-        return cols, flags
+        return cols, flags + liftoff_flags(cols, res.t, args.unilateral)
     from ..cosim.master import run_plate_with_source
     from ..outputs import OUTPUT_NAMES
     from ..sweep import find_plate_fmu, find_source_fmu
@@ -129,8 +142,8 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
                                 + [f"plate.{n}{j}" for n in LIFT_OFF_OUTPUTS if args.unilateral
                                    for j in range(1, 5)]
                                 + [f"source.h{j}" for j in range(1, 5)])
-    return ({"time": res["time"], **{n.partition(".")[2]: res[n] for n in res.dtype.names[1:]}},
-            flags)
+    cols = {"time": res["time"], **{n.partition(".")[2]: res[n] for n in res.dtype.names[1:]}}
+    return cols, flags + liftoff_flags(cols, res["time"], args.unilateral)
 
 
 # --unilateral through the FMUs: their lift-off outputs (docs/liftoff.md; the events are in the
@@ -198,7 +211,7 @@ def add_parser(sub) -> None:
     r.add_argument("--xA", type=float, help="x of the general point A from T [m] (default 0)")
     r.add_argument("--yA", type=float, help="y of the general point A from T [m] (default 0)")
     r.add_argument("--source", help="source kind (profiles.SOURCES): heaviside (the default; "
-                   "case E0, 0.01 m unless set), obstacles, harmonic, iso8608, rail, csv")
+                   "case E0, 0.005 m unless set), obstacles, harmonic, iso8608, rail, csv")
     r.add_argument("--source-set", action="append", metavar="NAME=VALUE",
                    help="a source parameter, e.g. --source-set case=E3 (repeatable)")
     r.add_argument("--start", choices=("auto", "rest", "inputs"),

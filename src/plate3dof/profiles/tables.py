@@ -105,7 +105,7 @@ HEAVISIDE = SourceSpec(
           "use mask1..mask4", 0, type="Integer"),
      *[_par(f"mask{j}", "1", f"share of the step under support {j} (used when case = {CUSTOM})", 1.0)
        for j in SUPPORTS],
-     _par("amplitude", "m", "step height", 0.01),
+     _par("amplitude", "m", "step height (default the paper's 5 mm)", 0.005),
      _par("t_step", "s", "time of the step", 0.0),
      *OUTPUT_VARIABLES),
     _heaviside)
