@@ -71,8 +71,11 @@ def main() -> None:
             print(f"{name:>20}: {rep.line()}")
             t = res["time"]
             h = np.column_stack([res[f"source.h{j}"] for j in J])
+            # and what the run did: a wheel load below 0 (the runner's contact flags, which it
+            # also raises as ValidityWarnings) is contact_tension
             flags = run_flags(p, float(t[1] - t[0]), float(t[-1] - t[0]), run.source, h, True)
             warn(flags, f"railway_wagon {name}")
+            flags = flags + runner.flags
             figs = {"peak_w": np.abs(res["plate.w"]).max(), "peak_phi_x": np.abs(res["plate.phi_x"]).max(),
                     "peak_phi_y": np.abs(res["plate.phi_y"]).max(), "min_Q": Q.min(), "max_Q": Q.max()}
             rows.append({"run": name, "description": run.description,

@@ -74,6 +74,10 @@ def _run_title(args) -> str:
     if kind == "heaviside":   # case and amplitude always named, the source's defaults if not set
         d = SOURCES[kind].defaults()
         given = {"case": CASES[d["case"]], "amplitude": d["amplitude"], **given}
+    if kind == "iso8608" and not args.wagon:
+        from ..ride_cli import LAB_ROAD_CLASS
+
+        given = {"road_class": LAB_ROAD_CLASS, **given}
     units = {v.name: v.unit for v in SOURCES[kind].parameters}
     src = ", ".join(f"{k}={v}" + (f" {units[k]}" if units.get(k) not in (None, "", "1") else "")
                     for k, v in given.items())
@@ -99,6 +103,10 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     kind = args.source or "heaviside"
     # the source's own defaults (profiles.SOURCES) for whatever --source-set leaves out
     src = {"kind": kind, **_assignments(args.source_set, "--source-set")}
+    if kind == "iso8608" and not args.wagon:   # the lab plate's road, as on `ride`
+        from ..ride_cli import LAB_ROAD_CLASS
+
+        src = {"road_class": LAB_ROAD_CLASS, **src}
     check_source(src, "source")
     n = check_steps(stop, dt, stop_name="--stop", dt_name="--dt")
     check_memory(n + 1, RUN_BYTES_PER_POINT, stop=stop, dt=dt, stop_name="--stop", dt_name="--dt",
