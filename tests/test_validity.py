@@ -171,7 +171,8 @@ def test_a_static_load_below_zero_is_flagged_with_the_hand_statics():
 def test_an_amplitude_in_the_wrong_unit_is_flagged():
     r = cli("run", "--stop", 0.5, "--source-set", "amplitude=5")
     assert r.returncode == 0, r.stderr
-    (line,) = warnings_of(r.stderr)
+    line, tension = warnings_of(r.stderr)     # and what it did: every wheel load below 0
+    assert ": warning: contact_tension: Q1 at t = " in tension
     # the largest static spring deflection of M0: m g / 4 / k = 5.94 mm
     assert "amplitude" in line and f"{48.4 * 9.81 / 4 / 20000 * 1e3:.3g} mm" in line
     assert "metres" in line
@@ -239,13 +240,137 @@ def test_a_sweep_table_shows_its_flagged_run(tmp_path):
 
 
 # --- none of the project's own valid runs is flagged ----------------------------------------------
-def test_the_paper_matrix_has_no_flag():
-    from plate3dof import time_grid
+# the paper's own cases whose 5 mm step unloads a support below 0 (docs/model.md lists them):
+# published as they are, flagged contact_tension in the tables; no other run may be flagged
+PAPER_LIFTOFF_RUNS = {f"{r}_undamped" for r in (
+    "M0_E4", "M1_E0", "M1_E1", "M1_E2", "M1_E4", "M1_E5", "M2_E0", "M2_E2", "M2_E4", "M2_E5",
+    "M3_E0", "M3_E2", "M4_E4", "M5_E0", "M5_E2", "M5_E5")}
+
+
+def test_only_the_paper_runs_docs_list_lift_off_and_they_are_flagged():
+    """The paper matrix as examples/paper_matrix.py tables it (the input flags and, after the
+    run, validity.liftoff_flags): exactly the 16 runs docs/model.md names carry a flag, each
+    contact_tension alone, and exactly those have a wheel load below 0 in the closed form of
+    eq. 11 (the reference: modal, not the stepper the flags read)."""
+    from plate3dof import simulate_closed_form, time_grid
+    from plate3dof.batch import simulate_batch
     from plate3dof.report import scenario_flags
     from plate3dof.scenarios import paper_matrix
+    from plate3dof.validity import liftoff_flags, warnings_cell
 
     t = time_grid(2.0, 1e-3)                 # examples/paper_matrix.py's grid, the SSP's too
-    assert [sc.name for sc in paper_matrix() if scenario_flags(sc, t)] == []
+    runs = paper_matrix()
+    res = simulate_batch([sc.params for sc in runs], np.stack([sc.excitation.h(t) for sc in runs]),
+                         np.stack([sc.excitation.dh(t) for sc in runs]), 1e-3,
+                         outputs=["Q1", "Q2", "Q3", "Q4"], keep_states=False)
+    cells, below = {}, set()
+    for i, sc in enumerate(runs):
+        cells[sc.name] = " | ".join(filter(None, (scenario_flags(sc, t), warnings_cell(
+            liftoff_flags({f"Q{j}": res[f"Q{j}"][i] for j in range(1, 5)}, t)))))
+        ref = simulate_closed_form(sc.params, sc.excitation, t)
+        if min(ref[f"Q{j}"].min() for j in range(1, 5)) < 0:
+            below.add(sc.name)
+    flagged = {n for n, c in cells.items() if c}
+    assert flagged == PAPER_LIFTOFF_RUNS == below
+    assert all(c.startswith("contact_tension: Q") and " | " not in c for c in cells.values() if c)
+    docs = (ROOT / "docs" / "model.md").read_text()
+    assert all(n.removesuffix("_undamped") in docs for n in PAPER_LIFTOFF_RUNS)
+    assert "16 of the 72 runs" in docs
+
+
+def _first_tension(ref) -> tuple[int, float, dict[int, float]]:
+    """From a reference run: the support whose Q_j is below 0 first, that time, and the least
+    Q_j of every support that went below 0."""
+    Q = np.column_stack([ref[f"Q{j}"] for j in range(1, 5)])
+    k = int(np.argmax((Q < 0).any(axis=1)))
+    j = int(np.argmax(Q[k] < 0)) + 1
+    return j, float(ref.t[k]), {i + 1: float(Q[:, i].min()) for i in range(4) if Q[:, i].min() < 0}
+
+
+def test_a_linear_run_that_lifts_off_is_flagged_everywhere_with_the_closed_forms_numbers(tmp_path):
+    """M5, undamped, E2 at the paper's 5 mm: the closed form (eq. 11) has Q3 below 0 first at
+    0.043 s, least -38.0 N. The CLI's warning line, its CSV warnings cell, Result.liftoff_flags()
+    and a sweep's warnings column all say contact_tension with that support, time and least
+    load; the damped plate keeps every wheel on the ground (closed form) and is not flagged."""
+    from plate3dof import simulate_closed_form, simulate_exact, time_grid
+    from plate3dof.scenarios import excitation_case
+    from plate3dof.sweep import run_local, sweep_from_dict
+
+    p, ex = lab_plate("M5", damped=False), excitation_case("E2", 0.005)
+    t = time_grid(1.0, 1e-3)
+    j, t0, least = _first_tension(simulate_closed_form(p, ex, t))
+    assert (j, least[j] < -30) == (3, True)
+    expect = (f"contact_tension: Q{j} at t = {t0:.6g} s (for ",
+              "".join(f", min Q{i} = {q:.4g} N" for i, q in sorted(least.items())) + "): ")
+    r = cli("run", "--plate", "M5", "--undamped", "--source-set", "case=E2", "--source-set",
+            "amplitude=0.005", "--stop", 1, "--out", tmp_path / "r.csv")
+    assert r.returncode == 0, r.stderr
+    (line,) = warnings_of(r.stderr)
+    text = line.partition(": warning: ")[2]
+    assert text.startswith(expect[0]) and expect[1] in text, (text, expect)
+    assert csv_rows(tmp_path / "r.csv")[0]["warnings"] == text
+    assert "liftoff = True" in r.stdout
+    (flag,) = simulate_exact(p, ex.h(t), ex.dh(t), 1e-3).liftoff_flags()
+    assert str(flag) == text
+    rows = run_local(sweep_from_dict({"stop_time": 1.0, "base": {"plate": "M5", "source": {
+        "kind": "heaviside", "case": "E2", "amplitude": 0.005}}, "vary": {"damped": [False, True]}},
+        "s.toml"))
+    assert rows[0]["warnings"] == text
+    assert rows[1]["warnings"] == "" and rows[1]["min_Q"] > 0
+    damped = simulate_closed_form(lab_plate("M5"), ex, t)
+    assert min(damped[f"Q{i}"].min() for i in range(1, 5)) > 0
+
+
+def test_the_defaults_run_clean(tmp_path):
+    """Bare `plate3dof run` (E0, now the paper's 5 mm), bare `run --source iso8608` and bare
+    `ride` (the lab plate's road, ISO 8608 class A) print no warning and leave the CSV's warnings
+    empty; the bare run keeps contact in the closed form too (the default 1 cm lifted every
+    wheel: min Q -16.7 N), and excitation_case's default step is the paper's 5 mm, not 1 m."""
+    from plate3dof import simulate_closed_form, time_grid
+    from plate3dof.scenarios import EXCITATION_CASES, excitation_case
+
+    r = cli("run", "--out", tmp_path / "r.csv")
+    assert r.returncode == 0 and warnings_of(r.stderr) == [], r.stderr
+    rows = csv_rows(tmp_path / "r.csv")
+    assert all(row["warnings"] == "" for row in rows)
+    assert float(rows[-1]["h1"]) == 0.005
+    ref = simulate_closed_form(lab_plate("M0"), excitation_case("E0", 0.005), time_grid(2.0, 1e-3))
+    assert min(ref[f"Q{j}"].min() for j in range(1, 5)) > 0
+    for args in (("run", "--source", "iso8608"), ("ride",)):
+        r = cli(*args)
+        assert r.returncode == 0 and warnings_of(r.stderr) == [], (args, r.stderr)
+    assert "class A" in cli("ride").stdout
+    assert np.array_equal(excitation_case("E3").h(1.0), 0.005 * np.array(EXCITATION_CASES["E3"]))
+
+
+SHIPPED_SWEEPS = ("sweep_lab_supports", "sweep_road_speed", "sweep_random_load", "sweep_supports_fmu")
+
+
+@pytest.mark.parametrize("name", SHIPPED_SWEEPS)
+def test_the_shipped_sweep_examples_run_clean(name):
+    """Each shipped sweep with its own parameters, by the batch solver (sweep_supports_fmu's
+    FMUs give the library's numbers to 1e-12, tests/test_sweep.py; sweep_random_load every
+    fifth of its 200 drawn plates): every run succeeds with an empty warnings column. Where the
+    closed form applies (the Heaviside sweeps) it confirms every wheel load stays above 0."""
+    from plate3dof import simulate_closed_form, time_grid
+    from plate3dof.scenarios import excitation_case
+    from plate3dof.sweep import load_sweep, plate_params, run_batch_chunk
+
+    sweep = load_sweep(ROOT / "examples" / f"{name}.toml")
+    items = list(enumerate(sweep.runs()))
+    if name == "sweep_random_load":
+        items = items[::5]
+    rows = run_batch_chunk(sweep, items)
+    assert [r["status"] for r in rows] == ["ok"] * len(items)
+    assert [(r["run"], r["warnings"]) for r in rows if r["warnings"]] == []
+    assert all(r["min_Q"] > 0 for r in rows)
+    if name in ("sweep_lab_supports", "sweep_supports_fmu"):
+        t = time_grid(sweep.stop_time, sweep.step_size)
+        for _, varied in items:
+            sc = sweep.scenario(varied)
+            ex = excitation_case(sc["source"]["case"], sc["source"]["amplitude"])
+            ref = simulate_closed_form(plate_params(sc), ex, t)
+            assert min(ref[f"Q{j}"].min() for j in range(1, 5)) > 0, varied
 
 
 def test_the_wagon_and_road_examples_have_no_flag():
@@ -283,13 +408,6 @@ def test_the_ride_example_has_no_flag():
     assert [r["warnings"] for r in rows if r["warnings"]] == []
 
 
-def test_the_lab_supports_sweep_example_has_no_flag(tmp_path):
-    from plate3dof.sweep import load_sweep, run_local
-
-    rows = run_local(load_sweep(ROOT / "examples" / "sweep_lab_supports.toml"))
-    assert [r["run"] for r in rows if r["warnings"]] == []
-
-
 def test_contact_flags_read_the_recorded_contact_outputs():
     """validity.contact_flags on hand-made recordings (1 ms grid): a linear wheelset whose N_R
     dips below 0 at 0.005 s for 2 ms is flagged contact_tension at that time, even where its
@@ -314,5 +432,5 @@ def test_contact_flags_read_the_recorded_contact_outputs():
     assert flags[1].message.startswith("rear.contact_L at t = 0.004 s: a unilateral contact lifted "
                                        "off (2.5 ms off in all)")
     assert contact_flags({k: v for k, v in cols.items() if k.startswith(("plate", "track"))}, t) == []
-    assert contact_outputs(["w", "liftoff", "N_L", "contact_R", "t_flight3", "n_liftoff_L", "Q1"]) == [
-        "liftoff", "N_L", "contact_R", "t_flight3", "n_liftoff_L"]
+    assert contact_outputs(["w", "liftoff", "N_L", "contact_R", "t_flight3", "n_liftoff_L", "Q1", "F1"]) == [
+        "liftoff", "N_L", "contact_R", "t_flight3", "n_liftoff_L", "Q1"]
