@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from plate3dof import lab_plate, simulate_closed_form, time_grid
 from plate3dof.report import key_figures
@@ -276,3 +277,49 @@ def test_plot_takes_the_main_jobs_own_tables(tmp_path):
     r = cli("plot", tmp_path / "ride.csv")
     assert f"wrote {tmp_path / 'ride.png'}" in r.stdout
     assert (tmp_path / "ride.png").read_bytes()[:8] == PNG
+
+
+def test_run_unilateral_reports_what_the_contacts_transmit(tmp_path, fmu_dir):
+    """docs/liftoff.md's run (support 1 of M3 drops 10 mm, --unilateral): the key figures are of
+    what the contacts transmit, checked against the printed events (each opening and its
+    landing): n_liftoff the number of openings, t_flight the longest flight of one support
+    (the sum of its landing minus opening times), min_F 0 (a support flew), max_F the CSV's
+    largest F_j; the linear indicator's min_Q is not shown. One warning, liftoff (no amplitude
+    line saying the model does not lift); the plot title says unilateral; the library and the
+    FMUs write the same columns in the same order."""
+    from plate3dof.cli import build_parser
+    from plate3dof.cli.run import _run_title
+
+    args = ["run", "--plate", "M3", "--source-set", "case=E3", "--source-set", "amplitude=-0.01",
+            "--stop", 0.3, "--unilateral"]
+    r = cli(*args, "--out", tmp_path / "l.csv", "--plot", tmp_path / "l.png")
+    events = [(float(ln.split(" = ")[1].split(" s")[0]), int(ln.split("element ")[1].split()[0]),
+               ln.endswith("opens")) for ln in r.stdout.splitlines() if ln.startswith("event:")]
+    flight, opened = {}, {}
+    for t, j, opens in events:
+        if opens:
+            opened[j] = t
+        else:
+            flight[j] = flight.get(j, 0.0) + t - opened.pop(j)
+    for j, t in opened.items():   # still in the air at the end
+        flight[j] = flight.get(j, 0.0) + 0.3 - t
+    printed = {k.strip(): v.split()[0] for k, v in
+               (ln.split(" = ") for ln in r.stdout.splitlines() if " = " in ln and "event" not in ln)}
+    assert "min_Q" not in printed and "liftoff" not in printed
+    assert int(float(printed["n_liftoff"])) == sum(o for *_, o in events) == 2
+    assert float(printed["t_flight"]) == pytest.approx(1e3 * max(flight.values()), abs=2e-3)
+    cols = _read(tmp_path / "l.csv")
+    assert float(printed["min_F"]) == 0.0
+    assert float(printed["max_F"]) == pytest.approx(max(cols[f"F{j}"].max() for j in range(1, 5)),
+                                                    rel=1e-5)
+    warned = [ln for ln in r.stderr.splitlines() if ": warning: " in ln]
+    assert len(warned) == 1 and ": warning: liftoff: contact1 at t = 0 s" in warned[0]
+    assert "the model does not" not in r.stderr
+    assert "unilateral" in _run_title(build_parser().parse_args(list(map(str, args))))
+    assert (tmp_path / "l_loads.png").read_bytes()[:8] == PNG
+    cli(*args, "--method", "fmu", "--fmu-dir", fmu_dir, "--out", tmp_path / "f.csv")
+    with (tmp_path / "l.csv").open() as a, (tmp_path / "f.csv").open() as b:
+        head_l, head_f = a.readline().strip().split(","), b.readline().strip().split(",")
+    assert head_l == head_f
+    names = [n for n in head_l if n[:-1] in ("contact", "F", "n_liftoff", "t_flight")]
+    assert names == [f"{s}{j}" for s in ("contact", "F", "n_liftoff", "t_flight") for j in range(1, 5)]
