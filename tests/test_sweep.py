@@ -90,6 +90,9 @@ def test_fmu_and_batch_sweeps_agree(client, fmu_dir):
             continue
         lift.add(b["liftoff"])
         assert a["liftoff"] == b["liftoff"]
+        # a run that lifts is flagged, by either method alike: the support and its first time
+        assert ("contact_tension: Q" in b["warnings"]) == b["liftoff"], b["warnings"]
+        assert a["warnings"].split(" (for ")[0] == b["warnings"].split(" (for ")[0]
         for k in FLOATS:
             assert math.isclose(a[k], b[k], rel_tol=1e-11, abs_tol=1e-15), (a["run"], k)
     assert lift == {True, False}   # the excitation is chosen so that both outcomes occur

@@ -84,7 +84,7 @@ def _run_title(args) -> str:
     damping = "undamped" if args.undamped else "damped"
     sets = "".join(f", {s}" for s in args.set or ())
     plate = "two-axle wagon" if args.wagon else f"lab plate {args.plate or 'M0'}"
-    contacts = ", unilateral supports (lift-off modelled)" if args.unilateral else ""
+    contacts = ", unilateral supports: lift-off modelled" if args.unilateral else ""
     return f"{plate} ({damping}{sets}{contacts}); {kind} source ({src or 'defaults'})"
 
 
