@@ -1,10 +1,13 @@
 """The lab plate driven by source FMUs through plate3dof's co-simulation master (the native FMI 2.0
 FMUs; the pythonfmu SourceObstacles / SourceISO8608 and Plate3dofPlate run the same way):
 
-1. a travelling wedge drop: both tracks rise over a 0.5 m wedge and drop 5 mm at its end, met
+1. a travelling wedge drop: both tracks rise over a 0.5 m wedge and drop 4 mm at its end, met
    by the front supports first and by the rear ones (2 lx1) / v later;
-2. an ISO 8608 class C road (two coherent tracks) at 18 km/h, the plate starting in
+2. an ISO 8608 class B road (two coherent tracks) at 18 km/h, the plate starting in
    equilibrium on the road's initial heights.
+
+Both keep every wheel on the ground (a 5 mm drop or a class C road unload a wheel of M5 below
+0: the linear model would pull, and the run would be flagged contact_tension).
 
 Plots w, phi_x, phi_y, the support heights and the four wheel loads (out/road_and_wedge/*.png),
 and checks each co-simulation against the library's exact stepper fed with the same profile.
@@ -25,10 +28,11 @@ from plate3dof.outputs import OUTPUT_NAMES
 from plate3dof.profiles import ISO8608, OBSTACLES
 from plate3dof.report import PITCH_LABEL, ROLL_LABEL, T_LABEL, plot_panels
 from plate3dof.stepper import ExactStepper
+from plate3dof.validity import liftoff_flags, warn
 
 RUNS = {
-    "wedge_drop": (OBSTACLES, {"v": 2.0, "obstacles": "wedge(x=1.0, height=0.005, length=0.5)"}, 2.0, False),
-    "iso8608_C": (ISO8608, {"v": 5.0, "road_class": "C", "seed": 1}, 4.0, True),
+    "wedge_drop": (OBSTACLES, {"v": 2.0, "obstacles": "wedge(x=1.0, height=0.004, length=0.5)"}, 2.0, False),
+    "iso8608_B": (ISO8608, {"v": 5.0, "road_class": "B", "seed": 1}, 4.0, True),
 }
 
 
@@ -69,7 +73,8 @@ def main() -> None:
         y = np.column_stack([r[f"plate.{n}"] for n in OUTPUT_NAMES])
         dev = np.abs(y - lib.y).max(axis=0) / np.maximum(np.abs(lib.y).max(axis=0), 1e-300)
         Q = np.column_stack([r[f"plate.Q{j}"] for j in range(1, 5)])
-        what = ("wedge 0.5 m long, 5 mm drop at its end" if name == "wedge_drop"
+        warn(liftoff_flags({f"Q{j}": Q[:, j - 1] for j in range(1, 5)}, t), f"road_and_wedge {name}")
+        what = ("wedge 0.5 m long, 4 mm drop at its end" if name == "wedge_drop"
                  else f"ISO 8608 class {params['road_class']} road, seed {params['seed']}")
         title = f"lab plate {args.mass}: {what}; v = {params['v']} m/s, dt = {args.dt} s"
         path = plot(name, r, title, args.out)

@@ -389,9 +389,16 @@ def test_the_wagon_and_road_examples_have_no_flag():
     road = example("road_and_wedge")
     for name, (spec, params, stop, on_inputs) in road.RUNS.items():
         t = time_grid(stop, 1e-3)
-        h = spec.build(params).h(t)
+        prof = spec.build(params)
+        h = prof.h(t)
         kind = next(k for k, v in SOURCES.items() if v is spec)
         assert run_flags(lab_plate("M5"), 1e-3, stop, kind, h, on_inputs) == [], name
+        # and what the run does, the example's library reference: every wheel load above 0
+        from plate3dof import ExactStepper, simulate_exact
+
+        state = ExactStepper(lab_plate("M5")).on_inputs(h[0]) if on_inputs else None
+        res = simulate_exact(lab_plate("M5"), h, prof.dh(t), 1e-3, state=state)
+        assert res.liftoff_flags() == [] and min(res[f"Q{j}"].min() for j in range(1, 5)) > 0, name
 
 
 def test_the_ride_example_has_no_flag():

@@ -425,8 +425,7 @@ def _flag_lifting(sweep: "Sweep", good: list, inputs: list) -> None:
     """The batch's runs whose key figures say some Q_j < 0, solved again keeping only Q1..Q4
     (the figures keep no histories) to say which support pulled first, when, and how far."""
     lifting = [i for i, g in enumerate(good) if g[0].get("liftoff")]
-    per = max(1, int(BATCH_MEMORY // (8 * 8 * len(inputs[0][0])))) if lifting else 1
-    for part in _chunks(lifting, per):
+    for part in _chunks(lifting, runs_per_solve(len(inputs[0][0]))):
         r = simulate_batch([good[i][1] for i in part], np.stack([inputs[i][0] for i in part]),
                            np.stack([inputs[i][1] for i in part]), sweep.step_size,
                            xA=np.array([good[i][2] for i in part]),
