@@ -10,12 +10,12 @@ from plate3dof.scenarios import excitation_case, lab_plate
 def test_symmetric_plate_symmetric_excitation_no_rotation(dt):
     t = time_grid(2.0, dt)
     for damped in (True, False):
-        ex = excitation_case("E0")
+        ex = excitation_case("E0", 1.0)   # the paper's unit step
         r = simulate_exact(lab_plate("M0", damped), ex.h(t), ex.dh(t), dt)
         assert np.all(r["phi_x"] == 0) and np.all(r["phi_y"] == 0)
         assert np.all(r["dphi_x"] == 0) and np.all(r["dphi_y"] == 0)
         assert np.abs(r["w"]).max() > 0.5  # it did move
-        ex = excitation_case("E1")  # front wheels: symmetric about x, so no roll
+        ex = excitation_case("E1", 1.0)  # front wheels: symmetric about x, so no roll
         r = simulate_exact(lab_plate("M0", damped), ex.h(t), ex.dh(t), dt)
         assert np.all(r["phi_x"] == 0) and np.all(r["dphi_x"] == 0)
         assert np.abs(r["phi_y"]).max() > 0.1
