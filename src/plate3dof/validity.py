@@ -18,8 +18,10 @@ Two classes of rule (docs/cli.md "Results you can trust"):
   oscillation: peaks and settling not reached); a track band that ends below the highest mode
   at that speed (the RMS misses the resonance); an expected largest unloading dQ/Q0 above 1 in
   the ride analysis (the wheel lifts, the linear model does not); and, read off a co-simulation's
-  recorded outputs (`contact_flags`: SSP runs), a linear contact that pulled (`contact_tension`:
-  contact_lost or liftoff true, a wheel load N < 0) or a unilateral one that opened (`liftoff`).
+  recorded outputs (`contact_flags`: SSP runs) or a library run's (`liftoff_flags`: Result,
+  the CLI, sweeps, the paper tables), a linear contact that pulled (`contact_tension`:
+  contact_lost or liftoff true, a wheel load N or Q_j < 0) or a unilateral one that opened
+  (`liftoff`).
 
 No FMI import here: the FMU shells call these functions.
 """
