@@ -40,7 +40,14 @@ def cmd_run(args) -> int:
     warn(flags, _where(args))
     plate_cols = _plate_columns(columns)
     if plate_cols is not None:
-        _print_figures(key_figures(plate_cols))
+        figs, units = key_figures(plate_cols), None
+        if "F1" in columns:   # --unilateral: what the contacts transmit, not the linear Q_j
+            from ..unilateral import UNILATERAL_UNITS, unilateral_figures
+
+            figs = {**{k: v for k, v in figs.items() if k not in LINEAR_FIGURES},
+                    **unilateral_figures(columns)}
+            units = UNILATERAL_UNITS
+        _print_figures(figs, units)
     if args.out:
         print(f"wrote {_write_csv(Path(args.out), columns, warnings_cell(flags))}")
     if args.plot:
@@ -49,6 +56,11 @@ def cmd_run(args) -> int:
         for path in _plot_series(columns, Path(args.plot), args.title or _run_title(args)):
             print(f"wrote {path}")
     return 0
+
+
+# key figures of the linear indicator Q_j that a unilateral run replaces by what its contacts
+# transmit (unilateral.unilateral_figures)
+LINEAR_FIGURES = ("min_Q", "max_Q", "max_unload", "liftoff")
 
 
 def _run_title(args) -> str:
@@ -62,13 +74,18 @@ def _run_title(args) -> str:
     if kind == "heaviside":   # case and amplitude always named, the source's defaults if not set
         d = SOURCES[kind].defaults()
         given = {"case": CASES[d["case"]], "amplitude": d["amplitude"], **given}
+    if kind == "iso8608" and not args.wagon:
+        from ..ride_cli import LAB_ROAD_CLASS
+
+        given = {"road_class": LAB_ROAD_CLASS, **given}
     units = {v.name: v.unit for v in SOURCES[kind].parameters}
     src = ", ".join(f"{k}={v}" + (f" {units[k]}" if units.get(k) not in (None, "", "1") else "")
                     for k, v in given.items())
     damping = "undamped" if args.undamped else "damped"
     sets = "".join(f", {s}" for s in args.set or ())
     plate = "two-axle wagon" if args.wagon else f"lab plate {args.plate or 'M0'}"
-    return f"{plate} ({damping}{sets}); {kind} source ({src or 'defaults'})"
+    contacts = ", unilateral supports: lift-off modelled" if args.unilateral else ""
+    return f"{plate} ({damping}{sets}{contacts}); {kind} source ({src or 'defaults'})"
 
 
 def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
@@ -76,7 +93,7 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     from ..sweep import check_source, source_profile, source_values
     from ..params import check_point
     from ..validity import (RUN_BASE_BYTES, RUN_BYTES_PER_POINT, check_memory, check_steps,
-                            progress, run_flags, track_length_flags)
+                            liftoff_flags, progress, run_flags, track_length_flags)
 
     p = _params(args)
     xA, yA = check_point(0.0 if args.xA is None else args.xA, 0.0 if args.yA is None else args.yA)
@@ -86,6 +103,10 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     kind = args.source or "heaviside"
     # the source's own defaults (profiles.SOURCES) for whatever --source-set leaves out
     src = {"kind": kind, **_assignments(args.source_set, "--source-set")}
+    if kind == "iso8608" and not args.wagon:   # the lab plate's road, as on `ride`
+        from ..ride_cli import LAB_ROAD_CLASS
+
+        src = {"road_class": LAB_ROAD_CLASS, **src}
     check_source(src, "source")
     n = check_steps(stop, dt, stop_name="--stop", dt_name="--dt")
     check_memory(n + 1, RUN_BYTES_PER_POINT, stop=stop, dt=dt, stop_name="--stop", dt_name="--dt",
@@ -95,7 +116,8 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
     on_inputs = start == "inputs" or (start == "auto" and src["kind"] != "heaviside")
     profile = source_profile(src, p.as_dict())   # its parameters checked (docs/sources.md)
     h, dh = np.asarray(profile.h(t), dtype=float), np.asarray(profile.dh(t), dtype=float)
-    flags = run_flags(p, dt, stop, kind, h, on_inputs) + track_length_flags(profile, 0.0, stop)
+    flags = (run_flags(p, dt, stop, kind, h, on_inputs, unilateral=args.unilateral)
+             + track_length_flags(profile, 0.0, stop))
     if method == "library":
         from ..stepper import ExactStepper
 
@@ -114,7 +136,7 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
 
         cols = {"time": res.t, **{n: res.y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
                 **res.extra, **{f"h{j}": h[:, j - 1] for j in range(1, 5)}}
-        return cols, flags
+        return cols, flags + liftoff_flags(cols, res.t, args.unilateral)
     from ..cosim.master import run_plate_with_source
     from ..outputs import OUTPUT_NAMES
     from ..sweep import find_plate_fmu, find_source_fmu
@@ -130,8 +152,8 @@ def _run_scenario(args) -> tuple[dict[str, np.ndarray], list]:
                                 + [f"plate.{n}{j}" for n in LIFT_OFF_OUTPUTS if args.unilateral
                                    for j in range(1, 5)]
                                 + [f"source.h{j}" for j in range(1, 5)])
-    return ({"time": res["time"], **{n.partition(".")[2]: res[n] for n in res.dtype.names[1:]}},
-            flags)
+    cols = {"time": res["time"], **{n.partition(".")[2]: res[n] for n in res.dtype.names[1:]}}
+    return cols, flags + liftoff_flags(cols, res["time"], args.unilateral)
 
 
 # --unilateral through the FMUs: their lift-off outputs (docs/liftoff.md; the events are in the
@@ -199,7 +221,7 @@ def add_parser(sub) -> None:
     r.add_argument("--xA", type=float, help="x of the general point A from T [m] (default 0)")
     r.add_argument("--yA", type=float, help="y of the general point A from T [m] (default 0)")
     r.add_argument("--source", help="source kind (profiles.SOURCES): heaviside (the default; "
-                   "case E0, 0.01 m unless set), obstacles, harmonic, iso8608, rail, csv")
+                   "case E0, 0.005 m unless set), obstacles, harmonic, iso8608, rail, csv")
     r.add_argument("--source-set", action="append", metavar="NAME=VALUE",
                    help="a source parameter, e.g. --source-set case=E3 (repeatable)")
     r.add_argument("--start", choices=("auto", "rest", "inputs"),

@@ -37,7 +37,7 @@ def case_mask(case: int, mask=None) -> tuple[float, float, float, float]:
 @dataclass(frozen=True)
 class HeavisideProfile(Profile):
     mask: tuple[float, float, float, float]
-    amplitude: float = 0.01   # m (the source FMU's default; the paper's steps are 5 mm)
+    amplitude: float = 0.005   # m: the paper's 5 mm steps (the source FMU's default)
     t_step: float = 0.0
 
     def __post_init__(self) -> None:
@@ -49,7 +49,7 @@ class HeavisideProfile(Profile):
                 raise ParameterError(name, value, height_rule(f"amplitude mask{j}"))
 
     @classmethod
-    def case(cls, case: int | str, amplitude: float = 0.01, t_step: float = 0.0,
+    def case(cls, case: int | str, amplitude: float = 0.005, t_step: float = 0.0,
              mask=None) -> "HeavisideProfile":
         idx = CASES.index(case) if isinstance(case, str) and case in CASES else case
         return cls(case_mask(idx, mask), amplitude, t_step)  # type: ignore[arg-type]
