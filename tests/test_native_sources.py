@@ -71,10 +71,10 @@ def source_times(t0: float, stop: float, dt: float) -> np.ndarray:
 
 
 def assert_same(py, c, t, kind: str, label: str = "", scale_t=None) -> None:
-    """h and dh equal to RTOL of the run's peak; scale_t: times whose peak sets the scale too
-    (the random tracks: a 10 s drive, so that a short window's small excursion does not make
+    """h, dh and ddh equal to RTOL of the run's peak; scale_t: times whose peak sets the scale
+    too (the random tracks: a 10 s drive, so that a short window's small excursion does not make
     numpy's own summation error of a few 1e-15 of the track's amplitude look large)."""
-    for what in ("h", "dh"):
+    for what in ("h", "dh", "ddh"):
         a, b = getattr(py, what)(t), getattr(c, what)(t)
         if kind in BITWISE:
             assert np.array_equal(a, b), (kind, label, what, np.abs(a - b).max())

@@ -288,8 +288,8 @@ def test_source_tables(name):
     names = [v.name for v in spec.variables]
     assert len(names) == len(set(names))
     outs = [v for v in spec.variables if v.causality == "output"]
-    assert [v.name for v in outs] == [f"h{j}" for j in range(1, 5)] + [f"dh{j}" for j in range(1, 5)]
-    assert [v.unit for v in outs] == ["m"] * 4 + ["m/s"] * 4
+    assert [v.name for v in outs] == [f"{s}{j}" for s in ("h", "dh", "ddh") for j in range(1, 5)]
+    assert [v.unit for v in outs] == ["m"] * 4 + ["m/s"] * 4 + ["m/s2"] * 4
     assert "after doStep(t, dt) they are the values at t + dt" in spec.description
     plate = by_name(PLATE_VARIABLES)
     for v in spec.parameters:          # a name shared with the plate means the same thing
@@ -310,3 +310,32 @@ def test_rates_are_derivatives(name, params):
     dh = prof.dh(t)
     assert np.abs(dh).max() > 0
     assert np.allclose(dh, fd, rtol=0, atol=2e-6 * np.abs(dh).max())
+
+
+@pytest.mark.parametrize("name,params", [("iso8608", {"v": 12.0, "seed": 2}),
+                                         ("rail", {"v": 40.0, "spectrum": "GERMAN_HIGH"}),
+                                         ("csv", {"v": 3.0}), ("harmonic", {"v": 9.0}),
+                                         ("obstacles", {"v": 2.0, "obstacles":
+                                                        "bump(x=1, height=0.02, length=3); "
+                                                        "ramp(x=0.5, height=0.01, length=8)"}),
+                                         ("heaviside", {"t_step": 0.5})])
+def test_second_derivatives_are_derivatives(name, params):
+    """ddh (issue 27: what a wheelset holds as r + dr tau + ddr tau^2 / 2) against a central
+    difference of the exact rate dh (independent of ddh's formula), at random times away from
+    a profile's kinks (the PCHIP's samples are 0.5 m apart in the example table: the
+    difference straddling one is excluded by the gap test below)."""
+    prof = SOURCES[name].build(params)
+    t = np.sort(np.random.default_rng(1).uniform(0.1, 5.0, 200))
+    eps = 1e-6
+    fd = (prof.dh(t + eps) - prof.dh(t - eps)) / (2 * eps)
+    one_sided = (prof.dh(t + eps) - prof.dh(t)) / eps      # equal to fd off a kink
+    dd = prof.ddh(t)
+    scale = max(np.abs(dd).max(), np.abs(fd).max())
+    smooth = np.abs(fd - one_sided) < 1e-3 * max(scale, 1e-12)
+    assert smooth.sum() > 100
+    if name == "heaviside":
+        assert np.array_equal(dd, np.zeros_like(dd)) and np.abs(fd).max() == 0
+        return
+    assert scale > 0
+    assert np.allclose(dd[smooth], fd[smooth], rtol=0, atol=1e-6 * scale), \
+        np.abs(dd - fd)[smooth].max() / scale

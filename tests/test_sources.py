@@ -35,7 +35,8 @@ class Source:
         self.fmu.instantiate(callbacks=self.log.callbacks(), loggingOn=True)
         self.v = {v.name: v for v in self.md.modelVariables}
         self.out = [self.v[n].valueReference for n in (*(f"h{j}" for j in range(1, 5)),
-                                                      *(f"dh{j}" for j in range(1, 5)))]
+                                                      *(f"dh{j}" for j in range(1, 5)),
+                                                      *(f"ddh{j}" for j in range(1, 5)))]
 
     def set(self, values: dict) -> None:
         for name, value in values.items():
@@ -60,7 +61,8 @@ def test_model_description_is_the_table(fmu_dir, name):
     got = [(v.name, v.causality, v.type, v.unit if v.type == "Real" else None) for v in md.modelVariables]
     want = [(v.name, v.causality, v.type, v.unit if v.type == "Real" else None) for v in spec.variables]
     assert got == want
-    assert [u.variable.name for u in md.outputs] == [f"{s}{j}" for s in ("h", "dh") for j in range(1, 5)]
+    assert [u.variable.name for u in md.outputs] == [f"{s}{j}" for s in ("h", "dh", "ddh")
+                                                     for j in range(1, 5)]
 
 
 @pytest.mark.parametrize("name", list(SOURCES))
@@ -76,12 +78,12 @@ def test_timing_convention(fmu_dir, name):
         src.set(params)
         src.fmu.enterInitializationMode()
         src.fmu.exitInitializationMode()
-        expect = lambda t: np.concatenate([lib.h(t), lib.dh(t)])
+        expect = lambda t: np.concatenate([lib.h(t), lib.dh(t), lib.ddh(t)])
         # a random track's FMU steps its phasors (random_track.PhasorStepper), exact to ~1e-16
         # where the library's direct sum rounds each argument: 1e-12 of the peak (the native
         # sources' bound); a step late or early would be off by the whole change of a step
         grid = np.linspace(t0, t0 + 0.3, 31)
-        peak = np.abs(np.hstack([lib.h(grid), lib.dh(grid)])).max(axis=0)   # per output
+        peak = np.abs(np.hstack([lib.h(grid), lib.dh(grid), lib.ddh(grid)])).max(axis=0)
         atol = 1e-12 * peak if name in ("iso8608", "rail") else 1e-15
         assert np.allclose(src.y(), expect(t0), rtol=0, atol=atol)
         t = t0
@@ -127,7 +129,8 @@ def test_fmu_state_restores_time(fmu_dir):
         assert np.array_equal(src.y(), y1)
         src.fmu.doStep(0.1, 0.1)
         lib = SOURCES["harmonic"].build()
-        assert np.allclose(src.y(), np.concatenate([lib.h(0.2), lib.dh(0.2)]), rtol=0, atol=1e-15)
+        assert np.allclose(src.y(), np.concatenate([lib.h(0.2), lib.dh(0.2), lib.ddh(0.2)]),
+                           rtol=0, atol=1e-15)
         src.fmu.freeFMUstate(state)
     finally:
         src.close()

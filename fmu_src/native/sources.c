@@ -354,11 +354,13 @@ static int make_obstacles(Source *s, const char *text, char *msg, size_t len) {
     return 0;
 }
 
-/* Obstacle.z and Obstacle.dz at track distance s (one side's share is summed by the caller). */
-static void obstacle_eval(const SourceObstacle *o, double s, double *z, double *dz) {
+/* Obstacle.z, Obstacle.dz and Obstacle.ddz at track distance s (one side's share is summed by
+ * the caller). */
+static void obstacle_eval(const SourceObstacle *o, double s, double *z, double *dz, double *ddz) {
     const double u = s - o->x, H = o->height, L = o->length;
     const int after_start = reached(u, 0.0);
     const int inside = after_start && !reached(u, L);
+    *ddz = 0.0;   /* piecewise linear or flat but the bump */
     switch (o->kind) {
     case OBSTACLE_STEP:
         *z = after_start ? H : 0.0; *dz = 0.0; break;
@@ -369,6 +371,7 @@ static void obstacle_eval(const SourceObstacle *o, double s, double *z, double *
     case OBSTACLE_BUMP:
         *z = inside ? 0.5 * H * (1.0 - cos(TWO_PI * u / L)) : 0.0;
         *dz = inside ? M_PI * H / L * sin(TWO_PI * u / L) : 0.0;
+        *ddz = inside ? 2 * (M_PI * M_PI) * H / (L * L) * cos(TWO_PI * u / L) : 0.0;
         break;
     default:   /* pothole */
         *z = inside ? -H : 0.0; *dz = 0.0; break;
@@ -867,14 +870,17 @@ static int read_csv(Source *s, const char *path, char *msg, size_t len) {
     return rc;
 }
 
-/* MeasuredTrack.z / dz on one side at distance s: clamped into the table, dz 0 outside it */
-static void table_eval(const Source *s, int side, double x, double *z, double *dz) {
+/* MeasuredTrack.z / dz / ddz on one side at distance s: clamped into the table, dz and ddz 0
+ * outside it; ddz = 6 c0 u + 2 c1 (the PCHIP's second derivative, scipy's derivative(2)) */
+static void table_eval(const Source *s, int side, double x, double *z, double *dz, double *ddz) {
     const double a = s->xs[0], b = s->xs[s->N - 1];
     const double xc = x < a ? a : (x > b ? b : x);
     const size_t i = find_interval(s->xs, s->N, xc);
     const double u = xc - s->xs[i];
     *z = poly_eval((double const *const *)s->pc[side], 4, i, u);
     *dz = (x < a || x > b) ? 0.0 : poly_eval((double const *const *)s->pd[side], 3, i, u);
+    *ddz = (x < a || x > b) ? 0.0
+           : (2.0 * s->pc[side][1][i]) * 1.0 + ((3.0 * 2.0) * s->pc[side][0][i]) * u * 1.0;
 }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -1039,27 +1045,29 @@ static void phasors_at(const Source *s, double t) {
             memcpy(p + L_PR, &pr, sizeof pr);                                                    \
             memcpy(p + L_PI, &pi, sizeof pi);                                                    \
         }                                                                                        \
-        const V qr = wk * pr, qi = wk * pi;                                                      \
+        const V qr = wk * pr, qi = wk * pi, q2r = wk * qr, q2i = wk * qi;                       \
         for (int j = 0; j < 4; j++) {                                                            \
             V dr, di;                                                                            \
             memcpy(&dr, p + L_D + 8 * j, sizeof dr);                                             \
             memcpy(&di, p + L_D + 8 * j + 4, sizeof di);                                         \
             zs[j] = zs[j] + (dr * pr - di * pi);                                                 \
             ds[j] = ds[j] + (dr * qi + di * qr);                                                 \
+            as[j] = as[j] + (dr * q2r - di * q2i);                                               \
         }                                                                                        \
     }
 
 #define DEFINE_LINES_SUM(NAME, ATTR, V, W, SPLAT)                                                \
     ATTR static void NAME(double *lanes, size_t nb, int turn, double e_, double zl[4][4],        \
-                          double dl[4][4]) {                                                     \
+                          double dl[4][4], double al[4][4]) {                                    \
         const V e = SPLAT(e_), zero = SPLAT(0.0);                                                \
         for (int off = 0; off < 4; off += W) {                                                   \
-            V zs[4], ds[4];                                                                      \
-            for (int j = 0; j < 4; j++) zs[j] = ds[j] = zero;                                    \
+            V zs[4], ds[4], as[4];                                                               \
+            for (int j = 0; j < 4; j++) zs[j] = ds[j] = as[j] = zero;                            \
             if (turn) { LINES_PASS(V, W, 1) } else { LINES_PASS(V, W, 0) }                       \
             for (int j = 0; j < 4; j++) {                                                        \
                 memcpy(&zl[j][off], &zs[j], sizeof zs[j]);                                       \
                 memcpy(&dl[j][off], &ds[j], sizeof ds[j]);                                       \
+                memcpy(&al[j][off], &as[j], sizeof as[j]);                                       \
             }                                                                                    \
         }                                                                                        \
     }
@@ -1100,22 +1108,24 @@ static int cpu_has_avx(void) { return 0; }
 
 static int lines_kernel_width(void) { return cpu_has_avx() ? 4 : SOURCES_BASE_WIDTH; }
 
-static void tracks_sum(const Source *s, int turn, double delta, double z[4], double dz[4]) {
-    double zl[4][4], dl[4][4];
+static void tracks_sum(const Source *s, int turn, double delta, double z[4], double dz[4],
+                       double ddz[4]) {
+    double zl[4][4], dl[4][4], al[4][4];
     const size_t nb = s->K4 / 4;
     const double e = s->vehicle.v * delta;
 #ifdef SOURCES_HAVE_AVX
-    if (s->clock->width == 4) lines_sum_avx(s->lanes, nb, turn, e, zl, dl);
+    if (s->clock->width == 4) lines_sum_avx(s->lanes, nb, turn, e, zl, dl, al);
     else
 #endif
-        lines_sum_base(s->lanes, nb, turn, e, zl, dl);
+        lines_sum_base(s->lanes, nb, turn, e, zl, dl, al);
     for (int j = 0; j < 4; j++) {
         z[j] = (zl[j][0] + zl[j][1]) + (zl[j][2] + zl[j][3]);
         dz[j] = -((dl[j][0] + dl[j][1]) + (dl[j][2] + dl[j][3]));   /* d/dx Re(D e^{iwx}) = -w Im(..) */
+        ddz[j] = -((al[j][0] + al[j][1]) + (al[j][2] + al[j][3]));  /* d2/dx2: -w^2 Re(..) */
     }
 }
 
-static void tracks_eval(const Source *s, double t, double h[4], double dh[4]) {
+static void tracks_eval(const Source *s, double t, double h[4], double dh[4], double ddh[4]) {
     SourceClock *c = s->clock;
     const double v = s->vehicle.v, step = t - c->t;
     int turn = 0;
@@ -1145,42 +1155,49 @@ static void tracks_eval(const Source *s, double t, double h[4], double dh[4]) {
     }
     const double delta = turn ? step - c->dt : 0.0;
     c->t = t;
-    double z[4], dz[4];
-    tracks_sum(s, turn, delta, z, dz);
+    double z[4], dz[4], ddz[4];
+    tracks_sum(s, turn, delta, z, dz, ddz);
     for (int j = 0; j < 4; j++) {
         h[j] = z[j];
         dh[j] = v * dz[j];   /* TrackProfile.dh */
+        ddh[j] = (v * v) * ddz[j];   /* TrackProfile.ddh */
     }
 }
 
-void source_eval(const Source *s, double t, double h[4], double dh[4]) {
+void source_eval(const Source *s, double t, double h[4], double dh[4], double ddh_out[4]) {
+    double unused[4];
+    double *ddh = ddh_out ? ddh_out : unused;
     if (s->kind == SOURCE_HEAVISIDE) {
         const int on = reached(t, s->t_step);
-        for (int j = 0; j < 4; j++) { h[j] = on ? s->amplitude * s->mask[j] : 0.0; dh[j] = 0.0; }
+        for (int j = 0; j < 4; j++) {
+            h[j] = on ? s->amplitude * s->mask[j] : 0.0;
+            dh[j] = ddh[j] = 0.0;
+        }
         return;
     }
     if (s->kind == SOURCE_NONE) {
-        for (int j = 0; j < 4; j++) h[j] = dh[j] = NAN;
+        for (int j = 0; j < 4; j++) h[j] = dh[j] = ddh[j] = NAN;
         return;
     }
     if (s->kind == SOURCE_ISO8608 || s->kind == SOURCE_RAIL) {
-        tracks_eval(s, t, h, dh);
+        tracks_eval(s, t, h, dh, ddh);
         return;
     }
     const double v = s->vehicle.v;
     for (int j = 0; j < 4; j++) {
         const double x = s->vehicle.s0 + v * t + s->X[j];   /* Vehicle.positions */
         const int side = SIDE_OF_SUPPORT[j];
-        double z = 0.0, dz = 0.0;
+        double z = 0.0, dz = 0.0, ddz = 0.0;
         switch (s->kind) {
         case SOURCE_OBSTACLES:
             for (size_t i = 0; i < s->n_obstacles; i++) {
                 const SourceObstacle *o = &s->obstacles[i];
                 if (!o->on[side]) continue;
-                double zi, dzi;
-                obstacle_eval(o, x, &zi, &dzi);
+                double zi, dzi, ddzi;
+                obstacle_eval(o, x, &zi, &dzi, &ddzi);
                 z = z + zi;
                 dz = dz + dzi;
+                ddz = ddz + ddzi;
             }
             break;
         case SOURCE_HARMONIC: {   /* HarmonicTrack: A sin(2 pi s / L + phase), A 2 pi / L cos(..) */
@@ -1188,19 +1205,24 @@ void source_eval(const Source *s, double t, double h[4], double dh[4]) {
             const double arg = TWO_PI * x / L + s->phase[side];
             z = A * sin(arg);
             dz = A * 2 * M_PI / L * cos(arg);
+            const double k = TWO_PI / L;   /* HarmonicTrack.ddz */
+            ddz = -A * k * k * sin(arg);
             break;
         }
         default:
-            table_eval(s, side, x, &z, &dz);
+            table_eval(s, side, x, &z, &dz, &ddz);
             break;
         }
         h[j] = z;
         dh[j] = v * dz;   /* TrackProfile.dh */
+        ddh[j] = (v * v) * ddz;   /* TrackProfile.ddh */
     }
 }
 
-void source_eval_many(const Source *s, const double *t, size_t n, double *h, double *dh) {
-    for (size_t i = 0; i < n; i++) source_eval(s, t[i], h + 4 * i, dh + 4 * i);
+void source_eval_many(const Source *s, const double *t, size_t n, double *h, double *dh,
+                      double *ddh) {
+    for (size_t i = 0; i < n; i++)
+        source_eval(s, t[i], h + 4 * i, dh + 4 * i, ddh ? ddh + 4 * i : NULL);
 }
 
 int source_kernel_width(const Source *s) {

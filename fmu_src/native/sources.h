@@ -105,14 +105,17 @@ int source_make(Source *s, SourceKind kind, const SourceValue *values, size_t n_
 /* A zeroed source owns nothing; source_free releases what source_make took. */
 void source_free(Source *s);
 
-/* Outputs at time t: h[4] [m], dh[4] [m/s]. s must have been made successfully. A random
+/* Outputs at time t: h[4] [m], dh[4] [m/s], ddh[4] [m/s2] (the profile's exact second
+ * derivative, Profile.ddh; NULL: not wanted). s must have been made successfully. A random
  * track at a constant step (each t the previous one plus the same dt, to 1e-9 relative) costs
  * one complex rotation per line, any other t one cos/sin per line: the source is not to be
  * evaluated from two threads at once. */
-void source_eval(const Source *s, double t, double h[4], double dh[4]);
+void source_eval(const Source *s, double t, double h[4], double dh[4], double ddh[4]);
 
-/* source_eval at n times, h and dh row-major [n][4] (for tests and benchmarks). */
-void source_eval_many(const Source *s, const double *t, size_t n, double *h, double *dh);
+/* source_eval at n times, h, dh and ddh row-major [n][4] (ddh may be NULL; for tests and
+ * benchmarks). */
+void source_eval_many(const Source *s, const double *t, size_t n, double *h, double *dh,
+                      double *ddh);
 
 /* Random tracks: K and the arrays n, cr[0], ci[0], cr[1], ci[1] (into arrays[5]); -1 if s
  * is no random track. For the tests that hold the lines equal to the Python profile's. */

@@ -1,5 +1,5 @@
 /* model.c of the track-source FMUs: one for every source kind of plate3dof.profiles (SOURCE_KIND
- * in config.h), the profile computed by sources.c. Outputs h1..h4, dh1..dh4 at st.time: after
+ * in config.h), the profile computed by sources.c. Outputs h1..h4, dh1..dh4, ddh1..ddh4 at st.time: after
  * initialization the values at the start time, after doStep(t, dt) those at t + dt (the glue sets
  * st.time = t + dt), the timing convention of the pythonfmu sources. Parameters are all fixed:
  * the profile is built once they are final, refused with the reason (parameter, value, rule) at
@@ -80,13 +80,14 @@ void model_invalid_outputs(ModelInstance *comp) {
 }
 
 void model_outputs(ModelInstance *comp) {
-    double h[4], dh[4];
+    double h[4], dh[4], ddh[4];
     /* after an FMU state from other parameters was restored, the profile follows them */
     if (!build(comp, NULL, 0)) { model_invalid_outputs(comp); return; }
-    source_eval(&((Cache *)comp->modelCache)->source, comp->st.time, h, dh);
+    source_eval(&((Cache *)comp->modelCache)->source, comp->st.time, h, dh, ddh);
     for (int j = 0; j < 4; j++) {
         comp->st.values[OUT_VR[j]] = h[j];
         comp->st.values[OUT_VR[4 + j]] = dh[j];
+        comp->st.values[OUT_VR[8 + j]] = ddh[j];
     }
 }
 

@@ -6,7 +6,7 @@ and its profile builder) and nothing else. Registration comes from SPEC.variable
 is built from the parameter values when first needed after they changed; outputs are the
 profile at the current communication time:
 
-- after setup/initialization: h(t0), dh(t0);  after doStep(t, dt): h(t + dt), dh(t + dt)
+- after setup/initialization: h(t0), dh(t0), ddh(t0);  after doStep(t, dt): the same at t + dt
 
 (the timing convention each source states in its description). Like the plate FMU, a callback
 never raises (pythonfmu would turn the exception into fmi2Fatal): a bad parameter is logged with
@@ -117,8 +117,8 @@ class SourceSlave(Fmi2Slave):
             self._values = [math.nan] * len(self._outputs)
             return
         try:
-            h, dh = self._profile.h_dh(self._time)   # one cos/sin pass for both (random tracks)
-            self._values = [float(x) for x in (*h, *dh)]
+            h, dh, ddh = self._profile.h_dh_ddh(self._time)   # one pass (random tracks)
+            self._values = [float(x) for x in (*h, *dh, *ddh)]
         except Exception as e:
             self._fail(f"{self.SPEC.name} source failed at t = {self._time!r}: {e!r}")
 

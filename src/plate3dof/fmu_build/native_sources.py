@@ -153,10 +153,12 @@ class NativeLibrary:
                                     ctypes.c_size_t, ctypes.c_char_p, ctypes.c_void_p,
                                     ctypes.c_char_p, ctypes.c_size_t]
         lib.source_eval.argtypes = [ctypes.c_void_p, ctypes.c_double,
-                                    ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double)]
+                                    ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double),
+                                    ctypes.POINTER(ctypes.c_double)]
         lib.source_eval.restype = None
         lib.source_eval_many.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double),
                                          ctypes.c_size_t, ctypes.POINTER(ctypes.c_double),
+                                         ctypes.POINTER(ctypes.c_double),
                                          ctypes.POINTER(ctypes.c_double)]
         lib.source_eval_many.restype = None
         lib.source_free.argtypes = [ctypes.c_void_p]
@@ -222,21 +224,24 @@ class NativeSource(base.Profile):
         if buf is not None:
             self.lib.lib.source_free(buf)
 
-    def _eval(self, t) -> tuple[np.ndarray, np.ndarray]:
+    def _eval(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
         flat = np.ascontiguousarray(t.reshape(-1))
-        h = np.empty((flat.size, 4))
-        dh = np.empty((flat.size, 4))
+        h, dh, ddh = (np.empty((flat.size, 4)) for _ in range(3))
         P = ctypes.POINTER(ctypes.c_double)
         self.lib.lib.source_eval_many(self._buf, flat.ctypes.data_as(P), flat.size,
-                                      h.ctypes.data_as(P), dh.ctypes.data_as(P))
-        return h.reshape(t.shape + (4,)), dh.reshape(t.shape + (4,))
+                                      h.ctypes.data_as(P), dh.ctypes.data_as(P),
+                                      ddh.ctypes.data_as(P))
+        return tuple(a.reshape(t.shape + (4,)) for a in (h, dh, ddh))   # type: ignore[return-value]
 
     def h(self, t) -> np.ndarray:
         return self._eval(t)[0]
 
     def dh(self, t) -> np.ndarray:
         return self._eval(t)[1]
+
+    def ddh(self, t) -> np.ndarray:
+        return self._eval(t)[2]
 
     def lines(self) -> tuple[np.ndarray, np.ndarray]:
         """Random tracks: the spatial frequencies n (K,) and the complex coefficients (2, K)."""

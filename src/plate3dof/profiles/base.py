@@ -108,6 +108,18 @@ class Profile(ABC):
     @abstractmethod
     def dh(self, t) -> np.ndarray: ...
 
+    def ddh(self, t) -> np.ndarray:
+        """The exact second derivative d2h/dt2 (..., 4): what the source FMUs output as ddh_j
+        so that a wheelset can hold the rail as r + dr tau + ddr tau^2 / 2 over a step (issue
+        27). 0 where the profile is piecewise linear; at a kink or an edge the right-hand
+        value (the jump rule carries the rest)."""
+        raise NotImplementedError(f"{type(self).__name__} has no second derivative")
+
+    def h_dh_ddh(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(h(t), dh(t), ddh(t)) at once (for the source FMUs, one time per step)."""
+        h, dh = self.h_dh(t)
+        return h, dh, self.ddh(t)
+
     def pair(self) -> tuple:
         """(h, dh) as the function pair plate3dof.simulate.simulate_ivp accepts."""
         return self.h, self.dh
@@ -146,8 +158,16 @@ class TrackProfile(Profile):
             out[..., cols] = fn(side, s[..., cols])
         return out
 
+    def ddz(self, side: int, s: np.ndarray) -> np.ndarray:
+        """Track curvature d2z/ds2 [1/m] at distances s on one side."""
+        raise NotImplementedError(f"{type(self).__name__} has no second derivative")
+
     def h(self, t) -> np.ndarray:
         return self._per_support(self.z, t)
+
+    def ddh(self, t) -> np.ndarray:
+        """d2h/dt2 = v^2 z''(s_j) (s_j = s0 + v t + X_j)."""
+        return self.vehicle.v ** 2 * self._per_support(self.ddz, t)
 
     def dh(self, t) -> np.ndarray:
         return self.vehicle.v * self._per_support(self.dz, t)

@@ -38,3 +38,8 @@ class HarmonicTrack(TrackProfile):
     def dz(self, side: int, s: np.ndarray) -> np.ndarray:
         i = 0 if side == LEFT else 1
         return self.amplitude[i] * 2 * np.pi / self.wavelength[i] * np.cos(self._arg(side, s))
+
+    def ddz(self, side: int, s: np.ndarray) -> np.ndarray:
+        i = 0 if side == LEFT else 1
+        k = 2 * np.pi / self.wavelength[i]
+        return -self.amplitude[i] * k * k * np.sin(self._arg(side, s))

@@ -56,3 +56,6 @@ class HeavisideProfile(Profile):
 
     def dh(self, t) -> np.ndarray:
         return np.zeros(np.shape(t) + (4,))
+
+    def ddh(self, t) -> np.ndarray:
+        return np.zeros(np.shape(t) + (4,))

@@ -72,6 +72,7 @@ class MeasuredTrack(TrackProfile):
         spl = tuple(PchipInterpolator(t[:, 0], t[:, c], extrapolate=False) for c in (1, 2))
         object.__setattr__(self, "_spl", spl)
         object.__setattr__(self, "_dspl", tuple(p.derivative() for p in spl))
+        object.__setattr__(self, "_ddspl", tuple(p.derivative(2) for p in spl))
 
     @classmethod
     def from_csv(cls, vehicle: Vehicle, path: str | Path) -> "MeasuredTrack":
@@ -86,5 +87,13 @@ class MeasuredTrack(TrackProfile):
     def dz(self, side: int, s: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=float)
         d = self._dspl[0 if side == LEFT else 1](self._clamped(s))
+        outside = (s < self.table[0, 0]) | (s > self.table[-1, 0])
+        return np.where(outside, 0.0, d)
+
+    def ddz(self, side: int, s: np.ndarray) -> np.ndarray:
+        """The PCHIP's second derivative, piecewise linear (discontinuous at the samples: the
+        right-hand value there); 0 beyond the table."""
+        s = np.asarray(s, dtype=float)
+        d = self._ddspl[0 if side == LEFT else 1](self._clamped(s))
         outside = (s < self.table[0, 0]) | (s > self.table[-1, 0])
         return np.where(outside, 0.0, d)

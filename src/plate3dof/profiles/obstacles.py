@@ -79,6 +79,16 @@ class Obstacle:
             return np.where(inside, np.pi * H / L * np.sin(2 * np.pi * u / L), 0.0)
         return np.zeros_like(u)                # step, pothole: flat between the edges
 
+    def ddz(self, s: np.ndarray) -> np.ndarray:
+        """Curvature: the bump's 2 pi^2 H / L^2 cos(2 pi u / L) inside, 0 elsewhere (ramps and
+        wedges are piecewise linear, steps and potholes flat between their edges)."""
+        u = np.asarray(s, dtype=float) - self.x
+        if self.kind != "bump":
+            return np.zeros_like(u)
+        inside = reached(u, 0.0) & ~reached(u, self.length)
+        H, L = self.height, self.length
+        return np.where(inside, 2 * np.pi ** 2 * H / L ** 2 * np.cos(2 * np.pi * u / L), 0.0)
+
 
 _ITEM = re.compile(r"^\s*(\w+)\s*\((.*)\)\s*$")
 
@@ -145,3 +155,6 @@ class ObstacleCourse(TrackProfile):
 
     def dz(self, side: int, s: np.ndarray) -> np.ndarray:
         return self._sum(side, s, "dz")
+
+    def ddz(self, side: int, s: np.ndarray) -> np.ndarray:
+        return self._sum(side, s, "ddz")

@@ -100,6 +100,19 @@ class RandomTrack(TrackProfile):
     def z(self, side: int, s: np.ndarray) -> np.ndarray:
         return self._eval(side, s, False)
 
+    def ddz(self, side: int, s: np.ndarray) -> np.ndarray:
+        """d2/ds2 Re(C e^{i w s}) = Re(-w^2 C e^{i w s}): exact, one more factor per harmonic."""
+        s = np.asarray(s, dtype=float)
+        flat = s.reshape(-1)
+        w = 2 * np.pi * self.n
+        c = -(w * w) * self.coeffs[0 if side == LEFT else 1]
+        out = np.empty(flat.shape)
+        step = max(1, _CHUNK // len(w))
+        for a in range(0, len(flat), step):
+            arg = np.multiply.outer(flat[a:a + step], w)
+            out[a:a + step] = np.cos(arg) @ c.real - np.sin(arg) @ c.imag
+        return out.reshape(s.shape)
+
     def dz(self, side: int, s: np.ndarray) -> np.ndarray:
         return self._eval(side, s, True)
 
@@ -139,6 +152,7 @@ class PhasorStepper:
         sides = [track.coeffs[0 if side == LEFT else 1] for side in SIDE_OF_SUPPORT]
         self.D = np.stack(sides) * np.exp(1j * np.outer(veh.X, self.w))   # (4, K)
         self.Dw = self.D * self.w
+        self.Dww = self.Dw * self.w
         self.t = 0.0
         self.dt = 0.0
         self.steps = 0
@@ -182,6 +196,11 @@ class PhasorStepper:
         dh = self.v * -(self.Dw @ self.P).imag
         self._values = (h, dh)
         return h.copy(), dh.copy()
+
+    def h_dh_ddh(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """h_dh(t) and d2h/dt2 = -v^2 Re sum_k w_k^2 D_jk P_k from the same phasors."""
+        h, dh = self.h_dh(t)
+        return h, dh, (self.v * self.v) * -(self.Dww @ self.P).real
 
 
 def _alternating(k: int) -> np.ndarray:

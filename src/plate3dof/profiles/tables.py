@@ -37,6 +37,11 @@ OUTPUT_VARIABLES: tuple[Variable, ...] = tuple(
     [Variable(f"h{j}", "output", "m", f"height under support {j} (positive up) at the last "
               f"communication point") for j in SUPPORTS]
     + [Variable(f"dh{j}", "output", "m/s", f"exact rate of h{j} (not a finite difference)")
+       for j in SUPPORTS]
+    # appended (the value references of h, dh stay): the rate's rate, which a wheelset holds
+    # over the step as r + dr tau + ddr tau^2 / 2 (issue 27: the rail rule adds no error)
+    + [Variable(f"ddh{j}", "output", "m/s2", f"exact second derivative of h{j} (0 where the "
+                f"profile is piecewise linear; the right-hand value at a kink or edge)")
        for j in SUPPORTS])
 
 VEHICLE_VARIABLES: tuple[Variable, ...] = tuple(
