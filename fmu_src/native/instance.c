@@ -452,6 +452,9 @@ Status inst_can_set(ModelInstance *comp, const char *fn, VariableType type, Valu
 static void apply_value(ModelInstance *comp, ValueReference vr, double value) {
     comp->st.values[vr] = value;
     comp->st.dirty = true;
+#ifdef MODEL_INPUTS_SET_HOOK
+    if (VARIABLES[vr].causality == CAUSALITY_INPUT) model_inputs_set(comp);
+#endif
     int i = state_index(comp, vr);
     if (i >= 0 && N_STATES > 0) {   /* the model holds the states (settable() allowed it) */
         double x[N_STATES > 0 ? N_STATES : 1];
@@ -478,6 +481,9 @@ Status inst_set_reals(ModelInstance *comp, const char *fn, int allowedStates,
     if (inputsOnly) {
         for (size_t i = 0; i < n; i++) comp->st.values[vr[i]] = value[i];
         if (n > 0) comp->st.dirty = true;
+#ifdef MODEL_INPUTS_SET_HOOK
+        if (n > 0) model_inputs_set(comp);
+#endif
     } else {
         for (size_t i = 0; i < n; i++) apply_value(comp, vr[i], value[i]);
     }

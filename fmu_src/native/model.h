@@ -170,6 +170,12 @@ void model_get_event_indicators(ModelInstance *comp, double z[]);
 bool model_update_discrete_states(ModelInstance *comp);
 #endif
 
+/* The host set an input (any setReal/setFloat64 of an input variable, before the values are
+ * used): a model whose outputs after doStep differ until then (the wheelsets, issue 27: the
+ * inputs at the end of their hold) is told here. Only models whose model_data.h defines
+ * MODEL_INPUTS_SET_HOOK implement it. */
+void model_inputs_set(ModelInstance *comp);
+
 /* Freeing the instance: release comp->modelCache. Only models whose model_data.h defines
  * MODEL_HAS_CACHE implement it (the glue calls it only then). */
 void model_free(ModelInstance *comp);

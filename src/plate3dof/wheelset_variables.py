@@ -21,6 +21,10 @@ from .wheelset import WHEELSET_PARAMETER_NAMES, WheelsetParams
 SIDES = ("L", "R")
 _SIDE = {"L": "left", "R": "right"}
 WHEELSET_INPUTS: tuple[str, ...] = ("Q_L", "Q_R", "r_L", "r_R", "dr_L", "dr_R")
+# The rails' second derivatives (issue 27): appended to both FMUs' inputs (and to the end of
+# their tables, so every other value reference stays), no output depends on them directly: the
+# dependency maps below are over WHEELSET_INPUTS / SPRING_WHEELSET_INPUTS.
+RAIL_ACCELERATION_INPUTS: tuple[str, ...] = ("ddr_L", "ddr_R")
 WHEELSET_PARAMETERS: tuple[str, ...] = WHEELSET_PARAMETER_NAMES
 
 
@@ -160,6 +164,14 @@ def _rail_rates() -> list[Variable]:
                      start=0.0) for s in SIDES]
 
 
+def _rail_accelerations() -> list[Variable]:
+    return [Variable(f"ddr_{s}", "input", "m/s2",
+                     f"second derivative of r_{s} (the track source's ddh_j); co-simulation: the "
+                     f"rail held over the step as r_{s} + dr_{s} tau + ddr_{s} tau^2 / 2, "
+                     f"integrated exactly (0: the first-order hold r_{s} + dr_{s} tau); model "
+                     "exchange: unused", start=0.0) for s in SIDES]
+
+
 def _output_table(names: tuple[str, ...], meta: dict[str, tuple[str, str]],
                   deps: dict[str, tuple[str, ...]]) -> list[Variable]:
     """The outputs, the linear contact's flag and what lift-off adds: the same in both forms."""
@@ -189,7 +201,7 @@ def _wheelset_table() -> tuple[Variable, ...]:
                        "over a step", start=start[f"Q0_{s}"]) for s in SIDES]
     table += _rail_heights() + _rail_rates()
     table += _output_table(WHEELSET_OUTPUTS, _OUTPUT_META, _CS_DEPENDS)
-    return tuple(table)
+    return tuple(table + _rail_accelerations())
 
 
 WHEELSET_VARIABLES: tuple[Variable, ...] = _wheelset_table()
@@ -302,7 +314,7 @@ def _spring_wheelset_table() -> tuple[Variable, ...]:
                        f"w_{s} + dw_{s} dt", start=0.0) for s in SIDES]
     table += _rail_rates()
     table += _output_table(SPRING_WHEELSET_OUTPUTS, _SPRING_OUTPUT_META, _SPRING_CS_DEPENDS)
-    return tuple(table)
+    return tuple(table + _rail_accelerations())
 
 
 SPRING_WHEELSET_VARIABLES: tuple[Variable, ...] = _spring_wheelset_table()

@@ -8,9 +8,10 @@
  * wheels, Hq's (1, -y_L), (1, y_R) the axle boxes (an upward force f at y does the virtual work
  * f (dz - y dtheta), so its generalised force is (f, -y f)).
  *
- * Co-simulation: the exact step for inputs held over the step as r + dr (t - t_k) and Q
- * constant (the forces come with no rate): the augmented matrix exponential of linalg.c, as the
- * plate's. A rail height that differs from where the last step's hold ended, J = r - r_end,
+ * Co-simulation: the exact step for inputs held over the step as r + dr (t - t_k) + ddr (t -
+ * t_k)^2 / 2 (ddr the track source's ddh_j, issue 27; 0: the first-order hold) and Q constant
+ * (the forces come with no rate): the augmented matrix exponential of linalg.c, as the plate's,
+ * with one more exact term for the quadratic part. A rail height that differs from where the last step's hold ended, J = r - r_end,
  * is a step of r: the wheel damper passes the impulse b_c J, so qd jumps by M^-1 Wc b_c J (the
  * plate's damper-jump rule); a jump of Q gives no impulse. Outputs are right-continuous (just
  * after the inputs of the current time have acted). Model exchange: states (z, theta, dz,
@@ -34,7 +35,14 @@
  * a crossing counts once N_w is past zero by more than 1e-9 max |N0| (the Zeno gate), zeros
  * within 1e-12 s switch together, more than 1000 events in one step refuse it, a pulling rail
  * jump (J < 0) transmits no damper impulse. Model exchange: event indicators zN_w = N_w, the
- * contact set switched in event mode (no state jump). C11, no globals, no heap, libm only. */
+ * contact set switched in event mode (no state jump).
+ *
+ * Outputs as a generic master records them (issue 27): from a successful doStep until the host
+ * sets an input, the outputs take the inputs at the end of their hold over that step: the rails
+ * r + dr dt + ddr dt^2 / 2, dr + ddr dt (so the force wheelset shows no jump), Q as held; the
+ * motion form's w extrapolated quadratically from its last two dw inputs, w + dw dt + a_w dt^2 / 2
+ * and dw + a_w dt with a_w = (dw_k - dw_k-1) / dt (the first step: linearly). Once an input is
+ * set the outputs use the set values again. C11, no globals, no heap, libm only. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -61,9 +69,9 @@ static const unsigned IN_VR[N_IN] = IN_VRS;
 #define V (comp->st.values)
 
 #if WHEELSET_MOTION
-typedef struct { double w[2], dw[2], r[2], dr[2]; } Inputs;
+typedef struct { double w[2], dw[2], r[2], dr[2], ddr[2]; } Inputs;
 #else
-typedef struct { double Q[2], r[2], dr[2]; } Inputs;
+typedef struct { double Q[2], r[2], dr[2], ddr[2]; } Inputs;
 #endif
 
 static Inputs inputs(const ModelInstance *comp) {
@@ -77,9 +85,29 @@ static Inputs inputs(const ModelInstance *comp) {
 #endif
         u.r[w] = comp->st.values[IN_VR[IN_r_L + w]];
         u.dr[w] = comp->st.values[IN_VR[IN_dr_L + w]];
+        u.ddr[w] = comp->st.values[IN_VR[IN_ddr_L + w]];
     }
     return u;
 }
+
+/* the rails' quadratic part over a step: F1 += Wc b_c ddr, F2 = Wc k_c ddr (the generalised
+ * force's tau^2 / 2 coefficient); an open wheel (closed[w] = 0) contributes nothing */
+static void rail_quadratic(const WheelsetModel *m, const double ddr[2], const int *closed,
+                           double F1[2], double F2[2]) {
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    for (int a = 0; a < 2; a++) {
+        double f1 = 0.0, f2 = 0.0;
+        for (int w = 0; w < 2; w++)
+            if (!closed || closed[w]) {
+                f1 += m->Wc[a][w] * (bc * ddr[w]);
+                f2 += m->Wc[a][w] * (kc * ddr[w]);
+            }
+        F1[a] += f1;
+        F2[a] = f2;
+    }
+}
+
+static Inputs output_inputs(const ModelInstance *comp);   /* the outputs' inputs (issue 27) */
 
 /* ---- the model from its parameters ------------------------------------------------------- */
 
@@ -425,6 +453,19 @@ static void set_forces(const WheelsetModel *m, const int closed[2], const double
             }
 }
 
+/* ... and the quadratic rail's part (rail_quadratic's F1, F2 of every wheel): an open wheel's
+ * b_c ddr leaves F1, its k_c ddr F2 */
+static void set_forces_quadratic(const WheelsetModel *m, const int closed[2], const double ddr[2],
+                                 double F1[2], double F2[2]) {
+    const double kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
+    for (int w = 0; w < 2; w++)
+        if (!closed[w])
+            for (int a = 0; a < 2; a++) {
+                F1[a] -= m->Wc[a][w] * (bc * ddr[w]);
+                F2[a] -= m->Wc[a][w] * (kc * ddr[w]);
+            }
+}
+
 static void set_derivatives(ModelInstance *comp, const int closed[2], const double s[4],
                             const Inputs *u, double sd[4]) {
     const int i = set_index(closed);
@@ -452,9 +493,10 @@ static double wheel_N(const WheelsetModel *m, const double s[4], const double r[
     return m->N0[w] + (m->p[PAR_k_c] * (r[w] - uw) + m->p[PAR_b_c] * (dr[w] - duw));
 }
 
-/* dN_w/dt along set st's flow with the set's force F (the rail's rate held) */
+/* dN_w/dt along set st's flow with the set's force F, the rail's rate dr and its rate ddr (NULL:
+ * the rate held) */
 static double wheel_dN(const WheelsetModel *m, const WheelsetContactSet *st, const double s[4],
-                       const double F[2], const double dr[2], int w) {
+                       const double F[2], const double dr[2], const double *ddr, int w) {
     double sd[4];
     for (int r = 0; r < 2; r++) {
         sd[r] = s[2 + r];
@@ -464,19 +506,21 @@ static double wheel_dN(const WheelsetModel *m, const WheelsetContactSet *st, con
     }
     const double duw = m->Wc[0][w] * sd[0] + m->Wc[1][w] * sd[1];
     const double dduw = m->Wc[0][w] * sd[2] + m->Wc[1][w] * sd[3];
-    return m->p[PAR_k_c] * (dr[w] - duw) - m->p[PAR_b_c] * dduw;
+    return (m->p[PAR_k_c] * (dr[w] - duw) - m->p[PAR_b_c] * dduw) +
+           (ddr ? m->p[PAR_b_c] * ddr[w] : 0.0);
 }
 
-/* s_out after d->dt from s under F0 + F1 tau: model_do_step's arithmetic */
+/* s_out after d->dt from s under F0 + F1 tau + F2 tau^2 / 2: model_do_step's arithmetic */
 static int advance(const WheelsetDiscretisation *d, const double s[4], const double F0[2],
-                   const double F1[2], double s_out[4]) {
+                   const double F1[2], const double F2[2], double s_out[4]) {
     int finite = 1;
     for (int i = 0; i < 4; i++) {
-        double a = 0.0, b = 0.0, c = 0.0;
+        double a = 0.0, b = 0.0, c = 0.0, e = 0.0;
         for (int k = 0; k < 4; k++) a += d->Phi[i][k] * s[k];
         for (int k = 0; k < 2; k++) b += d->Gamma0[i][k] * F0[k];
         for (int k = 0; k < 2; k++) c += d->Gamma1[i][k] * F1[k];
-        s_out[i] = (a + b) + c;
+        for (int k = 0; k < 2; k++) e += d->Gamma2[i][k] * F2[k];
+        s_out[i] = ((a + b) + c) + e;
         if (fabs(s_out[i]) < STATE_FLUSH) s_out[i] = 0.0;
         finite &= isfinite(s_out[i]) != 0;
     }
@@ -499,10 +543,11 @@ static const WheelsetDiscretisation *set_disc(ModelData *data, int i, double tau
     return slot;
 }
 
-typedef struct {   /* the exact solution of one set from s0 (force F0 + F1 x, rail r0 + dr x) */
+typedef struct {   /* the exact solution of one set from s0 (force F0 + F1 x + F2 x^2 / 2, rail
+                    * r0 + dr x + ddr x^2 / 2) */
     const WheelsetModel *m;
     const WheelsetContactSet *st;
-    const double *s0, *F0, *F1, *r0, *dr;
+    const double *s0, *F0, *F1, *F2, *r0, *dr, *ddr;
     int e, which, fail;
     double sigma;
 } Run;
@@ -513,7 +558,7 @@ static int run_state(Run *r, double x, double s[4]) {
         return 0;
     }
     WheelsetDiscretisation d;
-    if (discretise_A(r->m, r->st->A, x, &d) || advance(&d, r->s0, r->F0, r->F1, s)) {
+    if (discretise_A(r->m, r->st->A, x, &d) || advance(&d, r->s0, r->F0, r->F1, r->F2, s)) {
         r->fail = 1;
         return 1;
     }
@@ -522,14 +567,15 @@ static int run_state(Run *r, double x, double s[4]) {
 
 /* sigma_e N_e (which = 0) or sigma_e dN_e/dt (which = 1) at x */
 static double run_f(Run *r, double x, int which) {
-    double s[4], rail[2], F[2];
+    double s[4], rail[2], F[2], rate[2];
     if (run_state(r, x, s)) return 0.0;
     for (int w = 0; w < 2; w++) {
-        rail[w] = r->r0[w] + r->dr[w] * x;
-        F[w] = r->F0[w] + r->F1[w] * x;
+        rail[w] = (r->r0[w] + r->dr[w] * x) + 0.5 * r->ddr[w] * (x * x);
+        rate[w] = r->dr[w] + r->ddr[w] * x;
+        F[w] = (r->F0[w] + r->F1[w] * x) + 0.5 * r->F2[w] * (x * x);
     }
-    return r->sigma * (which ? wheel_dN(r->m, r->st, s, F, r->dr, r->e)
-                             : wheel_N(r->m, s, rail, r->dr, r->e));
+    return r->sigma * (which ? wheel_dN(r->m, r->st, s, F, rate, r->ddr, r->e)
+                             : wheel_N(r->m, s, rail, rate, r->e));
 }
 
 static double root_fn(void *ctx, double x) {
@@ -589,31 +635,43 @@ static int take_event(Run *run, const double roots[2], double *x_ev, double s_ev
     return run_state(run, t, s_ev) ? -1 : 1;
 }
 
-/* sigma N_w and sigma dN_w/dt at state s, x into the run (rail r0 + dr x, force F0 + F1 x) */
+/* sigma N_w and sigma dN_w/dt at state s, x into the run (rail r0 + dr x + ddr x^2 / 2, force
+ * F0 + F1 x + F2 x^2 / 2) */
 static void signed_N(const WheelsetModel *m, const WheelsetContactSet *st, const double sigma[2],
                      const double s[4], const double r0[2], const double dr[2],
-                     const double F0[2], const double F1[2], double x, double N[2], double g[2]) {
-    double rail[2], F[2];
+                     const double ddr[2], const double F0[2], const double F1[2],
+                     const double F2[2], double x, double N[2], double g[2]) {
+    double rail[2], F[2], rate[2];
     for (int w = 0; w < 2; w++) {
-        rail[w] = x == 0.0 ? r0[w] : r0[w] + dr[w] * x;
-        F[w] = x == 0.0 ? F0[w] : F0[w] + F1[w] * x;
+        rail[w] = x == 0.0 ? r0[w] : (r0[w] + dr[w] * x) + 0.5 * ddr[w] * (x * x);
+        rate[w] = x == 0.0 ? dr[w] : dr[w] + ddr[w] * x;
+        F[w] = x == 0.0 ? F0[w] : (F0[w] + F1[w] * x) + 0.5 * F2[w] * (x * x);
     }
     for (int w = 0; w < 2; w++) {
-        N[w] = sigma[w] * wheel_N(m, s, rail, dr, w);
-        g[w] = sigma[w] * wheel_dN(m, st, s, F, dr, w);
+        N[w] = sigma[w] * wheel_N(m, s, rail, rate, w);
+        g[w] = sigma[w] * wheel_dN(m, st, s, F, rate, ddr, w);
+    }
+}
+
+/* the force F0 + F1 x + F2 x^2 / 2 at a, as the coefficients from there (Fa, Fa1) */
+static void force_at(const double F0[2], const double F1[2], const double F2[2], double a,
+                     double Fa[2], double Fa1[2]) {
+    for (int w = 0; w < 2; w++) {
+        Fa[w] = a == 0.0 ? F0[w] : (F0[w] + F1[w] * a) + 0.5 * F2[w] * (a * a);
+        Fa1[w] = a == 0.0 ? F1[w] : F1[w] + F2[w] * a;
     }
 }
 
 /* the state at L with no event: one exact step from s0 (the linear step itself in the closed
  * set for the step's first part) */
 static int rest_in_one(ModelData *data, int idx, const WheelsetContactSet *st, const double s0[4],
-                       const double F0[2], const double F1[2], double L, int first,
-                       const WheelsetDiscretisation *d_dt, double s_end[4]) {
+                       const double F0[2], const double F1[2], const double F2[2], double L,
+                       int first, const WheelsetDiscretisation *d_dt, double s_end[4]) {
     const WheelsetDiscretisation *d;
     WheelsetDiscretisation fresh;
     if (first) d = set_disc(data, idx, L, d_dt);
     else d = discretise_A(&data->m, st->A, L, &fresh) ? NULL : &fresh;
-    return !d || advance(d, s0, F0, F1, s_end);
+    return !d || advance(d, s0, F0, F1, F2, s_end);
 }
 
 /* A long rest of the step (more than LONG_SAMPLES sample intervals; plate_contact.c's
@@ -625,9 +683,10 @@ static int rest_in_one(ModelData *data, int idx, const WheelsetContactSet *st, c
 #define LONG_SAMPLES 4096
 static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *st,
                            const double sigma[2], const double s0[4], const double F0[2],
-                           const double F1[2], const double r0[2], const double dr[2], double L,
-                           int first, const WheelsetDiscretisation *d_dt, double *x_ev,
-                           double s_ev[4], int *who, double s_end[4]) {
+                           const double F1[2], const double F2[2], const double r0[2],
+                           const double dr[2], const double ddr[2], double L, int first,
+                           const WheelsetDiscretisation *d_dt, double *x_ev, double s_ev[4],
+                           int *who, double s_end[4]) {
     const WheelsetModel *m = &data->m;
     const double tol = data->tol, kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
     double K[2][2], B[2][2], Minv[2][2] = {{m->Minv[0], 0.0}, {0.0, m->Minv[1]}};
@@ -642,7 +701,10 @@ static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *s
         }
     }
     LaQuiet qb;
-    const int bounded = la_quiet_init(&qb, 2, &Minv[0][0], &K[0][0], &B[0][0], F0, F1, 2, e, f,
+    /* the bound is for a force and rails linear in x: a quadratic rail samples instead */
+    const int quadratic = F2[0] != 0.0 || F2[1] != 0.0 || ddr[0] != 0.0 || ddr[1] != 0.0;
+    const int bounded = !quadratic &&
+                        la_quiet_init(&qb, 2, &Minv[0][0], &K[0][0], &B[0][0], F0, F1, 2, e, f,
                                       &lq[0][0], &lv[0][0], sigma);
     double hs = st->h_sample;
     const WheelsetDiscretisation *d_hs;
@@ -652,9 +714,9 @@ static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *s
     if (!d_hs) return -1;
     double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], roots[2];
     memcpy(sa, s0, sizeof sa);
-    signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
+    signed_N(m, st, sigma, sa, r0, dr, ddr, F0, F1, F2, 0.0, Na, ga);
     for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
-    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    Run run = {m, st, s0, F0, F1, F2, r0, dr, ddr, 0, 0, 0, 1.0};
     double a = 0.0;
     for (int n = 0; a < L; n++) {
         if (n == LONG_SAMPLES) {   /* the bound did not tell for long: coarser from here */
@@ -673,10 +735,10 @@ static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *s
             if (discretise_A(m, st->A, len, &fresh)) return -1;
             d = &fresh;
         }
-        double Fa[2];
-        for (int w = 0; w < 2; w++) Fa[w] = a == 0.0 ? F0[w] : F0[w] + F1[w] * a;
-        if (advance(d, sa, Fa, F1, sb)) return -1;
-        signed_N(m, st, sigma, sb, r0, dr, F0, F1, bnd, Nb, gb);
+        double Fa[2], Fa1[2];
+        force_at(F0, F1, F2, a, Fa, Fa1);
+        if (advance(d, sa, Fa, Fa1, F2, sb)) return -1;
+        signed_N(m, st, sigma, sb, r0, dr, ddr, F0, F1, F2, bnd, Nb, gb);
         if (!jump) {   /* the scan's test, as a short step's */
             int r = interval_roots(&run, sigma, tol, a, bnd, Na, ga, Nb, gb, last_ok, roots);
             if (r < 0) return -1;
@@ -690,16 +752,17 @@ static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *s
         memcpy(sa, sb, sizeof sa);
         a = bnd;
     }
-    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
+    return rest_in_one(data, idx, st, s0, F0, F1, F2, L, first, d_dt, s_end) ? -1 : 0;
 }
 
 /* The first event of set idx from s0 within [0, L] (plate_contact.c's next_event): its time
  * x_ev, the state there, the wheels switching (who bits); 0 none (s_end the state at L), 1
  * found, -1 failure. F0, F1: the set's force; r0, dr: the rails from s0 on. */
 static int next_event(ModelData *data, int idx, const int closed[2], const double s0[4],
-                      const double F0[2], const double F1[2], const double r0[2],
-                      const double dr[2], double L, int first, const WheelsetDiscretisation *d_dt,
-                      double *x_ev, double s_ev[4], int *who, double s_end[4]) {
+                      const double F0[2], const double F1[2], const double F2[2],
+                      const double r0[2], const double dr[2], const double ddr[2], double L,
+                      int first, const WheelsetDiscretisation *d_dt, double *x_ev, double s_ev[4],
+                      int *who, double s_end[4]) {
     const WheelsetModel *m = &data->m;
     const WheelsetContactSet *st = get_set(data, idx);
     const double tol = data->tol;
@@ -709,16 +772,16 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
     if (isfinite(st->h_sample)) {
         double q = ceil(L / st->h_sample);
         if (q > LONG_SAMPLES)
-            return next_event_long(data, idx, st, sigma, s0, F0, F1, r0, dr, L, first, d_dt,
-                                   x_ev, s_ev, who, s_end);
+            return next_event_long(data, idx, st, sigma, s0, F0, F1, F2, r0, dr, ddr, L, first,
+                                   d_dt, x_ev, s_ev, who, s_end);
         nsub = q > 1 ? (int)q : 1;
     }
     const double hs = L / nsub;
     double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], roots[2];
     memcpy(sa, s0, sizeof sa);
-    signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
+    signed_N(m, st, sigma, sa, r0, dr, ddr, F0, F1, F2, 0.0, Na, ga);
     for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
-    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    Run run = {m, st, s0, F0, F1, F2, r0, dr, ddr, 0, 0, 0, 1.0};
     /* one length hs (the cache holds hs and dt); after an event one exponential, once */
     const double len = nsub == 1 ? L : hs;
     const WheelsetDiscretisation *d;
@@ -730,10 +793,10 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
     for (int i = 0; i < nsub; i++) {
         const double b = i == nsub - 1 ? L : (i + 1) * hs;
         /* the interval from sa: its force at a */
-        double Fa[2];
-        for (int w = 0; w < 2; w++) Fa[w] = i == 0 ? F0[w] : F0[w] + F1[w] * a;
-        if (advance(d, sa, Fa, F1, sb)) return -1;
-        signed_N(m, st, sigma, sb, r0, dr, F0, F1, b, Nb, gb);
+        double Fa[2], Fa1[2];
+        force_at(F0, F1, F2, i == 0 ? 0.0 : a, Fa, Fa1);
+        if (advance(d, sa, Fa, Fa1, F2, sb)) return -1;
+        signed_N(m, st, sigma, sb, r0, dr, ddr, F0, F1, F2, b, Nb, gb);
         int r = interval_roots(&run, sigma, tol, a, b, Na, ga, Nb, gb, last_ok, roots);
         if (r < 0) return -1;
         if (r > 0) return take_event(&run, roots, x_ev, s_ev, who);
@@ -750,7 +813,7 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
         memcpy(s_end, sb, sizeof sb);
         return 0;
     }
-    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
+    return rest_in_one(data, idx, st, s0, F0, F1, F2, L, first, d_dt, s_end) ? -1 : 0;
 }
 
 /* the events of one step, logged once the step has succeeded */
@@ -819,10 +882,11 @@ static void unilateral_outputs(ModelInstance *comp, const Inputs *u) {
     outputs(comp, s, u, c.closed);
 }
 
-/* one step through every event; F0, F1 the linear model's force over the step */
+/* one step through every event; F0 + F1 tau + F2 tau^2 / 2 the linear model's force over the
+ * step */
 static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisation *d, double dt,
                                  const Inputs *u, const double F0[2], const double F1[2],
-                                 char *failure, size_t len) {
+                                 const double F2[2], char *failure, size_t len) {
     WheelsetContact c = D->contact;
     EventBuffer events;   /* only n entries are read */
     events.n = events.dropped = 0;
@@ -834,16 +898,18 @@ static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisati
     for (;;) {
         const int idx = set_index(c.closed), first = tau == 0.0;
         if (!first && !(dt - tau > 0)) break;   /* an event at the step's end */
-        double Fs0[2], Fs1[2], r0[2], x_ev = 0.0, s_ev[4], s_end[4];
+        double Fs0[2], Fs1[2], Fs2[2], r0[2], dr0[2], x_ev = 0.0, s_ev[4], s_end[4];
         int who = 0;
+        force_at(F0, F1, F2, first ? 0.0 : tau, Fs0, Fs1);
         for (int w = 0; w < 2; w++) {
-            Fs0[w] = first ? F0[w] : F0[w] + F1[w] * tau;
-            Fs1[w] = F1[w];
-            r0[w] = first ? u->r[w] : u->r[w] + u->dr[w] * tau;
+            Fs2[w] = F2[w];
+            r0[w] = first ? u->r[w] : (u->r[w] + u->dr[w] * tau) + 0.5 * u->ddr[w] * (tau * tau);
+            dr0[w] = first ? u->dr[w] : u->dr[w] + u->ddr[w] * tau;
         }
-        set_forces(&D->m, c.closed, r0, u->dr, Fs0, Fs1);
-        const int r = next_event(D, idx, c.closed, sc, Fs0, Fs1, r0, u->dr, dt - tau, first, d,
-                                 &x_ev, s_ev, &who, s_end);
+        set_forces(&D->m, c.closed, r0, dr0, Fs0, Fs1);
+        set_forces_quadratic(&D->m, c.closed, u->ddr, Fs1, Fs2);
+        const int r = next_event(D, idx, c.closed, sc, Fs0, Fs1, Fs2, r0, dr0, u->ddr, dt - tau,
+                                 first, d, &x_ev, s_ev, &who, s_end);
         if (r < 0) {
             snprintf(failure, len, "the matrix exponential or the state overflowed inside the "
                      "step [%.17g, %.17g] s (the wheelset's parameters are too extreme)", t,
@@ -876,7 +942,7 @@ static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisati
     bool finite = true;
     for (int i = 0; i < 4; i++) finite &= isfinite(sc[i]) != 0;
     for (int w = 0; w < 2; w++) {
-        r_new[w] = u->r[w] + u->dr[w] * dt;
+        r_new[w] = (u->r[w] + u->dr[w] * dt) + 0.5 * u->ddr[w] * (dt * dt);
         finite &= isfinite(r_new[w]) != 0;
     }
     if (!finite) {
@@ -929,7 +995,7 @@ bool model_update_discrete_states(ModelInstance *comp) {
     double N[2], dN[2];
     for (int w = 0; w < 2; w++) {
         N[w] = wheel_N(&D->m, D->s, u.r, u.dr, w);
-        dN[w] = wheel_dN(&D->m, st, D->s, F0, u.dr, w);
+        dN[w] = wheel_dN(&D->m, st, D->s, F0, u.dr, NULL, w);
     }
     bool changed = false;
     for (int w = 0; w < 2; w++) {
@@ -954,7 +1020,19 @@ bool model_update_discrete_states(ModelInstance *comp) {
 
 /* ---- the model hooks of model.h ---------------------------------------------------------- */
 
+static void clear_hold(ModelInstance *comp) {
+    D->held = 0;
+    D->dt_held = 0.0;
+    memset(D->dr_end, 0, sizeof D->dr_end);
+#if WHEELSET_MOTION
+    memset(D->dw_last, 0, sizeof D->dw_last);
+    memset(D->a_w, 0, sizeof D->a_w);
+    D->have_dw_last = 0;
+#endif
+}
+
 void model_reset(ModelInstance *comp) {
+    clear_hold(comp);
     memset(D->s, 0, sizeof D->s);
     memset(D->r_end, 0, sizeof D->r_end);
 #if WHEELSET_MOTION
@@ -983,6 +1061,7 @@ bool model_parameters(ModelInstance *comp, char *failure, size_t len) {
 
 void model_initialize(ModelInstance *comp) {
     const Inputs u = inputs(comp);
+    clear_hold(comp);
     memset(D->s, 0, sizeof D->s);
     memset(D->r_end, 0, sizeof D->r_end);
 #if WHEELSET_MOTION
@@ -1022,7 +1101,7 @@ void model_initialize(ModelInstance *comp) {
 }
 
 void model_outputs(ModelInstance *comp) {
-    const Inputs u = inputs(comp);
+    const Inputs u = output_inputs(comp);
     double s[4];
     if (unilateral(comp)) {
         unilateral_outputs(comp, &u);
@@ -1042,7 +1121,8 @@ void model_invalid_outputs(ModelInstance *comp) {
     }
 }
 
-/* the augmented system (s, F, F1): sd = A s + [0; M^-1] F, dF/dt = F1, dF1/dt = 0 */
+/* the augmented system (s, F, F1, F2): sd = A s + [0; M^-1] F, dF/dt = F1, dF1/dt = F2,
+ * dF2/dt = 0 (F = F0 + F1 tau + F2 tau^2 / 2) */
 static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
                         WheelsetDiscretisation *d) {
     LaMat Z, E;
@@ -1052,24 +1132,64 @@ static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
     for (int i = 0; i < 2; i++) {
         Z[2 + i][4 + i] = m->Minv[i] * dt;
         Z[4 + i][6 + i] = dt;
+        Z[6 + i][8 + i] = dt;
     }
-    la_expm(8, Z, E);
+    la_expm(10, Z, E);
     d->dt = dt;
     for (int i = 0; i < 4; i++) {
         for (int j = 0; j < 4; j++) d->Phi[i][j] = E[i][j];
         for (int j = 0; j < 2; j++) {
             d->Gamma0[i][j] = E[i][4 + j];
             d->Gamma1[i][j] = E[i][6 + j];
+            d->Gamma2[i][j] = E[i][8 + j];
         }
     }
     for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 8; j++)
+        for (int j = 0; j < 10; j++)
             if (!isfinite(E[i][j])) return 1;
     return 0;
 }
 
 static int discretise(const WheelsetModel *m, double dt, WheelsetDiscretisation *d) {
     return discretise_A(m, m->A, dt, d);
+}
+
+/* after a successful step with inputs u over dt: the outputs take the inputs at the end of
+ * their hold until the host sets one (issue 27); the motion form's a_w from the last two dw */
+static void hold_after_step(ModelInstance *comp, const Inputs *u, double dt) {
+    D->held = 1;
+    D->dt_held = dt;
+    for (int w = 0; w < 2; w++) D->dr_end[w] = u->dr[w] + u->ddr[w] * dt;
+#if WHEELSET_MOTION
+    for (int w = 0; w < 2; w++) {
+        D->a_w[w] = D->have_dw_last ? (u->dw[w] - D->dw_last[w]) / dt : 0.0;
+        if (!isfinite(D->a_w[w])) D->a_w[w] = 0.0;
+        D->dw_last[w] = u->dw[w];
+    }
+    D->have_dw_last = 1;
+#endif
+}
+
+void model_inputs_set(ModelInstance *comp) { D->held = 0; }
+
+/* the inputs the outputs use: as set, or while held (co-simulation, after a step and before
+ * the host sets an input) those at the end of the step's hold */
+static Inputs output_inputs(const ModelInstance *comp) {
+    Inputs u = inputs(comp);
+    const ModelData *data = &comp->st.data;
+    if (comp->type != CoSimulation || !data->held) return u;
+#if WHEELSET_MOTION
+    const double dt = data->dt_held;
+#endif
+    for (int w = 0; w < 2; w++) {
+        u.r[w] = data->r_end[w];   /* r + dr dt + ddr dt^2 / 2: no jump */
+        u.dr[w] = data->dr_end[w];
+#if WHEELSET_MOTION
+        u.w[w] = (u.w[w] + u.dw[w] * dt) + 0.5 * data->a_w[w] * (dt * dt);
+        u.dw[w] = u.dw[w] + data->a_w[w] * dt;
+#endif
+    }
+    return u;
 }
 
 Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) {
@@ -1099,7 +1219,7 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
     }
 #endif
     const Inputs u = inputs(comp);
-    double sp[4], F0[2], F1[2], s_new[4], r_new[2];
+    double sp[4], F0[2], F1[2], F2[2], s_new[4], r_new[2];
 #if WHEELSET_MOTION
     /* w ramps from where it ended to w + dw dt: no jump, the rate the secant's */
     double w_new[2], rate[2];
@@ -1111,27 +1231,30 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
 #else
     forces(&D->m, &u, F0, F1);
 #endif
+    rail_quadratic(&D->m, u.ddr, NULL, F1, F2);
     if (unilateral(comp)) {
-        Status st = unilateral_do_step(comp, d, dt, &u, F0, F1, failure, len);
+        Status st = unilateral_do_step(comp, d, dt, &u, F0, F1, F2, failure, len);
 #if WHEELSET_MOTION
         if (st == OK) memcpy(D->w_end, w_new, sizeof w_new);
         else if (restarted) *D = before;
 #endif
+        if (st == OK) hold_after_step(comp, &u, dt);
         return st;
     }
     post_jump(&D->m, D->s, D->r_end, u.r, sp);
     bool finite = true;
     for (int i = 0; i < 4; i++) {
-        double a = 0.0, b = 0.0, c = 0.0;
+        double a = 0.0, b = 0.0, c = 0.0, e = 0.0;
         for (int k = 0; k < 4; k++) a += d->Phi[i][k] * sp[k];
         for (int k = 0; k < 2; k++) b += d->Gamma0[i][k] * F0[k];
         for (int k = 0; k < 2; k++) c += d->Gamma1[i][k] * F1[k];
-        s_new[i] = (a + b) + c;
+        for (int k = 0; k < 2; k++) e += d->Gamma2[i][k] * F2[k];
+        s_new[i] = ((a + b) + c) + e;
         if (fabs(s_new[i]) < STATE_FLUSH) s_new[i] = 0.0;   /* no slow subnormal arithmetic */
         finite &= isfinite(s_new[i]) != 0;
     }
     for (int w = 0; w < 2; w++) {
-        r_new[w] = u.r[w] + u.dr[w] * dt;
+        r_new[w] = (u.r[w] + u.dr[w] * dt) + 0.5 * u.ddr[w] * (dt * dt);
         finite &= isfinite(r_new[w]) != 0;
 #if WHEELSET_MOTION
         finite &= isfinite(w_new[w]) != 0;
@@ -1149,6 +1272,7 @@ Status model_do_step(ModelInstance *comp, double dt, char *failure, size_t len) 
 #if WHEELSET_MOTION
     memcpy(D->w_end, w_new, sizeof w_new);
 #endif
+    hold_after_step(comp, &u, dt);
     return OK;
 }
 
@@ -1160,9 +1284,17 @@ bool model_check_data(const ModelData *d, char *why, size_t len) {
                             sizeof d->disc[0], why, len) &&
            check_finite(d->s, 4, "wheelset state", why, len) &&
            check_finite(d->r_end, 2, "r_end", why, len) &&
+           check_finite(d->dr_end, 2, "dr_end", why, len) &&
+           check_finite(&d->dt_held, 1, "dt_held", why, len) &&
+           (d->held == 0 || d->held == 1 || (snprintf(why, len, "held flag %d is neither 0 nor "
+               "1", d->held), false)) &&
            check_contact(d, why, len)
 #if WHEELSET_MOTION
            && check_finite(d->w_end, 2, "w_end", why, len)
+           && check_finite(d->dw_last, 2, "dw_last", why, len)
+           && check_finite(d->a_w, 2, "a_w", why, len)
+           && (d->have_dw_last == 0 || d->have_dw_last == 1 || (snprintf(why, len, "dw_last flag "
+               "%d is neither 0 nor 1", d->have_dw_last), false))
            && (d->restart == 0 || d->restart == 1 || (snprintf(why, len, "restart flag %d "
                "is neither 0 nor 1", d->restart), false))
 #endif
@@ -1347,6 +1479,10 @@ bool model_partial(const ModelInstance *comp, ValueReference unknown, ValueRefer
     const bool init = comp->st.state == StateInitializationMode;
     const int jk = index_of(IN_VR, N_IN, known), kk = index_of(STATE_VR, N_STATES, known);
     if (jk < 0 && !(kk >= 0 && comp->type == ModelExchange)) return false;   /* not a known */
+    if (jk >= IN_ddr_L) {   /* the rails' ddr act over a step only: no output depends on them */
+        *value = 0.0;
+        return true;
+    }
     /* issue 33 finding 7: the lift-off counts and flight times depend on no input or state
      * (piecewise constant in the knowns), N0_w (calculated parameters, initial unknowns) on
      * the parameters only */

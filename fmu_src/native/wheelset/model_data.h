@@ -16,6 +16,8 @@
 /* the cache counters index disc[]: a restored FMU state is checked (model_check_data, for the
  * glue that calls it) */
 #define MODEL_CHECKS_DATA 1
+/* the glue calls model_inputs_set(comp) whenever the host sets an input (model.h) */
+#define MODEL_INPUTS_SET_HOOK 1
 
 /* The wheelset built from its parameters: q = (z, theta), s = (q, qd),
  * M qdd + B qd + K q = F, F = Wc (k_c r + b_c dr) - Hq (Q - Q0) (deviations from statics);
@@ -42,11 +44,12 @@ typedef struct {
 #endif
 } WheelsetModel;
 
-/* The exact step for one step size: s(dt) = Phi s + Gamma0 F0 + Gamma1 F1 with the generalised
- * force F(t_k + tau) = F0 + F1 tau held as first-order hold over the step. */
+/* The exact step for one step size: s(dt) = Phi s + Gamma0 F0 + Gamma1 F1 + Gamma2 F2 with the
+ * generalised force F(t_k + tau) = F0 + F1 tau + F2 tau^2 / 2 over the step (F2: the rails'
+ * second derivatives ddr, issue 27; 0 for the first-order hold). */
 typedef struct {
     double dt;
-    double Phi[4][4], Gamma0[4][2], Gamma1[4][2];
+    double Phi[4][4], Gamma0[4][2], Gamma1[4][2], Gamma2[4][2];
 } WheelsetDiscretisation;
 
 /* Wheel lift-off (parameter unilateral): each wheel transmits max(0, N_w). A contact set (bit w
@@ -76,6 +79,17 @@ typedef struct {
     double s[4];              /* state (z, theta, dz, dtheta) at the current time, before any
                                  jump of the rail heights */
     double r_end[2];          /* what r held at the end of the last step (the jump rule) */
+    /* issue 27: from a successful doStep until the master sets an input (model_inputs_set),
+     * the outputs take the inputs at the end of their hold over that step (a generic master
+     * records them then): held = 1, the step's dt, the rail's rate at its end */
+    int held;
+    double dt_held;
+    double dr_end[2];
+#if WHEELSET_MOTION
+    double dw_last[2];        /* the dw input of the last step (the next step's a_w) */
+    int have_dw_last;
+    double a_w[2];            /* (dw_k - dw_k-1) / dt: w extrapolated quadratically when held */
+#endif
 #if WHEELSET_MOTION
     double w_end[2];          /* where the last step's ramp of w ended (a mismatch with the new
                                  w is ramped out over the next step, no jump) */

@@ -134,7 +134,8 @@ MODELS.update(_source_models())
 
 def _wheelset_model() -> NativeModel:
     """The wheelset of the vehicle system (issue 18): every field named, none the plate's."""
-    from ..wheelset_variables import (WHEELSET_INPUTS, WHEELSET_OUTPUTS, WHEELSET_PARAMETERS,
+    from ..wheelset_variables import (RAIL_ACCELERATION_INPUTS, WHEELSET_INPUTS, WHEELSET_OUTPUTS,
+                                      WHEELSET_PARAMETERS,
                                       WHEELSET_STATES, WHEELSET_VARIABLES,
                                       wheelset_me_dependencies)
 
@@ -149,7 +150,8 @@ def _wheelset_model() -> NativeModel:
         sources=("root_brent.c", "linalg.c", "pyrepr.c"),
         headers=("root_brent.h", "linalg.h", "pyrepr.h"), states=WHEELSET_STATES,
         table=WHEELSET_VARIABLES, parameters=WHEELSET_PARAMETERS, outputs=WHEELSET_OUTPUTS,
-        inputs=WHEELSET_INPUTS, defines=(), generated=(), default_experiment=(0.0, 1.0, 1e-4),
+        inputs=(*WHEELSET_INPUTS, *RAIL_ACCELERATION_INPUTS), defines=(), generated=(),
+        default_experiment=(0.0, 1.0, 1e-4),
         resources=(), me_dependencies=wheelset_me_dependencies,
         event_indicators=("zN_L", "zN_R"))
 
@@ -163,7 +165,8 @@ def _spring_wheelset_model() -> NativeModel:
     masters. Its own variables, the rest the wheelset's."""
     from dataclasses import replace
 
-    from ..wheelset_variables import (SPRING_WHEELSET_INPUTS, SPRING_WHEELSET_OUTPUTS,
+    from ..wheelset_variables import (RAIL_ACCELERATION_INPUTS, SPRING_WHEELSET_INPUTS,
+                                      SPRING_WHEELSET_OUTPUTS,
                                       SPRING_WHEELSET_PARAMETERS, SPRING_WHEELSET_VARIABLES,
                                       spring_wheelset_me_dependencies)
 
@@ -179,7 +182,7 @@ def _spring_wheelset_model() -> NativeModel:
         "the damper-jump rule for the rails; model exchange: the continuous model (plate3dof, "
         "native C)",
         table=SPRING_WHEELSET_VARIABLES, parameters=SPRING_WHEELSET_PARAMETERS,
-        outputs=SPRING_WHEELSET_OUTPUTS, inputs=SPRING_WHEELSET_INPUTS,
+        outputs=SPRING_WHEELSET_OUTPUTS, inputs=(*SPRING_WHEELSET_INPUTS, *RAIL_ACCELERATION_INPUTS),
         defines=(("WHEELSET_MOTION", "1  /* the motion-coupled form */"),),
         me_dependencies=spring_wheelset_me_dependencies)
 
