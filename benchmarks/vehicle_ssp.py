@@ -21,9 +21,9 @@ import numpy as np
 
 from plate3dof.cosim.ssp import SSPRunner, run_ssp_libcosim
 from plate3dof.cosim.ssp_packages import VEHICLE_RUNS, wagon_set
-from plate3dof.linear_system import SystemState
+from plate3dof.linear_system import SystemState, march
 from plate3dof.profiles.tables import SOURCES
-from plate3dof.vehicle_system import simulate_vehicle, wagon_system
+from plate3dof.vehicle_system import VehicleResult, simulate_vehicle, wagon_system
 
 STATE = ["plate.w", "plate.phi_x", "plate.phi_y", "front.z", "front.theta", "rear.z", "rear.theta",
          "plate.dw", "plate.dphi_x", "plate.dphi_y", "front.dz", "front.dtheta", "rear.dz",
@@ -46,12 +46,31 @@ def profile(run):
     return spec.build({k: v for k, v in wagon_set(run).values.items() if k in names})
 
 
-def reference(run, dt: float, stop: float, s0: np.ndarray):
-    """The 7-DOF wagon on the rail samples of the co-simulation's grid, from state s0."""
+DT_REF = 1e-3 / 64   # the continuous-rail reference's step (a divisor of every dt here)
+
+
+def reference(run, dt: float, stop: float, s0: np.ndarray, continuous: bool = True):
+    """The 7-DOF wagon from state s0, sampled on the co-simulation's grid. continuous (issue
+    27): on the continuous rail profile, the secant rule through the profile at DT_REF (its
+    own error ~1e-6 of the peaks, benchmarks/rail_input_rule.py), sharing no input rule of
+    the FMUs; else on the rail samples of the grid with the first-order hold r_k + dr_k tau
+    (the wheelsets' rule before the rails' ddr was connected)."""
     prof = profile(run)
-    t = dt * np.arange(int(round(stop / dt)) + 1)
-    r = prof.h(t)
-    return simulate_vehicle(wagon_system(), r, prof.dh(t), dt, state=SystemState(s0, r[0].copy()))
+    if not continuous:
+        t = dt * np.arange(int(round(stop / dt)) + 1)
+        r = prof.h(t)
+        return simulate_vehicle(wagon_system(), r, prof.dh(t), dt,
+                                state=SystemState(s0, r[0].copy()))
+    m = int(round(dt / DT_REF))
+    if abs(m * DT_REF - dt) > 1e-12 * dt:
+        raise ValueError(f"dt = {dt!r} is no multiple of the reference step {DT_REF!r}")
+    t = DT_REF * np.arange(int(round(stop / DT_REF)) + 1)
+    r, dr = prof.h(t), prof.dh(t)
+    vs = wagon_system()
+    st = vs.stepper(SystemState(s0, r[0].copy()))
+    s = march(st, r, (prof.h(t + DT_REF) - r) / DT_REF, DT_REF)[::m]
+    r, dr = r[::m], dr[::m]
+    return VehicleResult(t[::m], s, r, dr, vs.output(s, r, dr), vs.output_names)
 
 
 def errors(res, ref, first_row: int = 0) -> dict[str, float]:

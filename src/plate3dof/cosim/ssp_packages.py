@@ -242,13 +242,14 @@ def wheelset_sets() -> tuple[ParameterSet, ParameterSet]:
 
 
 def vehicle_connections() -> tuple[Connection, ...]:
-    """track -> wheelsets (rail heights and rates under each wheel: wheel j runs below support
-    j, on the source's h_j), wheelsets -> plate (axle-box heights and rates), plate -> wheelsets
+    """track -> wheelsets (rail heights, rates and second derivatives under each wheel: wheel j
+    runs below support j, on the source's h_j), wheelsets -> plate (axle-box heights and rates), plate -> wheelsets
     (the spring loads Q_j = Q0_j + S_j: the wheelset gets -S_j)."""
     cons: list[Connection] = []
     for ws, _, (left, right) in AXLES:
         for side, j in (("L", left), ("R", right)):
             cons += [("track", f"h{j}", ws, f"r_{side}"), ("track", f"dh{j}", ws, f"dr_{side}"),
+                     ("track", f"ddh{j}", ws, f"ddr_{side}"),   # the rail's quadratic hold
                      (ws, f"h_{side}", "plate", f"h{j}"), (ws, f"dh_{side}", "plate", f"dh{j}"),
                      ("plate", f"Q{j}", ws, f"Q_{side}")]
     return tuple(cons)
@@ -285,7 +286,7 @@ def spring_wheelset_sets() -> tuple[ParameterSet, ParameterSet]:
 
 
 def vehicle_motion_connections() -> tuple[Connection, ...]:
-    """track -> wheelsets (rail heights and rates), wheelsets -> plate (axle-box heights and
+    """track -> wheelsets (rail heights, rates and second derivatives), wheelsets -> plate (axle-box heights and
     rates), plate -> wheelsets (the body's heights w_j and rates dw_j above the springs). Every
     connection leaves an output without direct feedthrough, so a generic Jacobi master, which
     reads all outputs right after doStep, reads them right (no force crosses a cut)."""
@@ -293,6 +294,7 @@ def vehicle_motion_connections() -> tuple[Connection, ...]:
     for ws, _, (left, right) in AXLES:
         for side, j in (("L", left), ("R", right)):
             cons += [("track", f"h{j}", ws, f"r_{side}"), ("track", f"dh{j}", ws, f"dr_{side}"),
+                     ("track", f"ddh{j}", ws, f"ddr_{side}"),   # the rail's quadratic hold
                      (ws, f"h_{side}", "plate", f"h{j}"), (ws, f"dh_{side}", "plate", f"dh{j}"),
                      ("plate", f"w{j}", ws, f"w_{side}"), ("plate", f"dw{j}", ws, f"dw_{side}")]
     return tuple(cons)
