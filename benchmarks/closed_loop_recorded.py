@@ -93,8 +93,9 @@ def recorded(res, t0_row: int, dt: float, ref: dict, N0: np.ndarray) -> dict[str
 def run(ssp: Path, name: str, master: str, dt: float, runner: SSPRunner):
     if master == "libcosim":
         return run_ssp_libcosim(ssp, name, outputs=OUTPUTS, stop_time=STOP, step_size=dt), 1
-    scheme, _, exchange = master.partition("-")
-    options = {"exchange": exchange} if exchange else {}
+    scheme, options = master, {}
+    if master == "jacobi-generic":   # every output read right after doStep, as libcosim
+        scheme, options = "jacobi", {"exchange": "generic"}
     return runner.run(name, stop_time=STOP, step_size=dt, outputs=OUTPUTS, scheme=scheme,
                       **options), 0
 
