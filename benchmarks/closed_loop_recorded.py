@@ -21,6 +21,7 @@ FMUs built from it: run once with the tree before issue 27 (rails first-order ho
 of stale inputs) and once after (ddh -> ddr, outputs at the end of the inputs' hold).
 
     PYTHONPATH=src python benchmarks/closed_loop_recorded.py [--dts 1,0.5] [--masters ...]
+                                          # closed_loop_recorded_results.txt
 """
 from __future__ import annotations
 
