@@ -359,7 +359,7 @@ def test_csv_in_mm_refused(tmp_path):
 @pytest.mark.parametrize("kind,values,name", [
     ("heaviside", {"amplitude": 1.0}, "amplitude"),          # the old 1 m default of the class
     ("heaviside", {"amplitude": -0.21}, "amplitude"),
-    ("heaviside", {"case": -1, "mask4": 25.0}, "mask4"),      # 0.01 x 25 = 0.25 m
+    ("heaviside", {"case": -1, "mask4": 50.0}, "mask4"),      # 0.005 x 50 = 0.25 m
     ("harmonic", {"amplitude_left": 5.0}, "amplitude_left"),  # 5 mm typed as 5
     ("obstacles", {"obstacles": "wedge(x=1, height=30, length=0.5)"}, "height"),
     ("obstacles", {"obstacles": "pothole(x=1, depth=0.3, length=0.5)"}, "depth")])
@@ -372,7 +372,7 @@ def test_track_heights_beyond_a_kerb_refused(kind, values, name):
 def test_heights_at_the_bound_run():
     """0.2 m itself (a high kerb) is accepted by every kind with a height parameter."""
     SOURCES["heaviside"].build({"amplitude": -0.2})
-    SOURCES["heaviside"].build({"case": -1, "mask1": 20.0, "mask2": 0.0, "mask3": 0.0, "mask4": 0.0})
+    SOURCES["heaviside"].build({"case": -1, "mask1": 40.0, "mask2": 0.0, "mask3": 0.0, "mask4": 0.0})
     SOURCES["harmonic"].build({"amplitude_left": 0.2, "amplitude_right": -0.2})
     SOURCES["obstacles"].build({"obstacles": "step(x=1, height=-0.2); pothole(x=3, depth=0.2, length=1)"})
 
