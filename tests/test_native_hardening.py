@@ -43,7 +43,9 @@ pytestmark = pytest.mark.skipif(not have_gcc(), reason="needs the system gcc wit
 MODEL_CASES = ("long-step", "long-step-ramp", "derivatives-all-unknowns",
                "wheelset-init-derivatives", "unilateral-derivatives", "derivatives-one-computation",
                # a wheel opened by its rail before any step (fails on the model.c of int a480a35)
-               "wheelset-open-contact-derivatives")
+               "wheelset-open-contact-derivatives",
+               # the Zeno rule's step within the per-call limit (a work budget; 2.8 s of CPU before)
+               "zeno-step-cost")
 PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
                "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null",
                # issue 33, findings 4, 5, 6, 10, 11 (each fails on the glue of commit 215966b)

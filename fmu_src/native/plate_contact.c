@@ -89,22 +89,25 @@ static const ContactSet *get_set(const PlateModel *m, ContactSets *cs, int i)
     return st;
 }
 
-/* the exact step of length tau for set st (the augmented exponential of plate_discretise) */
-static int discretise(const PlateModel *m, const ContactSet *st, double tau, PlateDiscretisation *d)
+/* the exact step of length tau for set st (the augmented exponential of plate_discretise),
+ * counted in *work against the step's budget (CONTACT_MAX_WORK) */
+static int discretise(const PlateModel *m, const ContactSet *st, double tau, PlateDiscretisation *d,
+                      long *work)
 {
+    *work += CONTACT_WORK_EXP;
     return plate_discretise_system(st->A, m->Minv, tau, d);
 }
 
 /* the cached discretisation of set i for length tau (the model's own d_dt for the closed set) */
 static const PlateDiscretisation *cached(const PlateModel *m, ContactSets *cs, int i, double tau,
-                                         const PlateDiscretisation *d_dt)
+                                         const PlateDiscretisation *d_dt, long *work)
 {
     if (i == CONTACT_ALL_CLOSED && d_dt && d_dt->dt == tau) return d_dt;
     ContactSet *st = &cs->set[i];
     for (int k = 0; k < st->nDisc; k++)
         if (st->disc[k].dt == tau) return &st->disc[k];
     PlateDiscretisation fresh;
-    if (discretise(m, st, tau, &fresh)) return NULL;
+    if (discretise(m, st, tau, &fresh, work)) return NULL;
     PlateDiscretisation *slot = &st->disc[st->nextDisc];
     *slot = fresh;
     st->nextDisc = (st->nextDisc + 1) % CONTACT_DISC_SLOTS;
@@ -253,6 +256,12 @@ void contact_apply(const PlateModel *m, const ContactSets *cs, ContactState *c, 
 
 /* ---- event location on the exact in-set solution -------------------------------------------- */
 
+#define RUN_MEMO 64            /* states kept per run: more than one Brent search evaluates */
+typedef struct {   /* a ring of the states computed last (not cleared: n counts the valid ones) */
+    int n, next;
+    double x[RUN_MEMO], s[RUN_MEMO][6];
+} Memo;
+
 typedef struct {   /* the exact solution of one set from (s0, u0) at the run's start */
     const PlateModel *m;
     const ContactSet *st;
@@ -261,19 +270,35 @@ typedef struct {   /* the exact solution of one set from (s0, u0) at the run's s
     double sigma;
     int fail;
     int which;                   /* root_fn: 0 Q_e, 1 dQ_e/dt */
+    long *work;                  /* the step's work so far (sample intervals) */
+    Memo *memo;                  /* the states computed last */
 } Run;
 
+/* The state at x of the run. The supports that cross in one interval are searched one after
+ * the other on the same solution, and supports alike (a plate dropped level: all four; an open
+ * set's interval of the whole rest) repeat the same Brent iterates: a state computed at x is
+ * kept and given again (the same exponential, the same bits), not recomputed. */
 static int state_at(Run *r, double x, double s[6])
 {
     if (x == 0.0) {
         memcpy(s, r->s0, 6 * sizeof(double));
         return 0;
     }
+    Memo *mo = r->memo;
+    for (int i = 0; i < mo->n; i++)
+        if (mo->x[i] == x) {
+            memcpy(s, mo->s[i], 6 * sizeof(double));
+            return 0;
+        }
     PlateDiscretisation d;
-    if (discretise(r->m, r->st, x, &d) || advance(r->m, r->st, &d, r->s0, r->u0, r->du, s)) {
+    if (discretise(r->m, r->st, x, &d, r->work) || advance(r->m, r->st, &d, r->s0, r->u0, r->du, s)) {
         r->fail = 1;
         return 1;
     }
+    mo->x[mo->next] = x;
+    memcpy(mo->s[mo->next], s, 6 * sizeof(double));
+    mo->next = (mo->next + 1) % RUN_MEMO;
+    if (mo->n < RUN_MEMO) mo->n++;
     return 0;
 }
 
@@ -316,6 +341,7 @@ static int interval_roots(Run *run, const double sigma[4], double tol, double a,
         if (!(low > -tol && Qa[j] >= 0 && Qb[j] >= 0)) quiet = 0;
     }
     if (quiet) return 0;
+    double t_first = INFINITY;   /* the earliest root so far */
     for (int j = 0; j < 4; j++) {
         run->e = j;
         run->sigma = sigma[j];
@@ -332,12 +358,19 @@ static int interval_roots(Run *run, const double sigma[4], double tol, double a,
             if (fm < -tol) { x_bad = xm; f_bad = fm; }
         }
         if (x_bad >= 0) {
-            if (last_ok[j] < 0) roots[j] = 0.0;    /* below 0 since the start */
-            else {
-                double l = last_ok[j];
+            const double l = last_ok[j], t_c = t_first + SIMULTANEOUS;
+            if (l < 0) roots[j] = 0.0;    /* below 0 since the start */
+            else if (l == a && l < t_c && t_c < x_bad && fval(run, t_c, 0) > 0) {
+                /* within one sample interval (at most one extremum) the zero is unique: still
+                 * above it after the earliest root, this support is not among those that
+                 * switch there (take_event), and its Brent search is spared */
+                if (run->fail) return -1;
+                roots[j] = x_bad;
+            } else {
                 roots[j] = root_far(root_fn, run, &run->fail, l, x_bad, fval(run, l, 0), f_bad);
                 if (run->fail) return -1;
             }
+            t_first = fmin(t_first, roots[j]);
             any = 1;
         }
     }
@@ -375,14 +408,14 @@ static void signed_Q(const PlateModel *m, const ContactSet *st, const double sig
  * set for the step's first part) */
 static int rest_in_one(const PlateModel *m, ContactSets *cs, int idx, const ContactSet *st,
                        const double s0[6], const double u0[4], const double du[4], double L,
-                       int first, const PlateDiscretisation *d_dt, double s_end[6])
+                       int first, const PlateDiscretisation *d_dt, long *work, double s_end[6])
 {
     if (first) {
-        const PlateDiscretisation *d = cached(m, cs, idx, L, d_dt);
+        const PlateDiscretisation *d = cached(m, cs, idx, L, d_dt, work);
         return !d || advance(m, st, d, s0, u0, du, s_end);
     }
     PlateDiscretisation fresh;
-    return discretise(m, st, L, &fresh) || advance(m, st, &fresh, s0, u0, du, s_end);
+    return discretise(m, st, L, &fresh, work) || advance(m, st, &fresh, s0, u0, du, s_end);
 }
 
 /* A long rest of the step (more than LONG_SAMPLES sample intervals): the bound of the exact
@@ -395,8 +428,8 @@ static int rest_in_one(const PlateModel *m, ContactSets *cs, int idx, const Cont
 static int next_event_long(const PlateModel *m, ContactSets *cs, int idx, const ContactSet *st,
                            const double sigma[4], const double s0[6], const double u0[4],
                            const double du[4], double L, int first,
-                           const PlateDiscretisation *d_dt, double *x_ev, double s_ev[6],
-                           int *who, double s_end[6])
+                           const PlateDiscretisation *d_dt, long *work, double *x_ev,
+                           double s_ev[6], int *who, double s_end[6])
 {
     const double tol = cs->tol;
     const double *k = m->p + PAR_k1, *b = m->p + PAR_b1;
@@ -429,20 +462,22 @@ static int next_event_long(const PlateModel *m, ContactSets *cs, int idx, const 
     double hs = st->h_sample;
     const PlateDiscretisation *d_hs;
     PlateDiscretisation own;
-    if (first) d_hs = cached(m, cs, idx, hs, d_dt);
-    else d_hs = discretise(m, st, hs, &own) ? NULL : &own;
+    if (first) d_hs = cached(m, cs, idx, hs, d_dt, work);
+    else d_hs = discretise(m, st, hs, &own, work) ? NULL : &own;
     if (!d_hs) return -1;
     double sa[6], sb[6], ua[4], ub[4], Qa[4], ga[4], Qb[4], gb[4], last_ok[4], roots[4];
     memcpy(sa, s0, sizeof sa);
     memcpy(ua, u0, sizeof ua);
     signed_Q(m, st, sigma, sa, ua, du, Qa, ga);
     for (int j = 0; j < 4; j++) last_ok[j] = Qa[j] >= 0 ? 0.0 : -1.0;
-    Run run = {m, st, s0, u0, du, 0, 1.0, 0, 0};
+    Memo memo;
+    memo.n = memo.next = 0;
+    Run run = {m, st, s0, u0, du, 0, 1.0, 0, 0, work, &memo};
     double a = 0.0;
     for (int n = 0; a < L; n++) {
         if (n == LONG_SAMPLES) {   /* the bound did not tell for long: coarser from here */
             hs = fmax(hs, (L - a) / LONG_SAMPLES);
-            if (discretise(m, st, hs, &own)) return -1;
+            if (discretise(m, st, hs, &own, work)) return -1;
             d_hs = &own;
         }
         const double J = bounded ? la_quiet_length(&qb, sa, a) : 0.0;
@@ -456,9 +491,10 @@ static int next_event_long(const PlateModel *m, ContactSets *cs, int idx, const 
          * rounding of a (as a short step's intervals): one exponential for all of them, not
          * one per interval (a 12 x 12 exponential each made a long scan cost seconds) */
         if (jump || bnd == L) {
-            if (discretise(m, st, len, &fresh)) return -1;
+            if (discretise(m, st, len, &fresh, work)) return -1;
             d = &fresh;
         }
+        if (++*work > CONTACT_MAX_WORK) return -2;
         if (advance(m, st, d, sa, ua, du, sb)) return -1;
         for (int j = 0; j < 4; j++) ub[j] = u0[j] + du[j] * bnd;
         signed_Q(m, st, sigma, sb, ub, du, Qb, gb);
@@ -476,15 +512,16 @@ static int next_event_long(const PlateModel *m, ContactSets *cs, int idx, const 
         memcpy(ua, ub, sizeof ua);
         a = bnd;
     }
-    return rest_in_one(m, cs, idx, st, s0, u0, du, L, first, d_dt, s_end) ? -1 : 0;
+    return rest_in_one(m, cs, idx, st, s0, u0, du, L, first, d_dt, work, s_end) ? -1 : 0;
 }
 
 /* the first event of set `idx` from s0 (input u0 + du x) within [0, L]: its time x_ev, the state
- * there and the supports switching (who bits); 0 none, 1 found, -1 failure */
+ * there and the supports switching (who bits); 0 none, 1 found, -1 failure, -2 the step's work
+ * (*work, in sample intervals) past CONTACT_MAX_WORK */
 static int next_event(const PlateModel *m, ContactSets *cs, int idx, const ContactState *c,
                       const double s0[6], const double u0[4], const double du[4], double L,
-                      int first, const PlateDiscretisation *d_dt, double *x_ev, double s_ev[6],
-                      int *who, double s_end[6])
+                      int first, const PlateDiscretisation *d_dt, long *work, double *x_ev,
+                      double s_ev[6], int *who, double s_end[6])
 {
     const ContactSet *st = get_set(m, cs, idx);
     const double tol = cs->tol;
@@ -494,8 +531,8 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
     if (isfinite(st->h_sample)) {
         double q = ceil(L / st->h_sample);
         if (q > LONG_SAMPLES)
-            return next_event_long(m, cs, idx, st, sigma, s0, u0, du, L, first, d_dt, x_ev,
-                                   s_ev, who, s_end);
+            return next_event_long(m, cs, idx, st, sigma, s0, u0, du, L, first, d_dt, work,
+                                   x_ev, s_ev, who, s_end);
         nsub = q > 1 ? (int)q : 1;
     }
     const double hs = L / nsub;
@@ -505,19 +542,22 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
     memcpy(ua, u0, sizeof ua);
     signed_Q(m, st, sigma, sa, ua, du, Qa, ga);
     for (int j = 0; j < 4; j++) last_ok[j] = Qa[j] >= 0 ? 0.0 : -1.0;
-    Run run = {m, st, s0, u0, du, 0, 1.0, 0, 0};
+    Memo memo;
+    memo.n = memo.next = 0;
+    Run run = {m, st, s0, u0, du, 0, 1.0, 0, 0, work, &memo};
     /* every interval by the one length hs (the last one's b - a differs from it by rounding
      * only): a set's cache then holds hs and the step's dt, nothing else; after an event (not
      * first) one exponential for hs, computed once */
     const double len = nsub == 1 ? L : hs;
     const PlateDiscretisation *d;
     PlateDiscretisation fresh;
-    if (first) d = cached(m, cs, idx, len, d_dt);
-    else d = discretise(m, st, len, &fresh) ? NULL : &fresh;
+    if (first) d = cached(m, cs, idx, len, d_dt, work);
+    else d = discretise(m, st, len, &fresh, work) ? NULL : &fresh;
     if (!d) return -1;
     double a = 0.0;
     for (int i = 0; i < nsub; i++) {
         const double b = i == nsub - 1 ? L : (i + 1) * hs;
+        if (++*work > CONTACT_MAX_WORK) return -2;
         if (advance(m, st, d, sa, ua, du, sb)) return -1;
         for (int j = 0; j < 4; j++) ub[j] = u0[j] + du[j] * b;
         signed_Q(m, st, sigma, sb, ub, du, Qb, gb);
@@ -537,7 +577,7 @@ static int next_event(const PlateModel *m, ContactSets *cs, int idx, const Conta
         memcpy(s_end, sb, sizeof sb);
         return 0;
     }
-    return rest_in_one(m, cs, idx, st, s0, u0, du, L, first, d_dt, s_end) ? -1 : 0;
+    return rest_in_one(m, cs, idx, st, s0, u0, du, L, first, d_dt, work, s_end) ? -1 : 0;
 }
 
 int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation *d_dt,
@@ -547,14 +587,16 @@ int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation
     ContactState cn = *c;
     double sc[6], u[4], tau = 0.0;
     int n_events = 0;
+    long work = 0;
     memcpy(sc, s, sizeof sc);
     for (;;) {
         int idx = contact_index(cn.closed), first = tau == 0.0, who = 0;
         if (!first && !(dt - tau > 0)) break;   /* an event at the step's end */
         double x_ev = 0.0, s_ev[6], s_end[6];
         for (int j = 0; j < 4; j++) u[j] = first ? h[j] : h[j] + dh[j] * tau;
-        int r = next_event(m, cs, idx, &cn, sc, u, dh, dt - tau, first, d_dt, &x_ev, s_ev, &who,
-                           s_end);
+        int r = next_event(m, cs, idx, &cn, sc, u, dh, dt - tau, first, d_dt, &work, &x_ev, s_ev,
+                           &who, s_end);
+        if (r == -2) return 4;
         if (r < 0) return 3;
         if (r == 0) {
             for (int j = 0; j < 4; j++)
@@ -572,6 +614,7 @@ int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation
                 n_events++;
             }
         if (n_events > CONTACT_MAX_EVENTS) return 2;
+        if (work > CONTACT_MAX_WORK) return 4;   /* the events' searches (Brent) since */
     }
     double he[4];
     int finite = 1;

@@ -12,7 +12,7 @@
  * exponential per evaluation) to 1e-14 s. The Zeno rule of the library: a crossing counts once
  * Q_j has passed zero by more than tol = CONTACT_ZENO_TOL max_j |Q0_j| on the far side; zeros
  * within 1e-12 s of each other switch together; more than CONTACT_MAX_EVENTS events in one
- * step refuse it. A pulling jump of h (J_j < 0) transmits no damper impulse.
+ * step refuse it, and so does more work than CONTACT_MAX_WORK in its event searches. A pulling jump of h (J_j < 0) transmits no damper impulse.
  *
  * No globals, no heap, no printing: events go to the caller's callback.
  */
@@ -26,6 +26,17 @@
 #define CONTACT_DISC_SLOTS 2     /* interval lengths cached per set (the step's, its part) */
 #define CONTACT_ZENO_TOL 1e-9    /* plate3dof.unilateral: zeno_tol's default */
 #define CONTACT_MAX_EVENTS 1000  /* plate3dof.unilateral: max_events' default */
+/* The Zeno rule's bound on the work of one step (issue 33): the event searches of a step may
+ * cost at most CONTACT_MAX_WORK sample intervals, a matrix exponential (each Brent evaluation,
+ * each interval length not cached) counting CONTACT_WORK_EXP of them (a 12 x 12 exponential
+ * against one interval's advance); past it the step is refused as a Zeno one. 1000 events found
+ * by Brent cost up to 73,000 exponentials (2.8 s under ASan); the budget, 12,000 exponentials'
+ * worth, is about 0.5 s there, and far above what the lift-off cases use (a step of 1e6 s on
+ * ramped inputs with 107 events: 7,251 exponentials and 46,000 intervals). */
+#define CONTACT_WORK_EXP 32
+#ifndef CONTACT_MAX_WORK
+#define CONTACT_MAX_WORK (20000L * CONTACT_WORK_EXP)
+#endif
 
 typedef struct {
     int valid;                   /* 0: not built yet for these parameters */
@@ -73,7 +84,8 @@ void contact_apply(const PlateModel *m, const ContactSets *cs, ContactState *c, 
 /* Advance by dt from time t (after contact_apply) with input h + dh (t' - t), through every
  * event. d_dt: the linear model's discretisation for dt (the all-closed set without events is
  * bit for bit plate_step). Returns 0; 1 a state not finite, 2 more than CONTACT_MAX_EVENTS
- * events (the Zeno rule), 3 a matrix exponential overflowed; on error s, h_end, c untouched.
+ * events (the Zeno rule), 3 a matrix exponential overflowed, 4 the event searches' work past
+ * CONTACT_MAX_WORK (the Zeno rule's bound); on error s, h_end, c untouched.
  * The sets' caches fill as needed (they depend on the parameters only). */
 int contact_step(const PlateModel *m, ContactSets *cs, const PlateDiscretisation *d_dt,
                  ContactState *c, double s[6], double h_end[4], const double h[4],

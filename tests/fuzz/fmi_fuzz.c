@@ -2158,6 +2158,50 @@ static int cases(const char *name) {
         expect(st0 == 0 && took < limit && (st == 0 || st == 2 || st == 3), msg);
         free_instance(one);
 #endif
+    } else if (!strcmp(name, "zeno-step-cost")) {   /* issue 33 finding 3, the Zeno rule's step */
+        /* an undamped plate (wheelset) dropped 2 cm onto its supports bounces without end; one
+         * step of 1e5 s holds far more than the 1000 events the Zeno rule allows, each found by
+         * a Brent search on the exact solution. With h1 ramped (1 mm/s) the plate's step took
+         * 2.8-3.0 s of CPU time under ASan (73,000 exponentials) before its Error; the work
+         * budget of one step refuses it within the contract fuzzer's per-call limit (2 s of CPU
+         * time), with Error, the reason naming the Zeno rule, and the instance unchanged */
+        if (!has_var("unilateral")) { printf("SKIP no unilateral contacts\n"); return 0; }
+#ifdef CONTACT_SETS
+        static const char *const names[] = {"b1", "b2", "b3", "b4", "h1", "h2", "h3", "h4"};
+        static const double values[] = {0, 0, 0, 0, -0.02, -0.02, -0.02, -0.02};
+        static const char *const ramp = "dh1", *const out = "w";
+#else
+        static const char *const names[] = {"b_c", "r_L", "r_R"};
+        static const double values[] = {0, -0.02, -0.02};
+        static const char *const ramp = "dr_L", *const out = "z";
+#endif
+        const double limit = 2.0, L = 1e5, rate = 1e-3;
+        for (int k = 0; k < 2; k++) {   /* inputs held, then one ramped */
+            ModelInstance *one = prepared(cs, 1, 0, names, values,
+                                          (int)(sizeof values / sizeof values[0]), 0);
+            if (k == 1) {
+                unsigned vr = vr_of(ramp);
+                set_reals(one, &vr, 1, &rate);
+            }
+            double w0 = NAN, w1 = NAN;
+            get_real(one, vr_of(out), &w0);
+            watchdog(60);
+            long logged = log_errors;
+            clock_t c0 = clock();
+            int st = do_step(one, 0.0, L);
+            double took = (double)(clock() - c0) / CLOCKS_PER_SEC;
+            watchdog(0);
+            char msg[1600];
+            snprintf(msg, sizeof msg, "one step of %g s (%s): status %d in %.3f s of CPU time "
+                     "(limit %g s), logged: %s", L, k ? ramp : "inputs held", st, took, limit,
+                     last_message);
+            expect(st == 3 && took < limit && log_errors > logged &&
+                   strstr(last_message, "Zeno rule") && strstr(last_message, "chattering"), msg);
+            get_real(one, vr_of(out), &w1);
+            expect(one->st.time == 0.0 && w1 == w0, "the refused step left the time and the "
+                   "outputs as they were");
+            free_instance(one);
+        }
     } else if (!strcmp(name, "derivatives-all-unknowns")) {   /* issue 33 finding 7 */
         fd_everywhere(has_var("unilateral") && VARIABLES[vr_of("unilateral")].start != 0.0, 0, 0,
                       "every unknown, every known");

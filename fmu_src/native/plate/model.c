@@ -532,11 +532,19 @@ static Status unilateral_do_step(ModelInstance *comp, const PlateDiscretisation 
     events.n = events.dropped = 0;
     const double t = comp->st.time;
     contact_apply(&D->m, &D->sets, &c, s, h_end, h, dh, t, buffer_event, &events);
+    const int n_apply = events.n + events.dropped;
     int r = contact_step(&D->m, &D->sets, d, &c, s, h_end, h, dh, t, dt, buffer_event, &events);
     if (r == 2) {
         snprintf(failure, len, "more than %d contact events inside the step [%.17g, %.17g] s: a "
                  "chattering contact (the Zeno rule of plate3dof.unilateral)", CONTACT_MAX_EVENTS,
                  t, t + dt);
+        return Error;
+    }
+    if (r == 4) {
+        snprintf(failure, len, "the event search inside the step [%.17g, %.17g] s ran past its "
+                 "work budget (%ld matrix exponentials) after %d contact events: a chattering "
+                 "contact (the Zeno rule of plate3dof.unilateral, bounded in work)", t, t + dt, CONTACT_MAX_WORK / CONTACT_WORK_EXP,
+                 events.n + events.dropped - n_apply);
         return Error;
     }
     if (r != 0) {

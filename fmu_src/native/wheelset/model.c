@@ -51,6 +51,14 @@
 #define STATE_FLUSH 1e-250     /* smaller state components are set to 0 (as the plate's) */
 #define ZENO_TOL 1e-9          /* plate3dof.unilateral: zeno_tol's default */
 #define MAX_EVENTS 1000        /* plate3dof.unilateral: max_events' default */
+/* the Zeno rule's bound on the work of one step (plate_contact.h's CONTACT_MAX_WORK): its event
+ * searches may cost MAX_WORK sample intervals, an 8 x 8 exponential counting WORK_EXP; 1000
+ * events found by Brent cost up to 47,000 exponentials (0.9 s under ASan), the budget, 20,000
+ * exponentials' worth, about 0.4 s */
+#define WORK_EXP 32
+#ifndef MAX_WORK
+#define MAX_WORK (50000L * WORK_EXP)
+#endif
 #define SIMULTANEOUS 1e-12     /* s: zeros closer than this switch together */
 
 static const unsigned PAR_VR[N_PAR] = PAR_VRS;
@@ -485,12 +493,13 @@ static int advance(const WheelsetDiscretisation *d, const double s[4], const dou
 
 /* the cached discretisation of set i for length tau (the linear model's d_dt for the closed set) */
 static const WheelsetDiscretisation *set_disc(ModelData *data, int i, double tau,
-                                              const WheelsetDiscretisation *d_dt) {
+                                              const WheelsetDiscretisation *d_dt, long *work) {
     if (i == WS_ALL_CLOSED && d_dt && d_dt->dt == tau) return d_dt;
     WheelsetContactSet *st = &data->sets[i];
     for (int k = 0; k < st->nDisc; k++)
         if (st->disc[k].dt == tau) return &st->disc[k];
     WheelsetDiscretisation fresh;
+    *work += WORK_EXP;
     if (discretise_A(&data->m, st->A, tau, &fresh)) return NULL;
     WheelsetDiscretisation *slot = &st->disc[st->nextDisc];
     *slot = fresh;
@@ -499,24 +508,50 @@ static const WheelsetDiscretisation *set_disc(ModelData *data, int i, double tau
     return slot;
 }
 
+#define RUN_MEMO 64            /* states kept per run: more than one Brent search evaluates */
+typedef struct {   /* a ring of the states computed last (not cleared: n counts the valid ones) */
+    int n, next;
+    double x[RUN_MEMO], s[RUN_MEMO][4];
+} Memo;
 typedef struct {   /* the exact solution of one set from s0 (force F0 + F1 x, rail r0 + dr x) */
     const WheelsetModel *m;
     const WheelsetContactSet *st;
     const double *s0, *F0, *F1, *r0, *dr;
     int e, which, fail;
     double sigma;
+    long *work;                  /* the step's work so far (sample intervals) */
+    Memo *memo;                  /* the states computed last */
 } Run;
 
+/* a fresh exponential of the scan, counted against the step's budget */
+static int counted_A(const WheelsetModel *m, const double A[4][4], double dt,
+                     WheelsetDiscretisation *d, long *work) {
+    *work += WORK_EXP;
+    return discretise_A(m, A, dt, d);
+}
+
+/* the state at x of the run; a state computed at x is given again, not recomputed (the two
+ * wheels' Brent searches on one solution, alike for a level wheelset, repeat their iterates) */
 static int run_state(Run *r, double x, double s[4]) {
     if (x == 0.0) {
         memcpy(s, r->s0, 4 * sizeof(double));
         return 0;
     }
+    Memo *mo = r->memo;
+    for (int i = 0; i < mo->n; i++)
+        if (mo->x[i] == x) {
+            memcpy(s, mo->s[i], 4 * sizeof(double));
+            return 0;
+        }
     WheelsetDiscretisation d;
-    if (discretise_A(r->m, r->st->A, x, &d) || advance(&d, r->s0, r->F0, r->F1, s)) {
+    if (counted_A(r->m, r->st->A, x, &d, r->work) || advance(&d, r->s0, r->F0, r->F1, s)) {
         r->fail = 1;
         return 1;
     }
+    mo->x[mo->next] = x;
+    memcpy(mo->s[mo->next], s, 4 * sizeof(double));
+    mo->next = (mo->next + 1) % RUN_MEMO;
+    if (mo->n < RUN_MEMO) mo->n++;
     return 0;
 }
 
@@ -551,6 +586,7 @@ static int interval_roots(Run *run, const double sigma[2], double tol, double a,
         if (!(low > -tol && Na[w] >= 0 && Nb[w] >= 0)) quiet = 0;
     }
     if (quiet) return 0;
+    double t_first = INFINITY;   /* the earliest root so far */
     for (int w = 0; w < 2; w++) {
         run->e = w;
         run->sigma = sigma[w];
@@ -567,12 +603,18 @@ static int interval_roots(Run *run, const double sigma[2], double tol, double a,
             if (fm < -tol) { x_bad = xm; f_bad = fm; }
         }
         if (x_bad >= 0) {
-            if (last_ok[w] < 0) roots[w] = 0.0;   /* past zero since the start */
-            else {
-                double l = last_ok[w];
+            const double l = last_ok[w], t_c = t_first + SIMULTANEOUS;
+            if (l < 0) roots[w] = 0.0;   /* past zero since the start */
+            else if (l == a && l < t_c && t_c < x_bad && run_f(run, t_c, 0) > 0) {
+                /* the zero unique in one sample interval and still ahead after the earliest
+                 * root: this wheel does not switch there, its search is spared */
+                if (run->fail) return -1;
+                roots[w] = x_bad;
+            } else {
                 roots[w] = root_far(root_fn, run, &run->fail, l, x_bad, run_f(run, l, 0), f_bad);
                 if (run->fail) return -1;
             }
+            t_first = fmin(t_first, roots[w]);
             any = 1;
         }
     }
@@ -608,11 +650,11 @@ static void signed_N(const WheelsetModel *m, const WheelsetContactSet *st, const
  * set for the step's first part) */
 static int rest_in_one(ModelData *data, int idx, const WheelsetContactSet *st, const double s0[4],
                        const double F0[2], const double F1[2], double L, int first,
-                       const WheelsetDiscretisation *d_dt, double s_end[4]) {
+                       const WheelsetDiscretisation *d_dt, long *work, double s_end[4]) {
     const WheelsetDiscretisation *d;
     WheelsetDiscretisation fresh;
-    if (first) d = set_disc(data, idx, L, d_dt);
-    else d = discretise_A(&data->m, st->A, L, &fresh) ? NULL : &fresh;
+    if (first) d = set_disc(data, idx, L, d_dt, work);
+    else d = counted_A(&data->m, st->A, L, &fresh, work) ? NULL : &fresh;
     return !d || advance(d, s0, F0, F1, s_end);
 }
 
@@ -626,8 +668,8 @@ static int rest_in_one(ModelData *data, int idx, const WheelsetContactSet *st, c
 static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *st,
                            const double sigma[2], const double s0[4], const double F0[2],
                            const double F1[2], const double r0[2], const double dr[2], double L,
-                           int first, const WheelsetDiscretisation *d_dt, double *x_ev,
-                           double s_ev[4], int *who, double s_end[4]) {
+                           int first, const WheelsetDiscretisation *d_dt, long *work,
+                           double *x_ev, double s_ev[4], int *who, double s_end[4]) {
     const WheelsetModel *m = &data->m;
     const double tol = data->tol, kc = m->p[PAR_k_c], bc = m->p[PAR_b_c];
     double K[2][2], B[2][2], Minv[2][2] = {{m->Minv[0], 0.0}, {0.0, m->Minv[1]}};
@@ -647,19 +689,21 @@ static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *s
     double hs = st->h_sample;
     const WheelsetDiscretisation *d_hs;
     WheelsetDiscretisation own;
-    if (first) d_hs = set_disc(data, idx, hs, d_dt);
-    else d_hs = discretise_A(m, st->A, hs, &own) ? NULL : &own;
+    if (first) d_hs = set_disc(data, idx, hs, d_dt, work);
+    else d_hs = counted_A(m, st->A, hs, &own, work) ? NULL : &own;
     if (!d_hs) return -1;
     double sa[4], sb[4], Na[2], ga[2], Nb[2], gb[2], last_ok[2], roots[2];
     memcpy(sa, s0, sizeof sa);
     signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
     for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
-    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    Memo memo;
+    memo.n = memo.next = 0;
+    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0, work, &memo};
     double a = 0.0;
     for (int n = 0; a < L; n++) {
         if (n == LONG_SAMPLES) {   /* the bound did not tell for long: coarser from here */
             hs = fmax(hs, (L - a) / LONG_SAMPLES);
-            if (discretise_A(m, st->A, hs, &own)) return -1;
+            if (counted_A(m, st->A, hs, &own, work)) return -1;
             d_hs = &own;
         }
         const double J = bounded ? la_quiet_length(&qb, sa, a) : 0.0;
@@ -670,11 +714,12 @@ static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *s
         WheelsetDiscretisation fresh;
         const WheelsetDiscretisation *d = d_hs;
         if (len != hs) {
-            if (discretise_A(m, st->A, len, &fresh)) return -1;
+            if (counted_A(m, st->A, len, &fresh, work)) return -1;
             d = &fresh;
         }
         double Fa[2];
         for (int w = 0; w < 2; w++) Fa[w] = a == 0.0 ? F0[w] : F0[w] + F1[w] * a;
+        if (++*work > MAX_WORK) return -2;
         if (advance(d, sa, Fa, F1, sb)) return -1;
         signed_N(m, st, sigma, sb, r0, dr, F0, F1, bnd, Nb, gb);
         if (!jump) {   /* the scan's test, as a short step's */
@@ -690,16 +735,17 @@ static int next_event_long(ModelData *data, int idx, const WheelsetContactSet *s
         memcpy(sa, sb, sizeof sa);
         a = bnd;
     }
-    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
+    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, work, s_end) ? -1 : 0;
 }
 
 /* The first event of set idx from s0 within [0, L] (plate_contact.c's next_event): its time
  * x_ev, the state there, the wheels switching (who bits); 0 none (s_end the state at L), 1
- * found, -1 failure. F0, F1: the set's force; r0, dr: the rails from s0 on. */
+ * found, -1 failure, -2 the step's work (*work) past MAX_WORK. F0, F1: the set's force; r0,
+ * dr: the rails from s0 on. */
 static int next_event(ModelData *data, int idx, const int closed[2], const double s0[4],
                       const double F0[2], const double F1[2], const double r0[2],
                       const double dr[2], double L, int first, const WheelsetDiscretisation *d_dt,
-                      double *x_ev, double s_ev[4], int *who, double s_end[4]) {
+                      long *work, double *x_ev, double s_ev[4], int *who, double s_end[4]) {
     const WheelsetModel *m = &data->m;
     const WheelsetContactSet *st = get_set(data, idx);
     const double tol = data->tol;
@@ -710,7 +756,7 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
         double q = ceil(L / st->h_sample);
         if (q > LONG_SAMPLES)
             return next_event_long(data, idx, st, sigma, s0, F0, F1, r0, dr, L, first, d_dt,
-                                   x_ev, s_ev, who, s_end);
+                                   work, x_ev, s_ev, who, s_end);
         nsub = q > 1 ? (int)q : 1;
     }
     const double hs = L / nsub;
@@ -718,13 +764,15 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
     memcpy(sa, s0, sizeof sa);
     signed_N(m, st, sigma, sa, r0, dr, F0, F1, 0.0, Na, ga);
     for (int w = 0; w < 2; w++) last_ok[w] = Na[w] >= 0 ? 0.0 : -1.0;
-    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0};
+    Memo memo;
+    memo.n = memo.next = 0;
+    Run run = {m, st, s0, F0, F1, r0, dr, 0, 0, 0, 1.0, work, &memo};
     /* one length hs (the cache holds hs and dt); after an event one exponential, once */
     const double len = nsub == 1 ? L : hs;
     const WheelsetDiscretisation *d;
     WheelsetDiscretisation fresh;
-    if (first) d = set_disc(data, idx, len, d_dt);
-    else d = discretise_A(m, st->A, len, &fresh) ? NULL : &fresh;
+    if (first) d = set_disc(data, idx, len, d_dt, work);
+    else d = counted_A(m, st->A, len, &fresh, work) ? NULL : &fresh;
     if (!d) return -1;
     double a = 0.0;
     for (int i = 0; i < nsub; i++) {
@@ -732,6 +780,7 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
         /* the interval from sa: its force at a */
         double Fa[2];
         for (int w = 0; w < 2; w++) Fa[w] = i == 0 ? F0[w] : F0[w] + F1[w] * a;
+        if (++*work > MAX_WORK) return -2;
         if (advance(d, sa, Fa, F1, sb)) return -1;
         signed_N(m, st, sigma, sb, r0, dr, F0, F1, b, Nb, gb);
         int r = interval_roots(&run, sigma, tol, a, b, Na, ga, Nb, gb, last_ok, roots);
@@ -750,7 +799,7 @@ static int next_event(ModelData *data, int idx, const int closed[2], const doubl
         memcpy(s_end, sb, sizeof sb);
         return 0;
     }
-    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, s_end) ? -1 : 0;
+    return rest_in_one(data, idx, st, s0, F0, F1, L, first, d_dt, work, s_end) ? -1 : 0;
 }
 
 /* the events of one step, logged once the step has succeeded */
@@ -830,7 +879,8 @@ static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisati
     double sc[4], tau = 0.0;
     memcpy(sc, D->s, sizeof sc);
     contact_apply(D, &c, sc, u, t, &events);
-    int n_events = 0;
+    int n_events = 0, over = 0;
+    long work = 0;
     for (;;) {
         const int idx = set_index(c.closed), first = tau == 0.0;
         if (!first && !(dt - tau > 0)) break;   /* an event at the step's end */
@@ -843,7 +893,8 @@ static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisati
         }
         set_forces(&D->m, c.closed, r0, u->dr, Fs0, Fs1);
         const int r = next_event(D, idx, c.closed, sc, Fs0, Fs1, r0, u->dr, dt - tau, first, d,
-                                 &x_ev, s_ev, &who, s_end);
+                                 &work, &x_ev, s_ev, &who, s_end);
+        if (r == -2) { over = 1; break; }
         if (r < 0) {
             snprintf(failure, len, "the matrix exponential or the state overflowed inside the "
                      "step [%.17g, %.17g] s (the wheelset's parameters are too extreme)", t,
@@ -871,6 +922,14 @@ static Status unilateral_do_step(ModelInstance *comp, const WheelsetDiscretisati
                      t, t + dt);
             return Error;
         }
+        if (work > MAX_WORK) { over = 1; break; }   /* the events' searches (Brent) since */
+    }
+    if (over) {
+        snprintf(failure, len, "the event search inside the step [%.17g, %.17g] s ran past its "
+                 "work budget (%ld matrix exponentials) after %d contact events: a chattering "
+                 "contact (the Zeno rule of plate3dof.unilateral, bounded in work)", t, t + dt,
+                 MAX_WORK / WORK_EXP, n_events);
+        return Error;
     }
     double r_new[2];
     bool finite = true;
