@@ -29,10 +29,11 @@
 /* The Zeno rule's bound on the work of one step (issue 33): the event searches of a step may
  * cost at most CONTACT_MAX_WORK sample intervals, a matrix exponential (each Brent evaluation,
  * each interval length not cached) counting CONTACT_WORK_EXP of them (a 12 x 12 exponential
- * against one interval's advance); past it the step is refused as a Zeno one. 1000 events found
- * by Brent cost up to 73,000 exponentials (2.8 s under ASan); the budget, 12,000 exponentials'
- * worth, is about 0.5 s there, and far above what the lift-off cases use (a step of 1e6 s on
- * ramped inputs with 107 events: 7,251 exponentials and 46,000 intervals). */
+ * against one interval's advance); past it the step is refused as a Zeno one. The budget,
+ * 20,000 exponentials' worth, is about 0.8 s under ASan; a refused chattering step cost up to
+ * 73,000 exponentials (2.8 s) before the searches shared their states, and the lift-off cases
+ * use far less (a step of 1e6 s on ramped inputs with 107 events: 7,251 exponentials and
+ * 46,000 intervals before; the undamped M5's 1000 events: 1,740 exponentials' worth). */
 #define CONTACT_WORK_EXP 32
 #ifndef CONTACT_MAX_WORK
 #define CONTACT_MAX_WORK (20000L * CONTACT_WORK_EXP)

@@ -52,9 +52,9 @@
 #define ZENO_TOL 1e-9          /* plate3dof.unilateral: zeno_tol's default */
 #define MAX_EVENTS 1000        /* plate3dof.unilateral: max_events' default */
 /* the Zeno rule's bound on the work of one step (plate_contact.h's CONTACT_MAX_WORK): its event
- * searches may cost MAX_WORK sample intervals, an 8 x 8 exponential counting WORK_EXP; 1000
- * events found by Brent cost up to 47,000 exponentials (0.9 s under ASan), the budget, 20,000
- * exponentials' worth, about 0.4 s */
+ * searches may cost MAX_WORK sample intervals, an 8 x 8 exponential counting WORK_EXP. A dropped
+ * wheelset's 1000 events cost about 41,000 exponentials (a flight's Brent search spans the
+ * rest of the step); the budget, 50,000 exponentials' worth, is about 1 s under ASan */
 #define WORK_EXP 32
 #ifndef MAX_WORK
 #define MAX_WORK (50000L * WORK_EXP)
