@@ -45,7 +45,10 @@ MODEL_CASES = ("long-step", "long-step-ramp", "derivatives-all-unknowns",
                # a wheel opened by its rail before any step (fails on the model.c of int a480a35)
                "wheelset-open-contact-derivatives",
                # the Zeno rule's step within the per-call limit (a work budget; 2.8 s of CPU before)
-               "zeno-step-cost")
+               "zeno-step-cost",
+               # a landing from inside the Zeno gate counted from its zero, not the step start
+               # (the split finding n_liftoff_L 8 / 9; fails on the model.c of ea8eb19)
+               "grazing-landing")
 PLATE_CASES = ("state-counters", "state-body", "stop-time", "init-jacobian", "atomic-set",
                "state-table", "instantiate-logged", "nonfinite-outputs", "states-freed", "adjoint-null",
                # issue 33, findings 4, 5, 6, 10, 11 (each fails on the glue of commit 215966b)

@@ -2202,6 +2202,71 @@ static int cases(const char *name) {
                    "outputs as they were");
             free_instance(one);
         }
+    } else if (!strcmp(name, "grazing-landing")) {   /* issue 33: split n_liftoff_L 8 / 9 */
+        /* A wheel in flight with N_L inside the Zeno gate on the contact side (0 < N_L < tol,
+         * as a wheel just lifted off is, by its event's rounding), moving away (its rail drops
+         * faster than it falls), then landing: both wheels open, so the whole rest of the step
+         * is one sample interval. The landing counts from the zero after N_L's minimum, not from
+         * the step's start (the scan put it at the start: a landing and a lift-off again at
+         * once, one more lift-off than two half steps counted). References: the same interval
+         * in 1000 steps (each short interval samples the minimum) and the landing's time from
+         * the flight time t_flight_L. */
+        if (!has_var("unilateral") || !has_var("r_L") || !has_var("t_flight_L")) {
+            printf("SKIP no wheel-rail contacts\n");
+            return 0;
+        }
+        const unsigned rl = vr_of("r_L"), rr = vr_of("r_R"), drl = vr_of("dr_L"),
+                       nl = vr_of("N_L"), tf = vr_of("t_flight_L"), nlo = vr_of("n_liftoff_L"),
+                       n0l = vr_of("N0_L"), n0r = vr_of("N0_R");
+        const double T = 0.02, t1 = 1e-3, down = -0.01, rate = -0.5;
+        ModelInstance *c[2];
+        double flight[2], lifts[2];
+        for (int path = 0; path < 2; path++) {   /* one step, then the same in 1000 steps */
+            c[path] = prepared(cs, 1, 0, NULL, NULL, 0, 0);
+            ModelInstance *m = c[path];
+            double v = down, n0[2], N = 0;
+            set_reals(m, &rl, 1, &v);   /* both rails 1 cm down: the wheelset falls */
+            set_reals(m, &rr, 1, &v);
+            do_step(m, 0.0, t1);
+            get_real(m, n0l, &n0[0]);
+            get_real(m, n0r, &n0[1]);
+            const double tol = 1e-9 * fmax(fabs(n0[0]), fabs(n0[1]));
+            set_reals(m, &drl, 1, &rate);   /* the left rail drops faster than the wheel */
+            /* N_L is affine in r_L (the rail's spring and its damper's impulse): a secant */
+            double r = down, r2 = down + 1e-6, N2 = 0;
+            get_real(m, nl, &N);
+            set_reals(m, &rl, 1, &r2);
+            get_real(m, nl, &N2);
+            r = down + (0.5 * tol - N) * (r2 - down) / (N2 - N);   /* N_L at half the gate */
+            set_reals(m, &rl, 1, &r);
+            get_real(m, nl, &N);
+            if (path == 0) {
+                char msg[300];
+                snprintf(msg, sizeof msg, "set up: N_L = %.3g N inside the gate (0, %.3g) at t1",
+                         N, tol);
+                expect(N > 0 && N < tol, msg);
+                do_step(m, t1, T);
+            } else {
+                for (int i = 0; i < 1000; i++) {
+                    const double t = t1 + i * (T / 1000), x = r + rate * (t - t1);
+                    if (i) set_reals(m, &rl, 1, &x);
+                    do_step(m, t, T / 1000);
+                }
+            }
+            const double x = r + rate * T;
+            set_reals(m, &rl, 1, &x);
+            get_real(m, tf, &flight[path]);
+            get_real(m, nlo, &lifts[path]);
+        }
+        char msg[400];
+        snprintf(msg, sizeof msg, "one step of %g s: n_liftoff_L %g, t_flight_L %.12g s; in 1000 "
+                 "steps %g, %.12g s", T, lifts[0], flight[0], lifts[1], flight[1]);
+        expect(lifts[0] == lifts[1] && fabs(flight[0] - flight[1]) < 1e-9, msg);
+        snprintf(msg, sizeof msg, "the wheel flew on after t1 (t_flight_L %.12g s > t1 %g s)",
+                 flight[0], t1);
+        expect(flight[0] > t1 + 1e-6, msg);
+        free_instance(c[0]);
+        free_instance(c[1]);
     } else if (!strcmp(name, "derivatives-all-unknowns")) {   /* issue 33 finding 7 */
         fd_everywhere(has_var("unilateral") && VARIABLES[vr_of("unilateral")].start != 0.0, 0, 0,
                       "every unknown, every known");

@@ -604,7 +604,24 @@ static int interval_roots(Run *run, const double sigma[2], double tol, double a,
         }
         if (x_bad >= 0) {
             const double l = last_ok[w], t_c = t_first + SIMULTANEOUS;
-            if (l < 0) roots[w] = 0.0;   /* past zero since the start */
+            double fl = 0.0, l0 = l;
+            if (l < 0 && Na[w] > -tol && ga[w] > 0 && gb[w] < 0) {
+                /* below 0 since the start only by less than the gate (a support switched at
+                 * the run's start: its own event's rounding), then a maximum: the zero the
+                 * crossing counts from is after it, not the start (else one step and two half
+                 * steps counted a lift-off apart: a landing and lift-off again at the event) */
+                run->which = 1;
+                const double xM = root_brent(root_fn, run, &run->fail, a, b, ga[w], gb[w]);
+                run->which = 0;
+                fl = run_f(run, xM, 0);
+                if (run->fail) return -1;
+                if (fl >= 0) l0 = xM;
+            }
+            if (l0 < 0) roots[w] = 0.0;   /* past zero since the start */
+            else if (l0 != l) {
+                roots[w] = root_far(root_fn, run, &run->fail, l0, x_bad, fl, f_bad);
+                if (run->fail) return -1;
+            }
             else if (l == a && l < t_c && t_c < x_bad && run_f(run, t_c, 0) > 0) {
                 /* the zero unique in one sample interval and still ahead after the earliest
                  * root: this wheel does not switch there, its search is spared */
