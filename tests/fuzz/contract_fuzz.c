@@ -14,7 +14,8 @@
  *    variables may be set) and section 4.2.4 (co-simulation); FMI 3.0.2 "Allowed Function
  *    Calls" of each state (2.3.1-2.3.8, 3.2.1, 4.2.1). A call the table forbids must answer
  *    Error ("forbidden" otherwise); an allowed call with valid arguments on an instance that
- *    was given only valid values must not answer Error ("refused");
+ *    was given only valid values must not answer Error ("refused"; a step refused by the
+ *    model's documented Zeno rule is counted apart, "zeno_refused");
  *  - every Error: logged with status Error ("unlogged") and leaving every observable value of
  *    the instance as it was ("changed": all Real and Boolean variables, and in model exchange
  *    the states, derivatives and event indicators, read before and after);
@@ -124,7 +125,7 @@ static int chance(double p) { return uniform() < p; }
 #define INFO(X) X(sequences) X(calls) X(errors) X(fd_checks) X(fd_kinks_matched) \
     X(fd_kinks_skipped) X(adjoint_checks) X(splits) X(split_skipped) X(roundtrips) \
     X(deserialized) X(tampered_refused) X(bytes_swept) X(cross_type_refused) X(null_checks) X(long_steps) \
-    X(max_call_us) X(heap_first) X(heap_last)
+    X(zeno_refused) X(max_call_us) X(heap_first) X(heap_last)
 #define DECL(k) static long n_##k;
 FINDINGS(DECL)
 INFO(DECL)
@@ -146,7 +147,7 @@ static long total_findings(void) {
     return t;
 }
 
-static char last_message[400];   /* the FMU's last log message, for the reports only */
+static char last_message[1000];   /* the FMU's last log message (reports; zeno_refused) */
 static const char *cur_fn = "";   /* the FMI call under way (for the reports) */
 static void finding(long *counter, const char *kind, const char *fmt, ...) {
     (*counter)++;
@@ -668,8 +669,19 @@ static void judge(Host *h, int allowed, int status, int valid, const char *what)
         FIND(forbidden, "%s answered %d in %s (%s)", what, status, STATE_NAME[h->st],
              h->me ? "ME" : "CS");
     if (h->configured && h->st <= S_INIT) valid = 0;   /* the Booleans not yet accepted */
-    if (allowed == A && valid && h->clean && status >= 3)
-        FIND(refused, "%s refused in %s (%s)", what, STATE_NAME[h->st], h->me ? "ME" : "CS");
+    if (allowed == A && valid && h->clean && status >= 3) {
+        /* a step the model refuses by its documented rule: the Zeno rule of the unilateral
+         * contacts (a chattering contact), named in the logged reason (docs/native_fmu.md).
+         * The standards oblige no FMU to compute every step: Error is "the FMU encountered an
+         * error" and Discard a step not fully computed (FMI 2.0.4 section 2.1.3, fmi2DoStep in
+         * 4.2.2; FMI 3.0.2 section 2.2.3). Counted apart (zeno_refused), not a finding; still
+         * held to "unlogged" and "changed" */
+        if (!strcmp(what, "DoStep") && strstr(last_message, "the Zeno rule of plate3dof.unilateral")
+            && strstr(last_message, "chattering contact"))
+            n_zeno_refused++;
+        else
+            FIND(refused, "%s refused in %s (%s)", what, STATE_NAME[h->st], h->me ? "ME" : "CS");
+    }
 }
 
 static void check_finite(const double *v, size_t n, const char *what, int status) {

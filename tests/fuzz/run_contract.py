@@ -37,7 +37,7 @@ FINDINGS = ("forbidden", "refused", "changed", "unlogged", "nonfinite", "nominal
             "memory")
 INFO = ("calls", "errors", "fd_checks", "fd_kinks_matched", "fd_kinks_skipped",
         "adjoint_checks", "splits", "roundtrips", "deserialized", "tampered_refused",
-        "bytes_swept", "cross_type_refused", "null_checks", "long_steps")
+        "bytes_swept", "cross_type_refused", "null_checks", "long_steps", "zeno_refused")
 
 
 def chunk(exe: Path, model: str, version: int, seed: int, n: int) -> dict:
@@ -52,8 +52,9 @@ def chunk(exe: Path, model: str, version: int, seed: int, n: int) -> dict:
 def table(results: list[dict]) -> str:
     rows = ["| model | FMI | sequences | calls | errors | FD checks (kinks matched / skipped) "
             "| splits | round trips | states deserialized (tampered refused, bits swept) | "
-            "NULL checks | long steps | sanitizer | hung | " + " | ".join(FINDINGS) + " | wall |",
-            "| --- " * (13 + len(FINDINGS)) + "|"]
+            "NULL checks | long steps | Zeno-refused steps | sanitizer | hung | " +
+            " | ".join(FINDINGS) + " | wall |",
+            "| --- " * (14 + len(FINDINGS)) + "|"]
     keys = sorted({(r["model"], r["version"]) for r in results},
                   key=lambda k: (CONTRACT_MODELS.index(k[0]) if k[0] in CONTRACT_MODELS else 99, k[1]))
     for model, version in keys:
@@ -65,7 +66,8 @@ def table(results: list[dict]) -> str:
             f"{s['fd_checks']:,} ({s['fd_kinks_matched']:,} / {s['fd_kinks_skipped']:,}) | "
             f"{s['splits']:,} | {s['roundtrips']:,} | {s['deserialized']:,} "
             f"({s['tampered_refused']:,}, {s['bytes_swept']:,}) | {s['null_checks']:,} | "
-            f"{s['long_steps']:,} | {sum(1 for r in rs if r['sanitizer'])} | {s['hung']} | " +
+            f"{s['long_steps']:,} | {s['zeno_refused']:,} | {sum(1 for r in rs if r['sanitizer'])} | "
+            f"{s['hung']} | " +
             " | ".join(f"{s[k]:,}" for k in FINDINGS) +
             f" | {sum(r['wall'] for r in rs):.0f} s |")
     return "\n".join(rows)
