@@ -54,10 +54,11 @@
 /* the Zeno rule's bound on the work of one step (plate_contact.h's CONTACT_MAX_WORK): its event
  * searches may cost MAX_WORK sample intervals, an 8 x 8 exponential counting WORK_EXP. A dropped
  * wheelset's 1000 events cost about 41,000 exponentials (a flight's Brent search spans the
- * rest of the step); the budget, 50,000 exponentials' worth, is about 1 s under ASan */
+ * rest of the step); the budget, 25,000 exponentials' worth, is about 0.5 s under ASan (at
+ * 50,000 a campaign chunk's longest call took 1.7 s on a loaded machine: too near the 2 s) */
 #define WORK_EXP 32
 #ifndef MAX_WORK
-#define MAX_WORK (50000L * WORK_EXP)
+#define MAX_WORK (25000L * WORK_EXP)
 #endif
 #define SIMULTANEOUS 1e-12     /* s: zeros closer than this switch together */
 
