@@ -2159,12 +2159,13 @@ static int cases(const char *name) {
         free_instance(one);
 #endif
     } else if (!strcmp(name, "zeno-step-cost")) {   /* issue 33 finding 3, the Zeno rule's step */
-        /* an undamped plate (wheelset) dropped 2 cm onto its supports bounces without end; one
-         * step of 1e5 s holds far more than the 1000 events the Zeno rule allows, each found by
-         * a Brent search on the exact solution. With h1 ramped (1 mm/s) the plate's step took
-         * 2.8-3.0 s of CPU time under ASan (73,000 exponentials) before its Error; the work
-         * budget of one step refuses it within the contract fuzzer's per-call limit (2 s of CPU
-         * time), with Error, the reason naming the Zeno rule, and the instance unchanged */
+        /* an undamped plate (wheelset, with its axle-box springs where it carries them) dropped
+         * 2 cm onto its supports bounces without end; one step of 1e5 s holds far more than the
+         * 1000 events the Zeno rule allows, each found by a Brent search on the exact solution.
+         * With h1 ramped (1 mm/s) the plate's step took 2.8-3.1 s of CPU time under ASan (73,000
+         * exponentials) before its Error; now (shared states, spared searches, the work budget)
+         * it is refused within the contract fuzzer's per-call limit (2 s of CPU time), with
+         * Error, the reason naming the Zeno rule, and the instance unchanged */
         if (!has_var("unilateral")) { printf("SKIP no unilateral contacts\n"); return 0; }
 #ifdef CONTACT_SETS
         static const char *const names[] = {"b1", "b2", "b3", "b4", "h1", "h2", "h3", "h4"};
@@ -2176,9 +2177,16 @@ static int cases(const char *name) {
         static const char *const ramp = "dr_L", *const out = "z";
 #endif
         const double limit = 2.0, L = 1e5, rate = 1e-3;
+        const char *nm[12];
+        double vl[12];
+        int n = 0;
+        for (; n < (int)(sizeof values / sizeof values[0]); n++) { nm[n] = names[n]; vl[n] = values[n]; }
+        if (has_var("b_L")) {   /* the motion-coupled wheelset: its axle-box dampers off too */
+            nm[n] = "b_L"; vl[n++] = 0.0;
+            nm[n] = "b_R"; vl[n++] = 0.0;
+        }
         for (int k = 0; k < 2; k++) {   /* inputs held, then one ramped */
-            ModelInstance *one = prepared(cs, 1, 0, names, values,
-                                          (int)(sizeof values / sizeof values[0]), 0);
+            ModelInstance *one = prepared(cs, 1, 0, nm, vl, n, 0);
             if (k == 1) {
                 unsigned vr = vr_of(ramp);
                 set_reals(one, &vr, 1, &rate);
