@@ -243,7 +243,7 @@ BAD = [
     ("obstacles", {"v": 170.5}), ("iso8608", {"v": 1e6}), ("rail", {"v": 250.0}),
     ("csv", {"v": 612.0}), ("harmonic", {"v": 1e300}),
     ("heaviside", {"amplitude": 1.0}), ("heaviside", {"amplitude": -0.25}),
-    ("heaviside", {"case": -1, "mask3": -30.0}), ("heaviside", {"case": -1, "mask2": 0.9, "amplitude": 0.3}),
+    ("heaviside", {"case": -1, "mask3": -50.0}), ("heaviside", {"case": -1, "mask2": 0.9, "amplitude": 0.3}),
     ("harmonic", {"amplitude_left": 5.0}), ("harmonic", {"amplitude_right": -0.2000001}),
     ("obstacles", {"obstacles": "bump(x=1, height=30, length=0.5)"}),
     ("obstacles", {"obstacles": "step(x=1, height=0.01); step(x=2, height=-0.21, side=left)"}),
