@@ -109,7 +109,8 @@ def rail_samples(prof, n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
 class References:
     """The two references of one variant: outputs (dict name -> array on the dt grid)."""
 
-    def __init__(self, run, stop: float):
+    def __init__(self, run, stop: float, fine: float = FINE, cache: bool = True):
+        self.fine_dt = fine
         self.vs = wagon_system()
         self.prof = profile(run)
         self.stop = stop
@@ -117,29 +118,30 @@ class References:
         r0, dr0 = self.prof.h(np.zeros(1))[0], self.prof.dh(np.zeros(1))[0]
         self.s0 = self.vs.system.on_ramp(r0, dr0)
         self.N0 = self.vs.static_contact_loads
-        n = int(round(stop / FINE))
+        n = int(round(stop / fine))
         # the fine run depends on the library's model and profile only (not on the FMUs):
         # kept under build/ between runs of the script, keyed by the run's definition
-        key = f"{run.name}_{stop:g}_{hashlib.sha1(repr(run).encode()).hexdigest()[:10]}"
-        cache = ROOT / "build" / "closed_loop_refs" / f"{key}.npz"
-        if cache.exists():
-            with np.load(cache) as z:
+        key = f"{run.name}_{stop:g}_{fine:g}_{hashlib.sha1(repr(run).encode()).hexdigest()[:10]}"
+        path = ROOT / "build" / "closed_loop_refs" / f"{key}.npz"
+        if cache and path.exists():
+            with np.load(path) as z:
                 self.rf, self.drf, self.fine = z["rf"], z["drf"], z["fine"]
             return
         # one sample past the end at every dt (the last secant of the FOH reference)
-        self.rf, self.drf = rail_samples(self.prof, n + int(round(max(DTS) / FINE)) + 1, FINE)
-        sec = np.diff(self.rf[:n + 2], axis=0) / FINE
-        self.fine = march_many(self.vs.system, self.rf[None, :n + 1], sec[None], FINE,
+        self.rf, self.drf = rail_samples(self.prof, n + int(round(max(DTS) / fine)) + 1, fine)
+        sec = np.diff(self.rf[:n + 2], axis=0) / fine
+        self.fine = march_many(self.vs.system, self.rf[None, :n + 1], sec[None], fine,
                                self.s0[None], self.rf[:1])[0]
-        cache.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(cache, rf=self.rf, drf=self.drf, fine=self.fine)
+        if cache:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            np.savez(path, rf=self.rf, drf=self.drf, fine=self.fine)
 
     def grid(self, dt: float) -> np.ndarray:
         return dt * np.arange(int(round(self.stop / dt)) + 1)
 
     def rails(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """r, dr at t = k dt, k = 0..N + 1 (the fine samples there)."""
-        m = int(round(dt / FINE))
+        m = int(round(dt / self.fine_dt))
         return self.rf[::m], self.drf[::m]
 
     def _out(self, s: np.ndarray, r: np.ndarray, dr: np.ndarray) -> dict[str, np.ndarray]:
@@ -147,7 +149,7 @@ class References:
         return {nm: y[:, i] for i, nm in enumerate(self.names)}
 
     def continuous(self, dt: float) -> dict[str, np.ndarray]:
-        m = int(round(dt / FINE))
+        m = int(round(dt / self.fine_dt))
         n = len(self.grid(dt))
         r, dr = self.rails(dt)
         return self._out(self.fine[::m][:n], r[:n], dr[:n])
