@@ -42,6 +42,7 @@ import math
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,7 @@ from plate3dof.cosim.ssp_packages import AXLES, VEHICLE_RUNS, packages, wagon_se
 from plate3dof.linear_system import march_many
 from plate3dof.profiles.random_track import PhasorStepper, RandomTrack
 from plate3dof.profiles.tables import SOURCES
+from plate3dof.validity import ValidityWarning
 from plate3dof.vehicle_system import wagon_system
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -289,6 +291,37 @@ def markdown(table: dict, package: str, reference: str, variants) -> str:
     return "\n".join(lines)
 
 
+GOAL_VARIANTS = ("fra4_80kmh", "fra4_120kmh", "german_low_160kmh", "dipped_joint_100kmh")
+"""The variants of the issue's goals (the wedge's forces are small on its slow climb)."""
+
+
+def summary(table: dict, variants) -> str:
+    """Per package and master, the worst over the goals' variants of each goal's quantity."""
+    vs = [v for v in GOAL_VARIANTS if v in variants]
+    lines = ["Worst over " + ", ".join(vs) + " (outputs as recorded). FOH: against the exact "
+             "first-order hold through the same rail samples, at 1 ms (goals 2e-4, 0.2 %); "
+             "continuous: against the continuous rail, displacements and Q_j at 0.5 ms (goals "
+             "2e-4, 0.2 %), wheel loads |dN/N0 - ref| at 1 ms (goal 0.01).", "",
+             "| package | master | FOH 1 ms: disp | Q | S_ws | continuous 0.5 ms: disp | Q | "
+             "S_ws | continuous 1 ms: N |", "|---|---|---|---|---|---|---|---|---|"]
+    for package in (MOTION, FORCE):
+        for m in MASTERS[package]:
+            def worst(dt, ref, key):
+                vals = [table.get((package, v, m, dt, ref), {}).get(key, math.nan) for v in vs]
+                vals = [x for x in vals if not math.isnan(x)]
+                return max(vals) if vals else math.nan
+            if math.isnan(worst(1e-3, "FOH", "disp")):
+                continue
+            short = "motion" if package == MOTION else "force"
+            lines.append(f"| {short} | {m} | {fmt(worst(1e-3, 'FOH', 'disp'))} | "
+                         f"{fmt(worst(1e-3, 'FOH', 'Q'), True)} | {fmt(worst(1e-3, 'FOH', 'S_ws'), True)} | "
+                         f"{fmt(worst(5e-4, 'continuous', 'disp'))} | "
+                         f"{fmt(worst(5e-4, 'continuous', 'Q'), True)} | "
+                         f"{fmt(worst(5e-4, 'continuous', 'S_ws'), True)} | "
+                         f"{fmt(worst(1e-3, 'continuous', 'N'))} |")
+    return "\n".join(lines)
+
+
 def ensure_fmus(fmu_dir: Path) -> dict[str, Path]:
     from plate3dof.fmu_build.native import build_natives, fmu_file
 
@@ -340,7 +373,12 @@ def main(argv=None) -> int:
                         cont, foh = ref.continuous(dt), ref.foh(dt)
                         for m in MASTERS[name]:
                             try:
-                                rec = aligned(run_master(ssp, runner, name, m, v, ref.stop, dt), dt, n)
+                                with warnings.catch_warnings(record=True) as caught:
+                                    warnings.simplefilter("always", ValidityWarning)
+                                    rec = aligned(run_master(ssp, runner, name, m, v, ref.stop, dt), dt, n)
+                                for w in caught:   # the runner's contact flags, one line each
+                                    emit(f"{v:20s} {m:15s} {dt * 1e3:5.2f} flag: "
+                                         f"{str(w.message).split(': a linear')[0]}")
                             except Exception as exc:   # a blown-up run fails in an FMU or master
                                 emit(f"{v:20s} {m:15s} {dt * 1e3:5.2f} failed: {exc}")
                                 rec = None
@@ -358,6 +396,7 @@ def main(argv=None) -> int:
                                 emit(f"{v:20s} {m:15s} {dt * 1e3:5.2f} {rname:10s} "
                                      + " ".join(f"{e[k]:9.2e}" for k in ("disp", "phi_x", "phi_y", "Q", "S_ws", "N")))
     emit(f"\nwall time {time.perf_counter() - t_start:.0f} s")
+    emit("\n" + summary(table, variants))
     for name in args.packages.split(","):
         for rname in ("FOH", "continuous"):
             emit("\n" + markdown(table, name, rname, variants))
