@@ -30,8 +30,12 @@ for generic masters.
 
     PYTHONPATH=src python benchmarks/closed_loop_tables.py [--fmu-dir DIR] [--out FILE]
 
-FMU_DIR holds the native FMUs (built there from this checkout if missing); the packages are
-packed from the library's definitions with them, so the script runs whatever the FMUs are.
+The fine reference runs are kept in build/closed_loop_refs/ (keyed by the run, the model's
+matrices and the profile) between runs of the script.
+
+The native FMUs are built from this checkout (or taken from --fmu-dir, built there if missing);
+the packages are packed from the library's definitions with them: the script runs the
+packages as they are built.
 Results: benchmarks/closed_loop_tables_results.txt (per-dt lines, then markdown tables).
 """
 from __future__ import annotations
@@ -123,7 +127,9 @@ class References:
         n = int(round(stop / fine))
         # the fine run depends on the library's model and profile only (not on the FMUs):
         # kept under build/ between runs of the script, keyed by the run's definition
-        key = f"{run.name}_{stop:g}_{fine:g}_{hashlib.sha1(repr(run).encode()).hexdigest()[:10]}"
+        digest = hashlib.sha1(repr(run).encode() + self.vs.system.A.tobytes()
+                              + self.prof.h(np.linspace(0.0, stop, 7)).tobytes()).hexdigest()[:10]
+        key = f"{run.name}_{stop:g}_{fine:g}_{digest}"
         path = ROOT / "build" / "closed_loop_refs" / f"{key}.npz"
         if cache and path.exists():
             with np.load(path) as z:
@@ -336,14 +342,16 @@ def ensure_fmus(fmu_dir: Path) -> dict[str, Path]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fmu-dir", default=str(ROOT / "build" / "fmu"))
+    ap.add_argument("--fmu-dir", default=None,
+                    help="native FMUs to use (default: built from this checkout into a temporary folder)")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "closed_loop_tables_results.txt"))
     ap.add_argument("--variants", default=",".join(r.name for r in VEHICLE_RUNS))
     ap.add_argument("--packages", default=f"{MOTION},{FORCE}")
     ap.add_argument("--dts", default=",".join(f"{d:g}" for d in DTS))
     ap.add_argument("--ivp-stop", type=float, default=0.1, help="span of the solve_ivp check [s]")
     args = ap.parse_args(argv)
-    fmus = ensure_fmus(Path(args.fmu_dir))
+    fmu_tmp = tempfile.TemporaryDirectory() if args.fmu_dir is None else None
+    fmus = ensure_fmus(Path(args.fmu_dir or fmu_tmp.name))
     variants = args.variants.split(",")
     dts = tuple(float(d) for d in args.dts.split(","))
     runs = {r.name: r for r in VEHICLE_RUNS}
