@@ -75,7 +75,7 @@ def test_600_s_at_a_constant_step_equals_the_direct_sum(lib, case):
     n = 600_000
     t = accumulated(np.full(n, 1e-3))
     c = NativeSource(lib, kind, values)
-    h, dh = c._eval(t)
+    h, dh, _ = c._eval(t)   # (h, dh, ddh)
     idx = np.unique(np.concatenate([np.arange(0, n + 1, 1000), np.arange(n - 100, n + 1)]))
     py = SOURCES[kind].build(values)
     h_np, dh_np = py.h(t[idx]), py.dh(t[idx])
@@ -100,7 +100,7 @@ def test_variable_steps_jumps_and_repeats_equal_the_direct_sum(lib, case):
     t = np.concatenate([t[:4000], t[3999:4000], t[4000:6000] - 3.0, t[6000:]])
     c = NativeSource(lib, kind, values)
     py = SOURCES[kind].build(values)
-    h, dh = c._eval(t)
+    h, dh, _ = c._eval(t)   # (h, dh, ddh)
     assert peak_error(py.h(t), h) <= RTOL, case
     assert peak_error(py.dh(t), dh) <= RTOL, case
     # a time given twice in a row gives the same outputs twice
