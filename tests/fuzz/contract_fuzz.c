@@ -870,11 +870,20 @@ static void check_derivative_reads(Host *h) {
             }
 }
 
+/* the ramp of input i at tau into the step: x + dx tau + ddx tau^2 / 2, ddx the rate of the
+ * input dx where dx is itself a ramped input (the wheelsets' r, dr, ddr of issue 27) */
+static double ramp_at(const double *x, const double *dx, int i, double tau) {
+    double v = x[i] + dx[i] * tau;
+    for (int j = 0; j < CM_N_RAMPS; j++)
+        if (CM_RAMP_VALUE[j] == CM_RAMP_RATE[i]) v += dx[j] * (tau * tau / 2);
+    return v;
+}
+
 /* co-simulation: one step against two half steps from the same state. Over a step the FMU
- * holds each input x with a rate input dx as x + dx (t - t_k) (docs/native_fmu.md); the host
- * continues that ramp at the half step (x + dx dt/2), the other inputs held, and, since the
- * outputs are those just after the inputs of the communication point acted, sets the ramp's
- * end x + dx dt in both paths before it reads them. */
+ * holds each input x with a rate input dx as x + dx (t - t_k) (docs/native_fmu.md; plus
+ * ddx (t - t_k)^2 / 2 where dx has a rate ddx itself); the host continues that ramp at the
+ * half step, the other inputs held, and, since the outputs are those just after the inputs of
+ * the communication point acted, sets the ramp's end in both paths before it reads them. */
 static void check_split(Host *h) {
     if (h->me || h->st != S_STEP || !h->clean) return;
     double dt = pow(10.0, -4 + 3 * uniform());
@@ -887,7 +896,12 @@ static void check_split(Host *h) {
      * jump's impulse is step-size dependent by design where it is spread over the step) */
     if (a_dostep(h->c, h->t, dt0, 0) >= 3) { n_split_skipped++; h->clean = 0; return; }
     h->t += dt0;
-    for (int i = 0; i < CM_N_RAMPS; i++) x[i] += dx[i] * dt0;
+    double x0[CM_N_RAMPS + 1];
+    for (int i = 0; i < CM_N_RAMPS; i++) x0[i] = ramp_at(x, dx, i, dt0);
+    for (int i = 0; i < CM_N_RAMPS; i++) x[i] = x0[i];
+    for (int i = 0; i < CM_N_RAMPS; i++)   /* the rates as set now */
+        for (int j = 0; j < CM_N_RAMPS; j++)
+            if (CM_RAMP_VALUE[j] == CM_RAMP_RATE[i]) dx[i] = x[j];
     if (CM_N_RAMPS > 0 && a_set_real(h->c, CM_RAMP_VALUE, CM_N_RAMPS, x) >= 3) return;
     FState s = NULL;
     if (a_get_state(h->c, &s) >= 3) return;
@@ -896,7 +910,7 @@ static void check_split(Host *h) {
     int d0[MAXV], d1[MAXV];
     if (n_bools) a_get_bool(h->c, bools, (size_t)n_bools, d0);
     double xe[CM_N_RAMPS + 1], xm[CM_N_RAMPS + 1];
-    for (int i = 0; i < CM_N_RAMPS; i++) { xm[i] = x[i] + dx[i] * (dt / 2); xe[i] = x[i] + dx[i] * dt; }
+    for (int i = 0; i < CM_N_RAMPS; i++) { xm[i] = ramp_at(x, dx, i, dt / 2); xe[i] = ramp_at(x, dx, i, dt); }
     int r1 = a_dostep(h->c, t, dt, 0);
     if (r1 < 3 && CM_N_RAMPS > 0) r1 = a_set_real(h->c, CM_RAMP_VALUE, CM_N_RAMPS, xe);
     int r2 = r1 < 3 ? a_get_real(h->c, real_outputs, (size_t)n_real_outputs, a) : 3;
