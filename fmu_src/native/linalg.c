@@ -126,7 +126,7 @@ static int ell_zero(double absnorm, double normA, double coeff)
     return absnorm / normA / coeff <= 1.0;
 }
 
-void la_expm(int n, LaMat A, LaMat E)
+int la_expm(int n, LaMat A, LaMat E)
 {
     /* theta_m of Higham 2005 (theta_13 replaced by 4.25 as in scipy for the s choice) and
      * u / |c_(2m+1)| of the Pade truncation error's leading term */
@@ -158,7 +158,7 @@ void la_expm(int n, LaMat A, LaMat E)
     int m = 13, s = 0;
     if (!(normA > 0.0)) {   /* A = 0: e^A = I */
         for (int i = 0; i < n; i++) for (int j = 0; j < n; j++) E[i][j] = i == j;
-        return;
+        return 0;
     }
     /* degree m < 13 where eta < theta_m (eta_1 = max(d4, d6) for 3 and 5, eta_2 = max(d6, d8)
      * for 7 and 9; d_k < t <=> n_k < t^k) and ell(A, m) = 0 */
@@ -256,6 +256,7 @@ void la_expm(int n, LaMat A, LaMat E)
         la_matmul(n, E, E, T);
         memcpy(E, T, sizeof T);
     }
+    return s;
 }
 
 /* ---- la_quiet (linalg.h) ------------------------------------------------------------------ */

@@ -17,8 +17,10 @@ void la_lu_solve(int n, LaMat A, int nrhs, LaMat B);
 void la_matmul(int n, LaMat X, LaMat Y, LaMat R);
 
 /* E = e^A (n x n; A is destroyed): scaling and squaring with Pade approximants, the algorithm
- * of scipy.linalg.expm (Al-Mohy and Higham 2009). */
-void la_expm(int n, LaMat A, LaMat E);
+ * of scipy.linalg.expm (Al-Mohy and Higham 2009). Returns s, the number of squarings (its cost
+ * beyond the Pade part's few products: about log2 of ||A|| / 4.25, up to 1100 for an overflowed
+ * A), which the unilateral models' work budgets weigh. */
+int la_expm(int n, LaMat A, LaMat E);
 
 /* ---- a closed-form bound on when a contact can next change (the unilateral models' long
  * co-simulation steps) ------------------------------------------------------------------------

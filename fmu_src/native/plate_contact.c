@@ -90,12 +90,15 @@ static const ContactSet *get_set(const PlateModel *m, ContactSets *cs, int i)
 }
 
 /* the exact step of length tau for set st (the augmented exponential of plate_discretise),
- * counted in *work against the step's budget (CONTACT_MAX_WORK) */
+ * counted in *work against the step's budget (CONTACT_MAX_WORK) by its cost: CONTACT_WORK_EXP
+ * and CONTACT_WORK_SQUARING for each of its squarings */
 static int discretise(const PlateModel *m, const ContactSet *st, double tau, PlateDiscretisation *d,
                       long *work)
 {
-    *work += CONTACT_WORK_EXP;
-    return plate_discretise_system(st->A, m->Minv, tau, d);
+    int squarings = 0;
+    const int bad = plate_discretise_system(st->A, m->Minv, tau, d, &squarings);
+    *work += CONTACT_WORK_EXP + CONTACT_WORK_SQUARING * (long)squarings;
+    return bad;
 }
 
 /* the cached discretisation of set i for length tau (the model's own d_dt for the closed set) */

@@ -35,6 +35,11 @@
  * use far less (a step of 1e6 s on ramped inputs with 107 events: 7,251 exponentials and
  * 46,000 intervals before; the undamped M5's 1000 events: 1,740 exponentials' worth). */
 #define CONTACT_WORK_EXP 32
+/* an exponential's squarings on top (about log2 ||A tau||, la_expm): one 12 x 12 product each,
+ * an eighth of CONTACT_WORK_EXP or less; with parameters far from the physical ones (||A|| near
+ * 1e46, the contract fuzzer's draws) an exponential squares 140 times, and a budget counting
+ * exponentials alike let a step run 2.4 s (the wheelset's, model.c's WORK_SQUARING) */
+#define CONTACT_WORK_SQUARING 4
 #ifndef CONTACT_MAX_WORK
 #define CONTACT_MAX_WORK (20000L * CONTACT_WORK_EXP)
 #endif

@@ -470,11 +470,11 @@ int plate_model_build(PlateModel *m, const double p[N_PAR], double xA, double yA
 int plate_discretise(const PlateModel *m, double dt, PlateDiscretisation *d)
 {
     if (!(dt > 0 && isfinite(dt))) return 1;
-    return plate_discretise_system(m->A, m->Minv, dt, d) ? 2 : 0;
+    return plate_discretise_system(m->A, m->Minv, dt, d, NULL) ? 2 : 0;
 }
 
 int plate_discretise_system(const double A[6][6], const double Minv[3][3], double dt,
-                            PlateDiscretisation *d)
+                            PlateDiscretisation *d, int *squarings)
 {
     /* augmented system (s, F, F1): sd = A s + [0; M^-1] F, dF/dt = F1, dF1/dt = 0 */
     LaMat Z, E;
@@ -485,7 +485,8 @@ int plate_discretise_system(const double A[6][6], const double Minv[3][3], doubl
         for (int j = 0; j < 3; j++) Z[3 + i][6 + j] = Minv[i][j] * dt;
         Z[6 + i][9 + i] = dt;
     }
-    la_expm(12, Z, E);
+    const int sq = la_expm(12, Z, E);
+    if (squarings) *squarings = sq;
     d->dt = dt;
     for (int i = 0; i < 6; i++) {
         for (int j = 0; j < 6; j++) d->Phi[i][j] = E[i][j];

@@ -59,9 +59,10 @@ int plate_model_build(PlateModel *m, const double p[N_PAR], double xA, double yA
 int plate_discretise(const PlateModel *m, double dt, PlateDiscretisation *d);
 /* the largest eigenvalue of Minv X, X symmetric positive semi-definite (power iteration) */
 double plate_largest_eigenvalue(const double Minv[3][3], const double X[3][3]);
-/* the same for any system sd = A s + [0; Minv F] (a contact set's A): 1 if not finite */
+/* the same for any system sd = A s + [0; Minv F] (a contact set's A): 1 if not finite;
+ * *squarings (unless NULL) the exponential's squarings, its cost (la_expm) */
 int plate_discretise_system(const double A[6][6], const double Minv[3][3], double dt,
-                            PlateDiscretisation *d);
+                            PlateDiscretisation *d, int *squarings);
 
 /* The state just after inputs h have been applied at the current time: qd jumps by
  * Minv G diag(b) (h - h_end), q does not. */

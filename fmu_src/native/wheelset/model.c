@@ -65,6 +65,11 @@
  * rest of the step); the budget, 25,000 exponentials' worth, is about 0.5 s under ASan (at
  * 50,000 a campaign chunk's longest call took 1.7 s on a loaded machine: too near the 2 s) */
 #define WORK_EXP 32
+/* an exponential's squarings (about log2 ||A tau||, la_expm) on top: one 10 x 10 product each,
+ * about an eighth of WORK_EXP under ASan (a DoStep of 16,282 exponentials with 536,076
+ * squarings, parameters drawn by the contract fuzzer with ||A|| near 1e46 (s up to 143),
+ * took 2.4 s and was answered OK: it now counts 3.5 times the budget) */
+#define WORK_SQUARING 4
 #ifndef MAX_WORK
 #define MAX_WORK (25000L * WORK_EXP)
 #endif
@@ -382,7 +387,7 @@ static void outputs(ModelInstance *comp, const double s[4], const Inputs *u, con
 /* ---- wheel lift-off (parameter unilateral) ------------------------------------------------- */
 
 static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
-                        WheelsetDiscretisation *d);
+                        WheelsetDiscretisation *d, int *squarings);
 
 static bool unilateral(const ModelInstance *comp) { return comp->st.values[vr_unilateral] != 0.0; }
 
@@ -536,6 +541,16 @@ static int advance(const WheelsetDiscretisation *d, const double s[4], const dou
     return !finite;
 }
 
+/* a fresh exponential of the scan, counted against the step's budget by its cost: WORK_EXP and
+ * WORK_SQUARING for each of its squarings */
+static int counted_A(const WheelsetModel *m, const double A[4][4], double dt,
+                     WheelsetDiscretisation *d, long *work) {
+    int squarings = 0;
+    const int bad = discretise_A(m, A, dt, d, &squarings);
+    *work += WORK_EXP + WORK_SQUARING * (long)squarings;
+    return bad;
+}
+
 /* the cached discretisation of set i for length tau (the linear model's d_dt for the closed set) */
 static const WheelsetDiscretisation *set_disc(ModelData *data, int i, double tau,
                                               const WheelsetDiscretisation *d_dt, long *work) {
@@ -544,8 +559,7 @@ static const WheelsetDiscretisation *set_disc(ModelData *data, int i, double tau
     for (int k = 0; k < st->nDisc; k++)
         if (st->disc[k].dt == tau) return &st->disc[k];
     WheelsetDiscretisation fresh;
-    *work += WORK_EXP;
-    if (discretise_A(&data->m, st->A, tau, &fresh)) return NULL;
+    if (counted_A(&data->m, st->A, tau, &fresh, work)) return NULL;
     WheelsetDiscretisation *slot = &st->disc[st->nextDisc];
     *slot = fresh;
     st->nextDisc = (st->nextDisc + 1) % WS_DISC_SLOTS;
@@ -569,12 +583,6 @@ typedef struct {   /* the exact solution of one set from s0 (force F0 + F1 x + F
     Memo *memo;                  /* the states computed last */
 } Run;
 
-/* a fresh exponential of the scan, counted against the step's budget */
-static int counted_A(const WheelsetModel *m, const double A[4][4], double dt,
-                     WheelsetDiscretisation *d, long *work) {
-    *work += WORK_EXP;
-    return discretise_A(m, A, dt, d);
-}
 
 /* the state at x of the run; a state computed at x is given again, not recomputed (the two
  * wheels' Brent searches on one solution, alike for a level wheelset, repeat their iterates) */
@@ -1201,7 +1209,7 @@ void model_invalid_outputs(ModelInstance *comp) {
 /* the augmented system (s, F, F1, F2): sd = A s + [0; M^-1] F, dF/dt = F1, dF1/dt = F2,
  * dF2/dt = 0 (F = F0 + F1 tau + F2 tau^2 / 2) */
 static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
-                        WheelsetDiscretisation *d) {
+                        WheelsetDiscretisation *d, int *squarings) {
     LaMat Z, E;
     memset(Z, 0, sizeof Z);
     for (int i = 0; i < 4; i++)
@@ -1211,7 +1219,8 @@ static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
         Z[4 + i][6 + i] = dt;
         Z[6 + i][8 + i] = dt;
     }
-    la_expm(10, Z, E);
+    const int sq = la_expm(10, Z, E);
+    if (squarings) *squarings = sq;
     d->dt = dt;
     for (int i = 0; i < 4; i++) {
         for (int j = 0; j < 4; j++) d->Phi[i][j] = E[i][j];
@@ -1228,7 +1237,7 @@ static int discretise_A(const WheelsetModel *m, const double A[4][4], double dt,
 }
 
 static int discretise(const WheelsetModel *m, double dt, WheelsetDiscretisation *d) {
-    return discretise_A(m, m->A, dt, d);
+    return discretise_A(m, m->A, dt, d, NULL);
 }
 
 /* after a successful step with inputs u over dt: the outputs take the inputs at the end of
