@@ -46,6 +46,9 @@ MODEL_CASES = ("long-step", "long-step-ramp", "derivatives-all-unknowns",
                "wheelset-open-contact-derivatives",
                # the Zeno rule's step within the per-call limit (a work budget; 2.8 s of CPU before)
                "zeno-step-cost",
+               # its exponentials weighed by their squarings (e0 = 1e20 m: 140 squarings each;
+               # 2.3 s of CPU and OK with every exponential counted alike, the model.c of 1c08f4b)
+               "zeno-squarings-cost",
                # a landing from inside the Zeno gate counted from its zero, not the step start
                # (the split finding n_liftoff_L 8 / 9; fails on the model.c of ea8eb19)
                "grazing-landing")

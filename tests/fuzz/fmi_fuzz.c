@@ -2210,6 +2210,43 @@ static int cases(const char *name) {
                    "outputs as they were");
             free_instance(one);
         }
+    } else if (!strcmp(name, "zeno-squarings-cost")) {   /* the campaign's slow step (issue 33) */
+        /* the contract fuzzer's draw of sequence 2104 (seed 4, wheelset_unilateral FMI 3): a
+         * half gauge e0 = 1e20 m, so the roll stiffness k_c e0^2 / J_ws is near 1e46 s^-2 and
+         * every exponential of the event scan squares about 140 times (la_expm); rails with a
+         * quadratic term (issue 27's ddr), so the scan samples. A budget counting exponentials
+         * alike let such a step of 0.92 ms run 2.3 s of CPU time under ASan (16,000 exponentials,
+         * 530,000 squarings) and answer OK; weighed by their squarings the step is refused
+         * within the contract fuzzer's 2 s, or answered, but no longer slowly */
+        if (!has_var("unilateral") || !has_var("e0") || !has_var("ddr_L")) {
+            printf("SKIP no unilateral wheelset with ddr inputs\n");
+            return 0;
+        }
+        static const char *const nm[] = {"e0", "y_L", "y_R"};
+        static const double vl[] = {1e20, 1.0, 1.0};
+        static const char *const in[] = {"r_L", "r_R", "dr_L", "dr_R", "ddr_L", "ddr_R"};
+        static const double iv[] = {8.5618472358555135e-4, 1.7925703049027384e-10, 0.0,
+                                    1.3268957665502098e-06, -0.0053448575449322449,
+                                    0.0049109716100769578};
+        const double limit = 2.0, L = 9.1970326999532711e-4;
+        ModelInstance *one = prepared(cs, 1, 0, nm, vl, 3, 0);
+        for (int i = 0; i < 6; i++) {
+            unsigned vr = vr_of(in[i]);
+            set_reals(one, &vr, 1, &iv[i]);
+        }
+        watchdog(60);
+        long logged = log_errors;
+        clock_t c0 = clock();
+        int st = do_step(one, 0.0, L);
+        double took = (double)(clock() - c0) / CLOCKS_PER_SEC;
+        watchdog(0);
+        char msg[1600];
+        snprintf(msg, sizeof msg, "one step of %g s with e0 = 1e20 m: status %d in %.3f s of CPU "
+                 "time (limit %g s), logged: %s", L, st, took, limit, st ? last_message : "");
+        expect(took < limit && (st == 0 || (st == 3 && log_errors > logged &&
+                                            strstr(last_message, "Zeno rule") &&
+                                            strstr(last_message, "work budget"))), msg);
+        free_instance(one);
     } else if (!strcmp(name, "grazing-landing")) {   /* issue 33: split n_liftoff_L 8 / 9 */
         /* A wheel in flight with N_L inside the Zeno gate on the contact side (0 < N_L < tol,
          * as a wheel just lifted off is, by its event's rounding), moving away (its rail drops
