@@ -56,65 +56,35 @@ class RandomTrack(TrackProfile):
     coeffs: np.ndarray     # (2, K) complex: row LEFT, row RIGHT
     band: tuple[float, float]
 
-    def _eval(self, side: int, s: np.ndarray, derivative: bool) -> np.ndarray:
+    def _eval(self, side: int, s: np.ndarray, order: int) -> np.ndarray:
+        """The track or its order-th derivative in s (0, 1, 2): d/ds Re(C e^{i w s}) =
+        Re(i w C e^{i w s}), d2/ds2 = Re(-w^2 C e^{i w s}); exact, one factor per harmonic."""
         s = np.asarray(s, dtype=float)
         flat = s.reshape(-1)
         c = self.coeffs[0 if side == LEFT else 1]
         w = 2 * np.pi * self.n
-        if derivative:
-            c = 1j * w * c   # d/ds Re(C e^{i w s}) = Re(i w C e^{i w s})
+        if order == 1:
+            c = 1j * w * c
+        elif order == 2:
+            c = -(w * w) * c
         out = np.empty(flat.shape)
         step = max(1, _CHUNK // len(w))
         for a in range(0, len(flat), step):
             arg = np.multiply.outer(flat[a:a + step], w)
             out[a:a + step] = np.cos(arg) @ c.real - np.sin(arg) @ c.imag
         return out.reshape(s.shape)
-
-    def _eval_both(self, side: int, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """_eval(side, s, False) and _eval(side, s, True) from one cos and sin of the same
-        arguments: the same operations on the same numbers, so the same bits, at half the cost."""
-        s = np.asarray(s, dtype=float)
-        flat = s.reshape(-1)
-        c = self.coeffs[0 if side == LEFT else 1]
-        w = 2 * np.pi * self.n
-        cd = 1j * w * c
-        z, dz = np.empty(flat.shape), np.empty(flat.shape)
-        step = max(1, _CHUNK // len(w))
-        for a in range(0, len(flat), step):
-            arg = np.multiply.outer(flat[a:a + step], w)
-            cos, sin = np.cos(arg), np.sin(arg)
-            z[a:a + step] = cos @ c.real - sin @ c.imag
-            dz[a:a + step] = cos @ cd.real - sin @ cd.imag
-        return z.reshape(s.shape), dz.reshape(s.shape)
-
-    def h_dh(self, t) -> tuple[np.ndarray, np.ndarray]:
-        pos = self.vehicle.positions(t)
-        h, dz = np.empty_like(pos), np.empty_like(pos)
-        for side, cols in ((LEFT, [0, 1]), (RIGHT, [2, 3])):   # as TrackProfile._per_support
-            h[..., cols], dz[..., cols] = self._eval_both(side, pos[..., cols])
-        return h, self.vehicle.v * dz
 
     def stepper(self) -> "PhasorStepper":
         return PhasorStepper(self)
 
     def z(self, side: int, s: np.ndarray) -> np.ndarray:
-        return self._eval(side, s, False)
+        return self._eval(side, s, 0)
 
     def ddz(self, side: int, s: np.ndarray) -> np.ndarray:
-        """d2/ds2 Re(C e^{i w s}) = Re(-w^2 C e^{i w s}): exact, one more factor per harmonic."""
-        s = np.asarray(s, dtype=float)
-        flat = s.reshape(-1)
-        w = 2 * np.pi * self.n
-        c = -(w * w) * self.coeffs[0 if side == LEFT else 1]
-        out = np.empty(flat.shape)
-        step = max(1, _CHUNK // len(w))
-        for a in range(0, len(flat), step):
-            arg = np.multiply.outer(flat[a:a + step], w)
-            out[a:a + step] = np.cos(arg) @ c.real - np.sin(arg) @ c.imag
-        return out.reshape(s.shape)
+        return self._eval(side, s, 2)
 
     def dz(self, side: int, s: np.ndarray) -> np.ndarray:
-        return self._eval(side, s, True)
+        return self._eval(side, s, 1)
 
 
 def _split(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
