@@ -64,13 +64,30 @@ def reference(run, dt: float, stop: float, s0: np.ndarray, continuous: bool = Tr
     m = int(round(dt / DT_REF))
     if abs(m * DT_REF - dt) > 1e-12 * dt:
         raise ValueError(f"dt = {dt!r} is no multiple of the reference step {DT_REF!r}")
-    t = DT_REF * np.arange(int(round(stop / DT_REF)) + 1)
-    r, dr = prof.h(t), prof.dh(t)
+    t, s, r, dr = _fine(run, prof, stop, s0)
     vs = wagon_system()
-    st = vs.stepper(SystemState(s0, r[0].copy()))
-    s = march(st, r, (prof.h(t + DT_REF) - r) / DT_REF, DT_REF)[::m]
-    r, dr = r[::m], dr[::m]
+    s, r, dr = s[::m], r[::m], dr[::m]
     return VehicleResult(t[::m], s, r, dr, vs.output(s, r, dr), vs.output_names)
+
+
+_FINE: dict[tuple, tuple] = {}
+
+
+def _fine(run, prof, stop: float, s0: np.ndarray) -> tuple:
+    """The continuous-rail run at DT_REF (t, s, r, dr), computed once per run, stop and start
+    state (every dt samples it; the profile's harmonic sums at 64 points a millisecond are
+    what it costs): the rail at t and at t + DT_REF are one evaluation on the grid."""
+    key = (repr(run), stop, np.asarray(s0, float).tobytes())
+    if key not in _FINE:
+        if len(_FINE) >= 8:
+            _FINE.pop(next(iter(_FINE)))
+        n = int(round(stop / DT_REF))
+        tt = DT_REF * np.arange(n + 2)
+        h = prof.h(tt)
+        t, r, dr = tt[:-1], h[:-1], prof.dh(tt[:-1])
+        st = wagon_system().stepper(SystemState(s0, r[0].copy()))
+        _FINE[key] = (t, march(st, r, (h[1:] - r) / DT_REF, DT_REF), r, dr)
+    return _FINE[key]
 
 
 def errors(res, ref, first_row: int = 0) -> dict[str, float]:
