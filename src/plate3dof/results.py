@@ -55,14 +55,6 @@ class Result:
         return out
 
 
-def column_names(columns) -> set[str]:
-    """The column names of a Result (its outputs and extras), a structured array or a dict."""
-    if isinstance(columns, Result):
-        return {*OUTPUT_NAMES, *columns.extra}
-    names = getattr(getattr(columns, "dtype", None), "names", None)
-    return set(names) if names else set(columns)
-
-
 @dataclass
 class VehicleResult:
     """Time series of one run: y[:, i] is output names[i]; s right after the inputs at t acted."""

@@ -38,7 +38,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .linear_system import DiscretisationCache, LinearSystem
-from .results import column_names
+from .validity import column_names
 
 ROOT_XTOL = 1e-14       # s: brentq's tolerance on an event time
 SIMULTANEOUS = 1e-12    # s: zeros closer than this switch together

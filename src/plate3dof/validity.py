@@ -415,9 +415,9 @@ def contact_flags(columns: Mapping[str, np.ndarray], time: np.ndarray,
 
 
 # --- lift-off, read off a finished run's wheel loads (library, CLI, sweeps) ----------------------
-def _column_names(columns) -> set[str]:
-    """results.column_names by duck typing (results imports this module: no import back): a
-    Result's outputs and extras, a structured array's fields, a mapping's keys."""
+def column_names(columns) -> set[str]:
+    """The column names of a Result (its outputs and extras), a structured array or a mapping
+    (by duck typing: results imports this module, so no import back)."""
     extra = getattr(columns, "extra", None)
     if extra is not None and hasattr(columns, "y"):
         from .outputs import OUTPUT_NAMES
@@ -434,7 +434,7 @@ def liftoff_flags(columns: Mapping[str, np.ndarray], time: np.ndarray,
     and code as an SSP run's (`contact_flags`). Linear: some Q_j < 0 is contact_tension (the
     support would have to pull: outside the model), naming the support, the first time and the
     least Q; unilateral: a support that opened is liftoff (modelled)."""
-    have = _column_names(columns)
+    have = column_names(columns)
     names = [n for n in (*OPEN_OUTPUTS, *(f"{s}{j}" for s in FLIGHT_PREFIXES for j in range(1, 5)))
              if n in have] if unilateral else []
     names += [n for n in LOAD_OUTPUTS if n in have]
