@@ -100,16 +100,37 @@ class QuadraticRailWheelset(cl.SpringWheelset):
         self.w_end = end
 
 
+def quadratic_loop(mdl: PlateModel, mode: str, r0: np.ndarray, dr0: np.ndarray) -> "cl.Loop3":
+    """closed_loop.Loop3 with QuadraticRailWheelset, started on the rails' r0, dr0."""
+    loop = cl.Loop3(mdl, mode)
+    p = mdl.p
+    loop.ws = [QuadraticRailWheelset(p.ly1, p.ly4, p.k[list(cl.FRONT)], p.b[list(cl.FRONT)]),
+               QuadraticRailWheelset(p.ly2, p.ly3, p.k[list(cl.REAR)], p.b[list(cl.REAR)])]
+    loop.start(cl.Monolithic(mdl).equilibrium(r0), r0, dr0)
+    return loop
+
+
+LOOP_TRACKS = (("FRA 4 120 km/h", "FRA4", 120.0), ("German low 160 km/h", "GERMAN_LOW", 160.0))
+
+
+def loop_references(mdl: PlateModel):
+    """Per LOOP_TRACKS entry: (name, track, t_ref, X_ref, S_ref), the monolithic model at
+    0.01 ms on the continuous rail (closed_loop.reference) and its support forces."""
+    p = mdl.p
+    for name, spec, v in LOOP_TRACKS:
+        track = rail_track(Vehicle(v=v * KMH, lx=tuple(p.lx), ly=tuple(p.ly)), spec, seed=1,
+                           n_harmonics=512)
+        mono = cl.Monolithic(mdl)
+        t_ref, X_ref = cl.reference(mono, track, STOP)
+        yield name, track, t_ref, X_ref, mono.forces(X_ref)
+
+
 def motion_loop(mdl: PlateModel, mode: str, track, dt: float, quadratic: bool):
     """closed_loop.cosim3 with QuadraticRailWheelset: times, plate q, plate S_j."""
     t = dt * np.arange(int(round(STOP / dt)) + 1)
     r, dr = track.h(t), track.dh(t)
     acc = rail_acceleration(track, t)
-    loop = cl.Loop3(mdl, mode)
-    p = mdl.p
-    loop.ws = [QuadraticRailWheelset(p.ly1, p.ly4, p.k[list(cl.FRONT)], p.b[list(cl.FRONT)]),
-               QuadraticRailWheelset(p.ly2, p.ly3, p.k[list(cl.REAR)], p.b[list(cl.REAR)])]
-    loop.start(cl.Monolithic(mdl).equilibrium(r[0]), r[0], dr[0])
+    loop = quadratic_loop(mdl, mode, r[0], dr[0])
     q, S = np.empty((len(t), 3)), np.empty((len(t), 4))
     q[0], S[0] = loop.plate.st.s[:3], loop.plate.S()
     for k in range(len(t) - 1):
@@ -143,12 +164,7 @@ def main(argv: list[str]) -> int:
     mdl = PlateModel(wagon())
     print("\nmotion-coupled loop, generic Jacobi (benchmarks/closed_loop.py's components), max "
           "|error| / peak over 1 s against the monolithic model at 0.01 ms on the continuous rail")
-    for name, spec, v in (("FRA 4 120 km/h", "FRA4", 120.0), ("German low 160 km/h", "GERMAN_LOW", 160.0)):
-        track = rail_track(Vehicle(v=v * KMH, lx=tuple(p.lx), ly=tuple(p.ly)), spec, seed=1,
-                           n_harmonics=512)
-        mono = cl.Monolithic(mdl)
-        t_ref, X_ref = cl.reference(mono, track, STOP)
-        S_ref = mono.forces(X_ref)
+    for name, track, t_ref, X_ref, S_ref in loop_references(mdl):
         print(f"\n{name}\n  dt [ms]  plate inputs  rail rule       w_j       S_j")
         for dt in (2e-3, 1e-3, 5e-4):
             for mode in ("continuous", "spread"):

@@ -33,11 +33,9 @@ import numpy as np
 import closed_loop as cl        # benchmarks/, beside this script
 import rail_input_rule as rr
 from plate3dof.model import PlateModel
-from plate3dof.profiles.base import Vehicle
-from plate3dof.profiles.random_track import rail_track
-from plate3dof.vehicles import KMH, wagon
+from plate3dof.vehicles import wagon
 
-STOP = 1.0
+STOP = rr.STOP
 SIDES = (cl.FRONT, cl.REAR)
 
 
@@ -71,11 +69,8 @@ def look_ahead_from_start(ws: rr.QuadraticRailWheelset, dt: float) -> tuple[np.n
 def run(mdl: PlateModel, track, dt: float) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     t = dt * np.arange(int(round(STOP / dt)) + 1)
     r, dr, acc = track.h(t), track.dh(t), rr.rail_acceleration(track, t)
-    p, G = mdl.p, mdl.G
-    loop = cl.Loop3(mdl, "spread")
-    loop.ws = [rr.QuadraticRailWheelset(p.ly1, p.ly4, p.k[list(cl.FRONT)], p.b[list(cl.FRONT)]),
-               rr.QuadraticRailWheelset(p.ly2, p.ly3, p.k[list(cl.REAR)], p.b[list(cl.REAR)])]
-    loop.start(cl.Monolithic(mdl).equilibrium(r[0]), r[0], dr[0])
+    G = mdl.G
+    loop = rr.quadratic_loop(mdl, "spread", r[0], dr[0])
     pl = loop.plate
     rec = {k: np.tile(pl.S(), (len(t), 1)) for k in ("fresh", "stale", "ws_quad", "look_ahead")}
     q = np.tile(pl.st.s[:3], (len(t), 1))
@@ -117,15 +112,9 @@ def run(mdl: PlateModel, track, dt: float) -> tuple[np.ndarray, np.ndarray, dict
 
 def main(argv: list[str]) -> int:
     mdl = PlateModel(wagon())
-    p = mdl.p
     print("motion-coupled loop, generic Jacobi, support forces as read, max |error| / peak over "
           "1 s against the monolithic model at 0.01 ms on the continuous rail")
-    for name, spec, v in (("FRA 4 120 km/h", "FRA4", 120.0), ("German low 160 km/h", "GERMAN_LOW", 160.0)):
-        track = rail_track(Vehicle(v=v * KMH, lx=tuple(p.lx), ly=tuple(p.ly)), spec, seed=1,
-                           n_harmonics=512)
-        mono = cl.Monolithic(mdl)
-        t_ref, X_ref = cl.reference(mono, track, STOP)
-        S_ref = mono.forces(X_ref)
+    for name, track, t_ref, X_ref, S_ref in rr.loop_references(mdl):
         print(f"\n{name}\n  dt [ms]        w_j   " + "  ".join(f"{k:>10s}" for k in
                                                             ("fresh", "stale", "ws_quad", "look_ahead")))
         for dt in (2e-3, 1e-3, 5e-4):
